@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.20)
+project(retrotrack VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+add_compile_options(-Wall -Wextra)
+# -march is left at the distribution default so binaries run on any x86-64;
+# the hot loops are written so that SSE2 auto-vectorisation covers them.
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+
+option(RETROTRACK_BUILD_TESTS "Build the tests" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d features2d)
+find_package(Ceres 2 REQUIRED)
+find_package(OpenImageIO REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+include(cmake/RetrotrackHelpers.cmake)
+
+configure_file(cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/retrotrack/version.h @ONLY)
+
+if(RETROTRACK_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests/main)
+endif()
+
+add_subdirectory(modules/core)
+add_subdirectory(modules/codes)
+add_subdirectory(modules/image)
+add_subdirectory(modules/sim)
+add_subdirectory(apps)
+if(RETROTRACK_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

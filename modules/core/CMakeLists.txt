@@ -1,0 +1,17 @@
+retrotrack_add_library(retrotrack_core
+  SRCS
+    camera.cc
+    csv.cc
+    dataset.cc
+    detections.cc
+    json_io.cc
+    network.cc
+    object.cc
+    pose_log.cc
+    rigid.cc
+    tcp_report.cc
+    truth.cc
+  DEPS
+    Eigen3::Eigen
+    nlohmann_json::nlohmann_json
+)

@@ -1,0 +1,69 @@
+// The one CSV reader and writer of retrotrack (detections and pose logs).
+// Plain comma-separated values with a header line; fields never contain
+// commas or quotes (names and tags are restricted to exclude them), so no
+// quoting is needed.
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace retrotrack {
+
+// Reads a CSV file line by line; the header maps names to columns, so readers
+// find columns by their header name, not their position.
+class CsvReader {
+ public:
+  explicit CsvReader(const std::string& path);  // IoError if it cannot open
+  ~CsvReader();
+  CsvReader(const CsvReader&) = delete;
+  CsvReader& operator=(const CsvReader&) = delete;
+
+  const std::vector<std::string>& header() const { return header_; }
+  // Column index of a header name, or -1.
+  int Column(const std::string& name) const;
+  // Column index; FormatError naming the file when the column is missing.
+  int RequireColumn(const std::string& name) const;
+
+  // Next row into fields; false at the end of the file. A row with a
+  // different number of fields than the header is a FormatError naming the
+  // line.
+  bool Next(std::vector<std::string>* fields);
+  int line() const { return line_; }  // 1-based line number of the last row
+  const std::string& path() const { return path_; }
+
+  // Field parsers that throw FormatError naming file, line and column.
+  double ParseDouble(const std::string& field, const std::string& column) const;
+  long long ParseInteger(const std::string& field, const std::string& column) const;
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  std::vector<std::string> header_;
+  std::string buffer_;
+  int line_ = 0;
+};
+
+// Writes a CSV file; flushes on Close() or destruction.
+class CsvWriter {
+ public:
+  CsvWriter(const std::string& path, const std::vector<std::string>& header);
+  ~CsvWriter();
+  CsvWriter(const CsvWriter&) = delete;
+  CsvWriter& operator=(const CsvWriter&) = delete;
+
+  void WriteRow(const std::vector<std::string>& fields);
+  void Flush();
+  void Close();
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  size_t columns_ = 0;
+};
+
+// "%.*f" without trailing garbage; empty string for NaN.
+std::string FormatFixed(double value, int decimals);
+
+}  // namespace retrotrack

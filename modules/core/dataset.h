@@ -1,0 +1,63 @@
+// Datasets (spec section 4): dataset.json with the cameras, the image path
+// pattern and the frames with their tags. Images themselves are read by
+// modules/image.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace retrotrack {
+
+// A tag value is a string or an integer; both are kept as text with a flag
+// so that a rewrite writes the same JSON type.
+struct TagValue {
+  std::string text;
+  bool is_integer = false;
+
+  static TagValue Integer(long long v) { return {std::to_string(v), true}; }
+  static TagValue String(std::string s) { return {std::move(s), false}; }
+  bool operator==(const TagValue& o) const {
+    return text == o.text && is_integer == o.is_integer;
+  }
+};
+
+using Tags = std::vector<std::pair<std::string, TagValue>>;  // in file order
+
+// "position=1;repeat=1;direction=1" as in the pose log (spec section 7).
+std::string TagsToString(const Tags& tags);
+// The inverse; values made of digits (with an optional sign) become integers.
+Tags TagsFromString(const std::string& text);
+
+struct FrameInfo {
+  int frame = 0;
+  double time = 0.0;  // s from the start of the dataset
+  Tags tags;
+};
+
+struct Dataset {
+  std::string root;  // folder holding dataset.json (set by the reader)
+  std::vector<std::string> cameras;
+  std::string images = "{camera}/{frame:06d}.png";
+  std::vector<FrameInfo> frames;
+
+  // Path of one image: the pattern with {camera} and {frame} or {frame:0Nd}
+  // filled, under root.
+  std::string ImagePath(const std::string& camera, int frame) const;
+};
+
+// Fills {camera}, {frame} and {frame:0Nd}; throws FormatError for another
+// placeholder.
+std::string ExpandImagePattern(const std::string& pattern, const std::string& camera,
+                               int frame);
+
+Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source);
+nlohmann::json DatasetToJson(const Dataset& dataset);
+
+// path: a dataset folder or its dataset.json.
+Dataset ReadDataset(const std::string& path);
+void WriteDatasetFile(const std::string& path, const Dataset& dataset);
+
+}  // namespace retrotrack

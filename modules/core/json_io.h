@@ -1,0 +1,53 @@
+// Validated access to JSON documents. Every accessor takes the source (file
+// name) and a key path ("cameras[2].fx") so that an error names both:
+//   "network.json: cameras[2].fx: expected a number, got string".
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "modules/core/rigid.h"
+
+namespace retrotrack {
+
+// Parses a file; IoError if it cannot be read, FormatError if not JSON.
+nlohmann::json ReadJsonFile(const std::string& path);
+// Writes with 2-space indentation; IoError on failure.
+void WriteJsonFile(const std::string& path, const nlohmann::json& j);
+
+class JsonReader {
+ public:
+  explicit JsonReader(std::string source) : source_(std::move(source)) {}
+
+  const std::string& source() const { return source_; }
+
+  // Throws FormatError("<source>: <path>: <what>").
+  [[noreturn]] void Fail(const std::string& path, const std::string& what) const;
+
+  // Checks j["format"] == expected (a string like "retrotrack.object/1").
+  void CheckFormat(const nlohmann::json& j, const std::string& expected) const;
+
+  const nlohmann::json& Member(const nlohmann::json& j, const std::string& path,
+                               const char* key) const;
+  bool Has(const nlohmann::json& j, const char* key) const;
+
+  std::string String(const nlohmann::json& j, const std::string& path) const;
+  double Number(const nlohmann::json& j, const std::string& path) const;  // finite
+  long long Integer(const nlohmann::json& j, const std::string& path) const;
+  const nlohmann::json& Array(const nlohmann::json& j, const std::string& path,
+                              size_t size = 0) const;  // size 0: any
+  const nlohmann::json& Object(const nlohmann::json& j, const std::string& path) const;
+  Eigen::Vector3d Vector3(const nlohmann::json& j, const std::string& path) const;
+  // {"q": [w,x,y,z], "t": [x,y,z]}; the quaternion must be unit to 1e-6.
+  Rigid3d Transform(const nlohmann::json& j, const std::string& path) const;
+
+ private:
+  std::string source_;
+};
+
+nlohmann::json TransformToJson(const Rigid3d& T);
+nlohmann::json Vector3ToJson(const Eigen::Vector3d& v);
+
+}  // namespace retrotrack

@@ -1,0 +1,59 @@
+// Object files (spec section 2): a rigid constellation of targets in its own
+// frame, the coded tiles that name them, and named geometric features.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
+
+namespace retrotrack {
+
+enum class TargetShape { kDisc, kSphere };
+
+struct Target {
+  std::string name;
+  Eigen::Vector3d xyz = Eigen::Vector3d::Zero();  // object frame, mm
+  double diameter_mm = 0.0;
+  TargetShape shape = TargetShape::kDisc;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // discs: unit, facing side
+};
+
+struct Tile {
+  std::string code;                  // "family:id", e.g. "dot4:7"
+  std::vector<std::string> targets;  // names of targets in the object
+
+  std::string Family() const;  // text before ':'
+  int Id() const;              // number after ':'
+};
+
+struct Feature {
+  Eigen::Vector3d xyz = Eigen::Vector3d::Zero();
+  std::optional<double> radius_mm;
+};
+
+struct ObjectModel {
+  std::string name;
+  std::vector<Target> targets;
+  std::vector<Tile> tiles;
+  std::map<std::string, Feature> features;
+
+  // Index of a target by name, or -1.
+  int FindTarget(const std::string& target_name) const;
+  const Feature* FindFeature(const std::string& feature_name) const;
+};
+
+// Parse and validate. `source` names the file in error messages. Throws
+// FormatError naming the source and the key: unknown format, missing key,
+// wrong type, NaN, non-unit normal, duplicate target names, duplicate codes,
+// a tile naming a missing target, a malformed code.
+ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source);
+nlohmann::json ObjectToJson(const ObjectModel& object);
+
+ObjectModel ReadObjectFile(const std::string& path);
+void WriteObjectFile(const std::string& path, const ObjectModel& object);
+
+}  // namespace retrotrack
