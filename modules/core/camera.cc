@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <Eigen/LU>
+
 namespace retrotrack {
 
 std::array<double, Camera::kNumParams> Camera::Params() const {

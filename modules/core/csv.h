@@ -61,6 +61,8 @@ class CsvWriter {
   std::string path_;
   std::FILE* file_ = nullptr;
   size_t columns_ = 0;
+  std::vector<std::string> header_;  // names columns in error messages
+  std::string line_buffer_;          // reused by WriteRow
 };
 
 // "%.*f" without trailing garbage; empty string for NaN.

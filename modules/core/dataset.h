@@ -31,6 +31,14 @@ std::string TagsToString(const Tags& tags);
 // The inverse; values made of digits (with an optional sign) become integers.
 Tags TagsFromString(const std::string& text);
 
+// Tags as a JSON object ({"position": 1, "side": "left"}) and back. The reader
+// names `source` and `path` in a FormatError for a value that is neither a
+// string nor an integer, or a key or value that cannot go into a pose log
+// (containing ',', ';', '=' or a line break).
+nlohmann::json TagsToJson(const Tags& tags);
+Tags TagsFromJson(const nlohmann::json& j, const std::string& source,
+                  const std::string& path);
+
 struct FrameInfo {
   int frame = 0;
   double time = 0.0;  // s from the start of the dataset

@@ -34,6 +34,8 @@ class DetectionsWriter {
 };
 
 // Reads a whole detections log; columns after the spec's eight are optional.
+// A value column that is absent leaves the field's default; an empty field
+// (how the writer puts NaN) reads as NaN.
 std::vector<Detection> ReadDetections(const std::string& path);
 
 }  // namespace retrotrack

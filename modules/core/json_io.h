@@ -3,6 +3,7 @@
 //   "network.json: cameras[2].fx: expected a number, got string".
 #pragma once
 
+#include <initializer_list>
 #include <string>
 
 #include <Eigen/Core>
@@ -14,8 +15,12 @@ namespace retrotrack {
 
 // Parses a file; IoError if it cannot be read, FormatError if not JSON.
 nlohmann::json ReadJsonFile(const std::string& path);
+// The same, keeping the keys of objects in file order (nlohmann::json sorts
+// them), for content whose order means something (a dataset's tags).
+nlohmann::ordered_json ReadOrderedJsonFile(const std::string& path);
 // Writes with 2-space indentation; IoError on failure.
 void WriteJsonFile(const std::string& path, const nlohmann::json& j);
+void WriteOrderedJsonFile(const std::string& path, const nlohmann::ordered_json& j);
 
 class JsonReader {
  public:
@@ -34,6 +39,10 @@ class JsonReader {
   bool Has(const nlohmann::json& j, const char* key) const;
 
   std::string String(const nlohmann::json& j, const std::string& path) const;
+  // A name of a camera, object, target or tile: a non-empty string that can go
+  // into a CSV field and an "object/target" reference, so without ',', '/',
+  // ';', '=', '"', '\\' or control characters.
+  std::string Name(const nlohmann::json& j, const std::string& path) const;
   double Number(const nlohmann::json& j, const std::string& path) const;  // finite
   long long Integer(const nlohmann::json& j, const std::string& path) const;
   const nlohmann::json& Array(const nlohmann::json& j, const std::string& path,
@@ -46,6 +55,16 @@ class JsonReader {
  private:
   std::string source_;
 };
+
+// Key paths for messages: JsonPath("cameras[2]", "fx") is "cameras[2].fx",
+// JsonPath("cameras", 2) is "cameras[2]"; an empty parent gives the bare key.
+std::string JsonPath(const std::string& parent, const std::string& key);
+std::string JsonPath(const std::string& parent, size_t index);
+
+// The members of object j whose keys are not in `known`: the optional keys a
+// reader keeps so that a rewrite loses nothing.
+nlohmann::json UnknownMembers(const nlohmann::json& j,
+                              std::initializer_list<const char*> known);
 
 nlohmann::json TransformToJson(const Rigid3d& T);
 nlohmann::json Vector3ToJson(const Eigen::Vector3d& v);

@@ -32,7 +32,9 @@ class PoseLogWriter {
   void Close();
 
  private:
+  std::string path_;
   CsvWriter csv_;
+  std::vector<std::string> fields_;  // reused by Write
 };
 
 // Reads a pose log, finding columns by name. For rows with status ok the pose

@@ -1,0 +1,6 @@
+retrotrack_add_library(retrotrack_codes
+  SRCS
+    dot4.cc
+  DEPS
+    retrotrack_core
+)

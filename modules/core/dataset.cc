@@ -1,0 +1,304 @@
+#include "modules/core/dataset.h"
+
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <unordered_map>
+
+#include <nlohmann/json.hpp>
+
+#include "modules/core/errors.h"
+#include "modules/core/json_io.h"
+
+namespace retrotrack {
+
+namespace {
+
+constexpr char kDatasetFormat[] = "retrotrack.dataset/1";
+constexpr int kMaxFrameDigits = 20;
+
+// Tag keys and values go into a pose log field as "key=value;key=value".
+bool IsTagText(const std::string& text) {
+  for (const char c : text) {
+    if (std::strchr(",;=", c) != nullptr || static_cast<unsigned char>(c) < 0x20) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// Digits with an optional leading '-'; false also when out of range.
+bool ParseTagInteger(const std::string& text, long long* value) {
+  const size_t digits = !text.empty() && text[0] == '-' ? 1 : 0;
+  if (text.size() == digits) return false;
+  for (size_t i = digits; i < text.size(); ++i) {
+    if (text[i] < '0' || text[i] > '9') return false;
+  }
+  const char* end = text.data() + text.size();
+  const auto result = std::from_chars(text.data(), end, *value);
+  return result.ec == std::errc() && result.ptr == end;
+}
+
+template <typename Json>
+Json TagsToJsonT(const Tags& tags) {
+  Json j = Json::object();
+  for (const auto& [key, value] : tags) {
+    long long integer = 0;
+    if (value.is_integer && ParseTagInteger(value.text, &integer)) {
+      j[key] = integer;
+    } else {
+      j[key] = value.text;
+    }
+  }
+  return j;
+}
+
+template <typename Json>
+Json DatasetToJsonT(const Dataset& dataset) {
+  Json frames = Json::array();
+  for (const FrameInfo& frame : dataset.frames) {
+    Json f = Json::object();
+    f["frame"] = frame.frame;
+    f["time"] = frame.time;
+    f["tags"] = TagsToJsonT<Json>(frame.tags);
+    frames.push_back(std::move(f));
+  }
+  Json j = Json::object();
+  j["format"] = kDatasetFormat;
+  j["cameras"] = dataset.cameras;
+  j["images"] = dataset.images;
+  j["frames"] = std::move(frames);
+  return j;
+}
+
+// Checks a pattern when the dataset is read, so that a bad one is reported
+// with the file and key instead of on the first image.
+void CheckImagePattern(const JsonReader& r, const std::string& pattern,
+                       const std::vector<std::string>& cameras) {
+  std::string first, next_frame, next_camera;
+  try {
+    first = ExpandImagePattern(pattern, cameras[0], 0);
+    next_frame = ExpandImagePattern(pattern, cameras[0], 1);
+    if (cameras.size() > 1) next_camera = ExpandImagePattern(pattern, cameras[1], 0);
+  } catch (const FormatError& e) {
+    r.Fail("images", e.what());
+  }
+  if (next_frame == first) {
+    r.Fail("images", "image pattern \"" + pattern +
+                         "\" has no {frame} placeholder: every frame would read the "
+                         "same image");
+  }
+  if (cameras.size() > 1 && next_camera == first) {
+    r.Fail("images", "image pattern \"" + pattern +
+                         "\" has no {camera} placeholder: every camera would read "
+                         "the same image");
+  }
+}
+
+}  // namespace
+
+std::string TagsToString(const Tags& tags) {
+  std::string text;
+  for (const auto& [key, value] : tags) {
+    if (!text.empty()) text += ';';
+    text += key;
+    text += '=';
+    text += value.text;
+  }
+  return text;
+}
+
+Tags TagsFromString(const std::string& text) {
+  Tags tags;
+  size_t begin = 0;
+  while (begin < text.size()) {
+    size_t end = text.find(';', begin);
+    if (end == std::string::npos) end = text.size();
+    const std::string pair = text.substr(begin, end - begin);
+    const size_t eq = pair.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw FormatError("tag \"" + pair + "\" is not key=value");
+    }
+    const std::string value = pair.substr(eq + 1);
+    long long integer = 0;
+    tags.emplace_back(pair.substr(0, eq), ParseTagInteger(value, &integer)
+                                              ? TagValue::Integer(integer)
+                                              : TagValue::String(value));
+    begin = end + 1;
+  }
+  return tags;
+}
+
+nlohmann::json TagsToJson(const Tags& tags) { return TagsToJsonT<nlohmann::json>(tags); }
+
+Tags TagsFromJson(const nlohmann::json& j, const std::string& source,
+                  const std::string& path) {
+  const JsonReader r(source);
+  r.Object(j, path);
+  Tags tags;
+  for (const auto& [key, value] : j.items()) {
+    const std::string key_path = JsonPath(path, key);
+    if (key.empty() || !IsTagText(key)) {
+      r.Fail(key_path, "a tag key must be non-empty, without ',', ';', '=' or line breaks");
+    }
+    if (value.is_number_integer()) {
+      tags.emplace_back(key, TagValue::Integer(r.Integer(value, key_path)));
+    } else if (value.is_string()) {
+      const std::string text = value.get<std::string>();
+      if (!IsTagText(text)) {
+        r.Fail(key_path, "a tag value may not contain ',', ';', '=' or line breaks");
+      }
+      tags.emplace_back(key, TagValue::String(text));
+    } else {
+      r.Fail(key_path, "expected a string or an integer, got " + value.dump());
+    }
+  }
+  return tags;
+}
+
+std::string Dataset::ImagePath(const std::string& camera, int frame) const {
+  const std::string relative = ExpandImagePattern(images, camera, frame);
+  return root.empty() ? relative : root + "/" + relative;
+}
+
+std::string ExpandImagePattern(const std::string& pattern, const std::string& camera,
+                               int frame) {
+  std::string out;
+  out.reserve(pattern.size() + camera.size() + 8);
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    const char c = pattern[i];
+    if (c == '}') {
+      throw FormatError("image pattern \"" + pattern + "\": '}' without '{'");
+    }
+    if (c != '{') {
+      out += c;
+      continue;
+    }
+    const size_t close = pattern.find('}', i);
+    if (close == std::string::npos) {
+      throw FormatError("image pattern \"" + pattern + "\": '{' without '}'");
+    }
+    const std::string name = pattern.substr(i + 1, close - i - 1);
+    if (name == "camera") {
+      out += camera;
+    } else if (name == "frame") {
+      out += std::to_string(frame);
+    } else {
+      // {frame:0Nd}: the frame number zero-padded to N digits.
+      const bool padded = name.size() >= 9 && name.compare(0, 7, "frame:0") == 0 &&
+                          name.back() == 'd';
+      int width = 0;
+      if (padded) {
+        const char* end = name.data() + name.size() - 1;
+        const auto result = std::from_chars(name.data() + 7, end, width);
+        if (result.ec != std::errc() || result.ptr != end) width = 0;
+      }
+      if (width < 1 || width > kMaxFrameDigits) {
+        throw FormatError("image pattern \"" + pattern + "\": unknown placeholder {" +
+                          name + "} (expected {camera}, {frame} or {frame:0Nd})");
+      }
+      char digits[32];
+      std::snprintf(digits, sizeof(digits), "%0*d", width, frame);
+      out += digits;
+    }
+    i = close;
+  }
+  return out;
+}
+
+Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source) {
+  const JsonReader r(source);
+  r.CheckFormat(j, kDatasetFormat);
+  Dataset dataset;
+
+  const nlohmann::json& cameras = r.Array(r.Member(j, "", "cameras"), "cameras");
+  if (cameras.empty()) r.Fail("cameras", "expected at least one camera");
+  std::unordered_map<std::string, size_t> camera_index;
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    const std::string path = JsonPath("cameras", i);
+    const std::string camera = r.Name(cameras[i], path);
+    const auto [it, inserted] = camera_index.emplace(camera, i);
+    if (!inserted) {
+      r.Fail(path, "duplicate camera \"" + camera + "\" (also cameras[" +
+                       std::to_string(it->second) + "])");
+    }
+    dataset.cameras.push_back(camera);
+  }
+
+  if (r.Has(j, "images")) dataset.images = r.String(j.at("images"), "images");
+  CheckImagePattern(r, dataset.images, dataset.cameras);
+
+  const nlohmann::json& frames = r.Array(r.Member(j, "", "frames"), "frames");
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const std::string path = JsonPath("frames", i);
+    const nlohmann::json& f = r.Object(frames[i], path);
+    FrameInfo frame;
+    const std::string frame_path = JsonPath(path, "frame");
+    const long long number = r.Integer(r.Member(f, path, "frame"), frame_path);
+    if (number < 0 || number > std::numeric_limits<int>::max()) {
+      r.Fail(frame_path, "expected a non-negative frame number, got " +
+                             std::to_string(number));
+    }
+    frame.frame = static_cast<int>(number);
+    if (!dataset.frames.empty() && frame.frame <= dataset.frames.back().frame) {
+      r.Fail(frame_path, "frames must be strictly increasing: frame " +
+                             std::to_string(frame.frame) + " after frame " +
+                             std::to_string(dataset.frames.back().frame));
+    }
+    frame.time = r.Number(r.Member(f, path, "time"), JsonPath(path, "time"));
+    if (r.Has(f, "tags")) frame.tags = TagsFromJson(f.at("tags"), source, JsonPath(path, "tags"));
+    dataset.frames.push_back(std::move(frame));
+  }
+  return dataset;
+}
+
+nlohmann::json DatasetToJson(const Dataset& dataset) {
+  return DatasetToJsonT<nlohmann::json>(dataset);
+}
+
+Dataset ReadDataset(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  std::string root = path;
+  std::string file;
+  if (fs::is_directory(path, ec)) {
+    while (root.size() > 1 && root.back() == '/') root.pop_back();
+    file = root == "/" ? "/dataset.json" : root + "/dataset.json";
+  } else {
+    file = path;
+    root = fs::path(path).parent_path().string();
+    if (root.empty()) root = ".";
+  }
+  // Parsed in file order so that each frame's tags keep the order they were
+  // written in (pose logs repeat them as "position=1;repeat=1;...").
+  const nlohmann::ordered_json ordered = ReadOrderedJsonFile(file);
+  Dataset dataset = DatasetFromJson(nlohmann::json(ordered), file);
+  dataset.root = root;
+  const auto& frames = ordered.at("frames");
+  for (size_t i = 0; i < dataset.frames.size(); ++i) {
+    const auto& f = frames[i];
+    if (!f.contains("tags")) continue;
+    Tags& tags = dataset.frames[i].tags;
+    Tags in_file_order;
+    in_file_order.reserve(tags.size());
+    for (const auto& item : f.at("tags").items()) {
+      for (auto& tag : tags) {
+        if (tag.first == item.key()) in_file_order.push_back(std::move(tag));
+      }
+    }
+    tags = std::move(in_file_order);
+  }
+  return dataset;
+}
+
+void WriteDatasetFile(const std::string& path, const Dataset& dataset) {
+  std::error_code ec;
+  const std::string file = std::filesystem::is_directory(path, ec)
+                               ? (std::filesystem::path(path) / "dataset.json").string()
+                               : path;
+  WriteOrderedJsonFile(file, DatasetToJsonT<nlohmann::ordered_json>(dataset));
+}
+
+}  // namespace retrotrack

@@ -1,0 +1,12 @@
+retrotrack_add_library(retrotrack_sim
+  SRCS
+    cell.cc
+    motion.cc
+    render.cc
+    simulate.cc
+  DEPS
+    retrotrack_core
+    retrotrack_codes
+    retrotrack_image
+    Threads::Threads
+)

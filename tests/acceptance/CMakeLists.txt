@@ -1,0 +1,36 @@
+# Acceptance test: a dataset simulated by `retrotrack simulate` is checked by
+# an independent checker written only from shared/spec/FORMATS.md, in Python
+# with numpy and OpenCV (Debian: python3-numpy python3-opencv).
+
+# The Debian interpreter, where python3-numpy and python3-opencv install.
+find_program(RETROTRACK_ACCEPTANCE_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT RETROTRACK_ACCEPTANCE_PYTHON)
+  message(WARNING "acceptance: /usr/bin/python3 not found; "
+                  "acceptance_simulated_dataset will fail")
+  set(RETROTRACK_ACCEPTANCE_PYTHON /usr/bin/python3)
+else()
+  execute_process(COMMAND ${RETROTRACK_ACCEPTANCE_PYTHON} -c "import numpy, cv2"
+                  RESULT_VARIABLE _retrotrack_py_rc OUTPUT_QUIET ERROR_QUIET)
+  if(NOT _retrotrack_py_rc EQUAL 0)
+    message(WARNING "acceptance: ${RETROTRACK_ACCEPTANCE_PYTHON} cannot import numpy and "
+                    "cv2 (apt-get install python3-numpy python3-opencv); "
+                    "acceptance_simulated_dataset will fail")
+  endif()
+endif()
+
+find_program(RETROTRACK_BASH bash REQUIRED)
+
+if(TARGET retrotrack)
+  add_test(NAME acceptance_simulated_dataset
+           COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_acceptance.sh
+                   $<TARGET_FILE:retrotrack>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/check_dataset.py
+                   ${CMAKE_BINARY_DIR}/acceptance_ds)
+  set_tests_properties(acceptance_simulated_dataset PROPERTIES
+    TIMEOUT 600
+    LABELS acceptance
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
+else()
+  message(STATUS "acceptance: no retrotrack target (apps/), "
+                 "acceptance_simulated_dataset not added")
+endif()
