@@ -48,7 +48,20 @@ bool ReadLine(std::FILE* file, std::string* line) {
   return any;
 }
 
-std::string Quoted(const std::string& field) { return "\"" + field + "\""; }
+// A field in quotes for a message, line breaks shown as \n and \r.
+std::string Quoted(const std::string& field) {
+  std::string quoted = "\"";
+  for (const char c : field) {
+    if (c == '\n') {
+      quoted += "\\n";
+    } else if (c == '\r') {
+      quoted += "\\r";
+    } else {
+      quoted += c;
+    }
+  }
+  return quoted + "\"";
+}
 
 }  // namespace
 
@@ -92,8 +105,7 @@ int CsvReader::Column(const std::string& name) const {
 int CsvReader::RequireColumn(const std::string& name) const {
   const int column = Column(name);
   if (column < 0) {
-    throw FormatError(path_ + ": line 1: column " + name +
-                      ": missing from the header");
+    throw FormatError(path_ + ": line 1: column " + name + ": missing from the header");
   }
   return column;
 }
@@ -105,7 +117,9 @@ bool CsvReader::Next(std::vector<std::string>* fields) {
       const bool error = std::ferror(file_) != 0;
       std::fclose(file_);
       file_ = nullptr;
-      if (error) throw IoError(path_ + ": read error after line " + std::to_string(line_));
+      if (error) {
+        throw IoError(path_ + ": read error after line " + std::to_string(line_));
+      }
       return false;
     }
     ++line_;
@@ -113,7 +127,8 @@ bool CsvReader::Next(std::vector<std::string>* fields) {
   SplitFields(buffer_, fields);
   if (fields->size() != header_.size()) {
     throw FormatError(path_ + ": line " + std::to_string(line_) + ": expected " +
-                      std::to_string(header_.size()) + " fields as in the header, got " +
+                      std::to_string(header_.size()) +
+                      " fields as in the header, got " +
                       std::to_string(fields->size()));
   }
   return true;
@@ -154,7 +169,9 @@ long long CsvReader::ParseInteger(const std::string& field,
 CsvWriter::CsvWriter(const std::string& path, const std::vector<std::string>& header)
     : path_(path), columns_(header.size()), header_(header) {
   file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) throw IoError(path + ": cannot create: " + std::strerror(errno));
+  if (file_ == nullptr) {
+    throw IoError(path + ": cannot create: " + std::strerror(errno));
+  }
   try {
     WriteRow(header);
   } catch (...) {

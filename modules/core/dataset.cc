@@ -131,7 +131,9 @@ Tags TagsFromString(const std::string& text) {
   return tags;
 }
 
-nlohmann::json TagsToJson(const Tags& tags) { return TagsToJsonT<nlohmann::json>(tags); }
+nlohmann::json TagsToJson(const Tags& tags) {
+  return TagsToJsonT<nlohmann::json>(tags);
+}
 
 Tags TagsFromJson(const nlohmann::json& j, const std::string& source,
                   const std::string& path) {
@@ -141,7 +143,8 @@ Tags TagsFromJson(const nlohmann::json& j, const std::string& source,
   for (const auto& [key, value] : j.items()) {
     const std::string key_path = JsonPath(path, key);
     if (key.empty() || !IsTagText(key)) {
-      r.Fail(key_path, "a tag key must be non-empty, without ',', ';', '=' or line breaks");
+      r.Fail(key_path,
+             "a tag key must be non-empty, without ',', ';', '=' or line breaks");
     }
     if (value.is_number_integer()) {
       tags.emplace_back(key, TagValue::Integer(r.Integer(value, key_path)));
@@ -187,8 +190,8 @@ std::string ExpandImagePattern(const std::string& pattern, const std::string& ca
       out += std::to_string(frame);
     } else {
       // {frame:0Nd}: the frame number zero-padded to N digits.
-      const bool padded = name.size() >= 9 && name.compare(0, 7, "frame:0") == 0 &&
-                          name.back() == 'd';
+      const bool padded =
+          name.size() >= 9 && name.compare(0, 7, "frame:0") == 0 && name.back() == 'd';
       int width = 0;
       if (padded) {
         const char* end = name.data() + name.size() - 1;
@@ -238,8 +241,8 @@ Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source) {
     const std::string frame_path = JsonPath(path, "frame");
     const long long number = r.Integer(r.Member(f, path, "frame"), frame_path);
     if (number < 0 || number > std::numeric_limits<int>::max()) {
-      r.Fail(frame_path, "expected a non-negative frame number, got " +
-                             std::to_string(number));
+      r.Fail(frame_path,
+             "expected a non-negative frame number, got " + std::to_string(number));
     }
     frame.frame = static_cast<int>(number);
     if (!dataset.frames.empty() && frame.frame <= dataset.frames.back().frame) {
@@ -248,7 +251,9 @@ Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source) {
                              std::to_string(dataset.frames.back().frame));
     }
     frame.time = r.Number(r.Member(f, path, "time"), JsonPath(path, "time"));
-    if (r.Has(f, "tags")) frame.tags = TagsFromJson(f.at("tags"), source, JsonPath(path, "tags"));
+    if (r.Has(f, "tags")) {
+      frame.tags = TagsFromJson(f.at("tags"), source, JsonPath(path, "tags"));
+    }
     dataset.frames.push_back(std::move(frame));
   }
   return dataset;

@@ -9,8 +9,8 @@ namespace retrotrack {
 namespace {
 
 const std::vector<std::string> kDetectionColumns = {
-    "camera",  "frame",    "u",        "v",        "name",     "diameter_px",
-    "peak",    "quality",  "sigma_px", "major_px", "minor_px", "angle_deg"};
+    "camera", "frame",   "u",        "v",        "name",     "diameter_px",
+    "peak",   "quality", "sigma_px", "major_px", "minor_px", "angle_deg"};
 
 // Values after the position: an absent column leaves the default, an empty
 // field is an unknown value (NaN), as FormatFixed writes one.

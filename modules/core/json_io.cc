@@ -16,14 +16,12 @@ namespace {
 // Tolerance on |q| for quaternions in files (spec section 1: unit).
 constexpr double kUnitQuaternionTolerance = 1e-6;
 
-std::string TypeName(const nlohmann::json& j) {
-  if (j.is_number_float() && !std::isfinite(j.get<double>())) return "a non-finite number";
-  return j.type_name();
-}
-
+// What a value is, for "expected a number, got ...".
 std::string Describe(const nlohmann::json& j) {
   if (j.is_null()) return "null (NaN and infinity are written as null)";
-  return TypeName(j);
+  if (j.is_number_float() && std::isnan(j.get<double>())) return "NaN";
+  if (j.is_number_float() && std::isinf(j.get<double>())) return "infinity";
+  return j.type_name();
 }
 
 // nlohmann's messages start with "[json.exception.parse_error.101] "; the id
@@ -94,9 +92,12 @@ void JsonReader::Fail(const std::string& path, const std::string& what) const {
   throw FormatError(source_ + ": " + path + ": " + what);
 }
 
-void JsonReader::CheckFormat(const nlohmann::json& j, const std::string& expected) const {
+void JsonReader::CheckFormat(const nlohmann::json& j,
+                             const std::string& expected) const {
   if (!j.is_object()) Fail("", "expected a JSON object, got " + Describe(j));
-  if (!j.contains("format")) Fail("format", "missing key (expected \"" + expected + "\")");
+  if (!j.contains("format")) {
+    Fail("format", "missing key (expected \"" + expected + "\")");
+  }
   const std::string format = String(j.at("format"), "format");
   if (format != expected) {
     Fail("format", "unknown format \"" + format + "\" (expected \"" + expected + "\")");
@@ -147,7 +148,8 @@ long long JsonReader::Integer(const nlohmann::json& j, const std::string& path) 
   if (j.is_number_integer() && !j.is_number_unsigned()) return j.get<long long>();
   if (j.is_number_unsigned()) {
     const auto value = j.get<unsigned long long>();
-    if (value > static_cast<unsigned long long>(std::numeric_limits<long long>::max())) {
+    if (value >
+        static_cast<unsigned long long>(std::numeric_limits<long long>::max())) {
       Fail(path, "integer out of range");
     }
     return static_cast<long long>(value);
@@ -163,8 +165,8 @@ long long JsonReader::Integer(const nlohmann::json& j, const std::string& path) 
   Fail(path, "expected an integer, got " + Describe(j));
 }
 
-const nlohmann::json& JsonReader::Array(const nlohmann::json& j, const std::string& path,
-                                        size_t size) const {
+const nlohmann::json& JsonReader::Array(const nlohmann::json& j,
+                                        const std::string& path, size_t size) const {
   if (!j.is_array()) Fail(path, "expected an array, got " + Describe(j));
   if (size != 0 && j.size() != size) {
     Fail(path, "expected an array of " + std::to_string(size) + " values, got " +

@@ -12,8 +12,8 @@ namespace {
 
 constexpr char kNetworkFormat[] = "retrotrack.network/1";
 
-double FocalLength(const JsonReader& r, const nlohmann::json& j, const std::string& path,
-                   const char* key) {
+double FocalLength(const JsonReader& r, const nlohmann::json& j,
+                   const std::string& path, const char* key) {
   const double f = r.Number(r.Member(j, path, key), JsonPath(path, key));
   if (!(f > 0)) {
     std::ostringstream what;
@@ -33,20 +33,23 @@ NetworkCamera CameraFromJson(const JsonReader& r, const nlohmann::json& j,
   const std::string size_path = JsonPath(path, "image_size");
   const nlohmann::json& size = r.Member(j, path, "image_size");
   if (!size.is_array() || size.size() != 2) {
-    r.Fail(size_path, "expected 2 positive integers [width, height], got " + size.dump());
+    r.Fail(size_path,
+           "expected 2 positive integers [width, height], got " + size.dump());
   }
   int wh[2];
   for (size_t i = 0; i < 2; ++i) {
     const long long v = r.Integer(size[i], JsonPath(size_path, i));
     if (v <= 0 || v > std::numeric_limits<int>::max()) {
-      r.Fail(JsonPath(size_path, i), "expected a positive integer, got " + size[i].dump());
+      r.Fail(JsonPath(size_path, i),
+             "expected a positive integer, got " + size[i].dump());
     }
     wh[i] = static_cast<int>(v);
   }
   camera.width = wh[0];
   camera.height = wh[1];
 
-  const std::string model = r.String(r.Member(j, path, "model"), JsonPath(path, "model"));
+  const std::string model =
+      r.String(r.Member(j, path, "model"), JsonPath(path, "model"));
   if (model != "opencv") {
     r.Fail(JsonPath(path, "model"),
            "unknown camera model \"" + model + "\" (expected \"opencv\")");
@@ -66,7 +69,7 @@ NetworkCamera CameraFromJson(const JsonReader& r, const nlohmann::json& j,
   nc.T_camera_world = r.Transform(r.Member(j, path, "T_camera_world"),
                                   JsonPath(path, "T_camera_world"));
   nc.extra = UnknownMembers(j, {"id", "image_size", "model", "fx", "fy", "cx", "cy",
-                               "distortion", "T_camera_world"});
+                                "distortion", "T_camera_world"});
   return nc;
 }
 
@@ -117,7 +120,8 @@ nlohmann::json NetworkToJson(const Network& network) {
     j["T_camera_world"] = TransformToJson(nc.T_camera_world);
     cameras.push_back(std::move(j));
   }
-  nlohmann::json j = network.extra.is_object() ? network.extra : nlohmann::json::object();
+  nlohmann::json j =
+      network.extra.is_object() ? network.extra : nlohmann::json::object();
   j["format"] = kNetworkFormat;
   j["world"] = network.world;
   j["cameras"] = std::move(cameras);

@@ -78,13 +78,15 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
                                          std::to_string(it->second) + "])");
     }
     target.xyz = r.Vector3(r.Member(t, path, "xyz"), JsonPath(path, "xyz"));
-    target.diameter_mm = r.Number(r.Member(t, path, "diameter"), JsonPath(path, "diameter"));
+    target.diameter_mm =
+        r.Number(r.Member(t, path, "diameter"), JsonPath(path, "diameter"));
     if (!(target.diameter_mm > 0)) {
       std::ostringstream what;
       what << "diameter must be positive, got " << target.diameter_mm;
       r.Fail(JsonPath(path, "diameter"), what.str());
     }
-    const std::string shape = r.String(r.Member(t, path, "shape"), JsonPath(path, "shape"));
+    const std::string shape =
+        r.String(r.Member(t, path, "shape"), JsonPath(path, "shape"));
     if (shape == "disc") {
       target.shape = TargetShape::kDisc;
     } else if (shape == "sphere") {
@@ -160,6 +162,16 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
       object.features.emplace(name, feature);
     }
   }
+  if (r.Has(j, "body")) {
+    const nlohmann::json& body = r.Object(j.at("body"), "body");
+    BodyBox box;
+    box.box_min = r.Vector3(r.Member(body, "body", "box_min"), "body.box_min");
+    box.box_max = r.Vector3(r.Member(body, "body", "box_max"), "body.box_max");
+    if (!(box.box_min.array() < box.box_max.array()).all()) {
+      r.Fail("body.box_max", "must exceed box_min on every axis");
+    }
+    object.body = box;
+  }
   return object;
 }
 
@@ -183,11 +195,16 @@ nlohmann::json ObjectToJson(const ObjectModel& object) {
     if (feature.radius_mm) f["radius"] = *feature.radius_mm;
     features[name] = std::move(f);
   }
-  return {{"format", kObjectFormat},
-          {"name", object.name},
-          {"targets", std::move(targets)},
-          {"tiles", std::move(tiles)},
-          {"features", std::move(features)}};
+  nlohmann::json j = {{"format", kObjectFormat},
+                      {"name", object.name},
+                      {"targets", std::move(targets)},
+                      {"tiles", std::move(tiles)},
+                      {"features", std::move(features)}};
+  if (object.body) {
+    j["body"] = {{"box_min", Vector3ToJson(object.body->box_min)},
+                 {"box_max", Vector3ToJson(object.body->box_max)}};
+  }
+  return j;
 }
 
 ObjectModel ReadObjectFile(const std::string& path) {

@@ -35,8 +35,17 @@ struct Feature {
   std::optional<double> radius_mm;
 };
 
+// The solid part of an object as a box in its frame (optional key "body":
+// {"box_min": [x, y, z], "box_max": [x, y, z]}, mm). The simulator uses it to
+// hide targets behind objects; estimators do not need it.
+struct BodyBox {
+  Eigen::Vector3d box_min = Eigen::Vector3d::Zero();
+  Eigen::Vector3d box_max = Eigen::Vector3d::Zero();
+};
+
 struct ObjectModel {
   std::string name;
+  std::optional<BodyBox> body;
   std::vector<Target> targets;
   std::vector<Tile> tiles;
   std::map<std::string, Feature> features;

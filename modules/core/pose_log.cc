@@ -11,14 +11,17 @@ namespace retrotrack {
 namespace {
 
 const std::vector<std::string> kPoseLogColumns = {
-    "frame", "time", "object", "status", "x",       "y",       "z",      "rx",   "ry",
-    "rz",    "qw",   "qx",     "qy",     "qz",      "targets", "cameras", "rms_px", "tags"};
+    "frame", "time", "object", "status", "x",  "y",       "z",       "rx",     "ry",
+    "rz",    "qw",   "qx",     "qy",     "qz", "targets", "cameras", "rms_px", "tags"};
 
-// |q| may differ from 1 by the rounding of its printed digits, not more.
-constexpr double kUnitQuaternionTolerance = 1e-6;
-// Quaternion and Euler angles of a row describe the same rotation; they are
-// printed to 9 and 6 decimals, so a difference above this is a broken file.
-constexpr double kMaxEulerQuaternionDisagreementDeg = 0.01;
+// |q| may differ from 1 by the rounding of its printed digits: other tools
+// write four decimals, as the spec's own example does (|q| = 0.99994 there).
+// The quaternion is normalised after the check.
+constexpr double kUnitQuaternionTolerance = 1e-3;
+// Quaternion and Euler angles of a row describe the same rotation. Four
+// printed decimals and hand-edited examples (the spec's differs by 0.6
+// degrees) pass; a row whose two rotations are different poses does not.
+constexpr double kMaxEulerQuaternionDisagreementDeg = 1.0;
 
 std::string FormatSignificant(double value, int digits) {
   char text[64];
@@ -101,7 +104,9 @@ std::vector<PoseRecord> ReadPoseLog(const std::string& path) {
                          const char* name) {
     if (column < 0 || fields[column].empty()) return 0;
     const long long n = csv.ParseInteger(fields[column], name);
-    if (n < 0 || n > 1000000000) fail(name, "expected a count, got " + fields[column]);
+    if (n < 0 || n > std::numeric_limits<int>::max()) {
+      fail(name, "expected a count, got " + fields[column]);
+    }
     return static_cast<int>(n);
   };
 
@@ -146,8 +151,10 @@ std::vector<PoseRecord> ReadPoseLog(const std::string& path) {
         if (has_euler) {
           const double disagreement = RotationAngleDeg(q, q_euler);
           if (!(disagreement <= kMaxEulerQuaternionDisagreementDeg)) {
-            fail("rx", "Euler angles (rx, ry, rz) and quaternion (qw, qx, qy, qz) "
-                       "disagree by " + FormatSignificant(disagreement, 4) + " degrees");
+            fail("rx",
+                 "Euler angles (rx, ry, rz) and quaternion (qw, qx, qy, qz) "
+                 "disagree by " +
+                     FormatSignificant(disagreement, 4) + " degrees");
           }
         }
       }

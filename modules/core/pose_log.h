@@ -41,8 +41,8 @@ class PoseLogWriter {
 // comes from the quaternion when the qw..qz columns are there, else from
 // x,y,z,rx,ry,rz. Throws FormatError naming file, line and column for a
 // missing column, a non-numeric or NaN value in an ok row, a non-unit
-// quaternion, or quaternion and Euler angles that disagree by more than 0.01
-// degrees.
+// quaternion (|q| off 1 by more than 1e-3), or quaternion and Euler angles
+// that disagree by more than 1 degree.
 std::vector<PoseRecord> ReadPoseLog(const std::string& path);
 
 }  // namespace retrotrack

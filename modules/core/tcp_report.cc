@@ -31,8 +31,8 @@ std::map<std::string, TcpMethodResult> MethodsFromJson(const JsonReader& r,
     const std::string method_path = JsonPath(path, name);
     r.Object(value, method_path);
     TcpMethodResult result;
-    result.tcp = r.Vector3(r.Member(value, method_path, "tcp"),
-                           JsonPath(method_path, "tcp"));
+    result.tcp =
+        r.Vector3(r.Member(value, method_path, "tcp"), JsonPath(method_path, "tcp"));
     if (r.Has(value, "sigma")) {
       result.sigma = r.Vector3(value.at("sigma"), JsonPath(method_path, "sigma"));
     }
@@ -49,7 +49,9 @@ TcpReport TcpReportFromJson(const nlohmann::json& j, const std::string& source) 
   r.CheckFormat(j, kTcpFormat);
   TcpReport report;
   report.tool = r.String(r.Member(j, "", "tool"), "tool");
-  if (r.Has(j, "reference")) report.reference = r.String(j.at("reference"), "reference");
+  if (r.Has(j, "reference")) {
+    report.reference = r.String(j.at("reference"), "reference");
+  }
   report.tcp = r.Vector3(r.Member(j, "", "tcp"), "tcp");
   if (r.Has(j, "sigma")) report.sigma = r.Vector3(j.at("sigma"), "sigma");
   report.method = r.String(r.Member(j, "", "method"), "method");
@@ -60,7 +62,8 @@ TcpReport TcpReportFromJson(const nlohmann::json& j, const std::string& source) 
       const std::string path = JsonPath("groups", i);
       const nlohmann::json& g = r.Object(groups[i], path);
       TcpGroup group;
-      group.tags = TagsFromJson(r.Member(g, path, "tags"), source, JsonPath(path, "tags"));
+      group.tags =
+          TagsFromJson(r.Member(g, path, "tags"), source, JsonPath(path, "tags"));
       group.methods =
           MethodsFromJson(r, r.Member(g, path, "methods"), JsonPath(path, "methods"));
       group.extra = UnknownMembers(g, {"tags", "methods"});

@@ -13,8 +13,8 @@
 namespace retrotrack {
 
 const char* const kImagePointColumns[10] = {
-    "camera",      "frame",       "target",  "u",      "v", "diameter_px",
-    "centroid_du", "centroid_dv", "peak_dn", "view_angle_deg"};
+    "camera",      "frame",       "target",      "u",       "v",
+    "diameter_px", "centroid_du", "centroid_dv", "peak_dn", "view_angle_deg"};
 
 namespace {
 
@@ -108,13 +108,16 @@ TruthWriter::TruthWriter(const std::string& path, const Network& network,
     objects_json[name] = ObjectToJson(object);
   }
   if (tcp) {
-    tcp_json_ = nlohmann::json{{"tool", tcp->tool}, {"xyz", Vector3ToJson(tcp->xyz)}}.dump();
+    tcp_json_ =
+        nlohmann::json{{"tool", tcp->tool}, {"xyz", Vector3ToJson(tcp->xyz)}}.dump();
   }
   const std::string network_json = Nested(NetworkToJson(network), 2);
   const std::string objects_text = Nested(objects_json, 2);
 
   file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) throw IoError(path + ": cannot create: " + std::strerror(errno));
+  if (file_ == nullptr) {
+    throw IoError(path + ": cannot create: " + std::strerror(errno));
+  }
   points_ = std::fopen(points_path_.c_str(), "w+b");
   if (points_ == nullptr) {
     const int error = errno;
@@ -209,7 +212,8 @@ Truth ReadTruthFile(const std::string& path) {
     }
     pose.frame = static_cast<int>(frame);
     const std::string T_path = JsonPath(pose_path, "T_world_object");
-    const nlohmann::json& T = r.Object(r.Member(p, pose_path, "T_world_object"), T_path);
+    const nlohmann::json& T =
+        r.Object(r.Member(p, pose_path, "T_world_object"), T_path);
     for (const auto& [name, value] : T.items()) {
       const std::string name_path = JsonPath(T_path, name);
       if (truth.objects.count(name) == 0) {
@@ -249,8 +253,10 @@ Truth ReadTruthFile(const std::string& path) {
     const std::string row_path = JsonPath("image_points", i);
     const nlohmann::json& row = r.Array(rows[i], row_path);
     if (row.size() < kMinImagePointValues) {
-      r.Fail(row_path, "expected at least 6 values [camera, frame, target, u, v, "
-                       "diameter_px], got " + std::to_string(row.size()));
+      r.Fail(row_path,
+             "expected at least 6 values [camera, frame, target, u, v, "
+             "diameter_px], got " +
+                 std::to_string(row.size()));
     }
     TruthImagePoint p;
     p.camera = r.String(row[0], JsonPath(row_path, 0));

@@ -10,3 +10,11 @@ retrotrack_add_library(retrotrack_sim
     retrotrack_image
     Threads::Threads
 )
+
+# calib/*.json compiled in as the default objects, so the simulator and the
+# files users print from are one and the same.
+file(READ ${PROJECT_SOURCE_DIR}/calib/cube.json RETROTRACK_CUBE_JSON)
+file(READ ${PROJECT_SOURCE_DIR}/calib/artefact.json RETROTRACK_ARTEFACT_JSON)
+configure_file(default_objects.h.in ${CMAKE_BINARY_DIR}/generated/modules/sim/default_objects.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/calib/cube.json ${PROJECT_SOURCE_DIR}/calib/artefact.json)

@@ -3,6 +3,7 @@
 // pose log and TCP report.
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -35,8 +36,9 @@ class IoTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::path(::testing::TempDir()) /
-           ("retrotrack_io_" + std::string(info->test_suite_name()) + "_" + info->name());
+    dir_ =
+        fs::path(::testing::TempDir()) /
+        ("retrotrack_io_" + std::string(info->test_suite_name()) + "_" + info->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -66,6 +68,9 @@ void ExpectError(F&& f, const std::vector<std::string>& parts) {
     ADD_FAILURE() << "no exception thrown";
   } catch (const E& e) {
     const std::string message = e.what();
+    if (std::getenv("RETROTRACK_PRINT_ERRORS") != nullptr) {
+      std::printf("%s\n", e.what());
+    }
     for (const std::string& part : parts) {
       EXPECT_NE(message.find(part), std::string::npos)
           << "message \"" << message << "\" lacks \"" << part << "\"";
@@ -101,7 +106,8 @@ json CubeJson() {
     "features": {
       "sphere": {"xyz": [0.0, 0.0, 95.0], "radius": 3.0},
       "tcp": {"xyz": [1.0, 2.0, 3.0]}
-    }
+    },
+    "body": {"box_min": [-40, -40, -40], "box_max": [40, 40, 40.5]}
   })");
 }
 
@@ -126,8 +132,8 @@ json NetworkJson() {
   })");
 }
 
-json DatasetJson() {
-  return json::parse(R"({
+// As text: nlohmann::json would sort the keys of the tags.
+const char kDatasetText[] = R"({
     "format": "retrotrack.dataset/1",
     "cameras": ["node1", "node2"],
     "images": "{camera}/{frame:06d}.png",
@@ -136,8 +142,9 @@ json DatasetJson() {
       {"frame": 1, "time": 0.333, "tags": {"position": 1, "repeat": 2, "side": "left"}},
       {"frame": 5, "time": 1.5}
     ]
-  })");
-}
+  })";
+
+json DatasetJson() { return json::parse(kDatasetText); }
 
 json TcpJson() {
   return json::parse(R"({
@@ -232,6 +239,8 @@ TEST_F(IoTest, ObjectRoundTrip) {
   EXPECT_EQ(*cube.FindFeature("sphere")->radius_mm, 3.0);
   EXPECT_FALSE(cube.FindFeature("tcp")->radius_mm.has_value());
   EXPECT_EQ(cube.FindFeature("none"), nullptr);
+  ASSERT_TRUE(cube.body.has_value());
+  EXPECT_EQ(cube.body->box_max, Eigen::Vector3d(40, 40, 40.5));
 
   const std::string copy = Path("copy.json");
   WriteObjectFile(copy, cube);
@@ -249,6 +258,9 @@ TEST_F(IoTest, ObjectRoundTrip) {
   EXPECT_EQ(again.tiles[0].targets, cube.tiles[0].targets);
   ASSERT_EQ(again.features.size(), 2u);
   EXPECT_EQ(again.features.at("tcp").xyz, Eigen::Vector3d(1, 2, 3));
+  ASSERT_TRUE(again.body.has_value());
+  EXPECT_EQ(again.body->box_min, cube.body->box_min);
+  EXPECT_EQ(again.body->box_max, cube.body->box_max);
   EXPECT_EQ(ObjectToJson(again), ObjectToJson(cube));
 }
 
@@ -259,13 +271,32 @@ TEST_F(IoTest, ObjectNormalisesNearlyUnitNormal) {
   EXPECT_NEAR(cube.targets[0].normal.norm(), 1.0, 1e-15);
 }
 
-TEST_F(IoTest, ObjectWithoutTilesOrFeatures) {
+TEST_F(IoTest, ObjectWithoutTilesFeaturesOrBody) {
   json j = CubeJson();
   j.erase("tiles");
   j.erase("features");
+  j.erase("body");
   const ObjectModel cube = ObjectFromJson(j, "cube.json");
   EXPECT_TRUE(cube.tiles.empty());
   EXPECT_TRUE(cube.features.empty());
+  EXPECT_FALSE(cube.body.has_value());
+  EXPECT_FALSE(ObjectToJson(cube).contains("body"));
+}
+
+// The objects the repository ships read, and survive a rewrite unchanged.
+TEST_F(IoTest, ReadsRepositoryCalibObjects) {
+  for (const char* name : {"cube", "artefact"}) {
+    SCOPED_TRACE(name);
+    const std::string path =
+        std::string(RETROTRACK_SOURCE_DIR "/calib/") + name + ".json";
+    if (!fs::exists(path)) GTEST_SKIP() << path << " not there";
+    const ObjectModel object = ReadObjectFile(path);
+    EXPECT_EQ(object.name, name);
+    EXPECT_FALSE(object.targets.empty());
+    const std::string copy = Path(std::string(name) + ".json");
+    WriteObjectFile(copy, object);
+    EXPECT_EQ(ObjectToJson(ReadObjectFile(copy)), ObjectToJson(object));
+  }
 }
 
 TEST_F(IoTest, NetworkRoundTripKeepsExtraKeys) {
@@ -314,7 +345,7 @@ TEST_F(IoTest, TransformsAreWrittenCanonical) {
 
 TEST_F(IoTest, DatasetRoundTripFromFolderAndFile) {
   fs::create_directories(dir_ / "run");
-  WriteJson("run/dataset.json", DatasetJson());
+  WriteText("run/dataset.json", kDatasetText);
   const Dataset dataset = ReadDataset(Path("run"));
   EXPECT_EQ(dataset.root, Path("run"));
   EXPECT_EQ(dataset.cameras, std::vector<std::string>({"node1", "node2"}));
@@ -368,7 +399,8 @@ TEST_F(IoTest, TruthStreamingRoundTrip) {
       TruthPose pose;
       pose.frame = frame;
       pose.T_world_object["cube"] =
-          Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * frame, Eigen::Vector3d(1, 2, 3).normalized())),
+          Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(
+                      0.1 * frame, Eigen::Vector3d(1, 2, 3).normalized())),
                   Eigen::Vector3d(812.113 + frame, -40.221, 901.55));
       pose.T_world_object["artefact"] =
           Rigid3d(Eigen::Quaterniond(-0.5, 0.5, 0.5, 0.5), Eigen::Vector3d(1, 2, 3));
@@ -479,7 +511,8 @@ TEST_F(IoTest, TruthReadsRowsWithOnlyTheSpecValues) {
   { TruthWriter writer(path, Network(), {}, std::nullopt); }
   json j = ReadJsonFile(path);
   j.erase("image_point_columns");
-  j["image_points"] = json::parse(R"([["node1", 0, "cube/T1.1", 1022.4183, 733.0917, 8.4]])");
+  j["image_points"] =
+      json::parse(R"([["node1", 0, "cube/T1.1", 1022.4183, 733.0917, 8.4]])");
   const Truth truth = ReadTruthFile(WriteJson("short.json", j));
   ASSERT_EQ(truth.image_points.size(), 1u);
   EXPECT_EQ(truth.image_points[0].u, 1022.4183);
@@ -567,7 +600,8 @@ TEST_F(IoTest, PoseLogRoundTrip) {
     r.targets = 18;
     r.cameras = 4;
     r.rms_px = 0.031;
-    r.tags = {{"position", TagValue::Integer(1)}, {"repeat", TagValue::Integer(1)},
+    r.tags = {{"position", TagValue::Integer(1)},
+              {"repeat", TagValue::Integer(1)},
               {"direction", TagValue::Integer(1)}};
     writer.Write(r);
     written.push_back(r);
@@ -594,11 +628,13 @@ TEST_F(IoTest, PoseLogRoundTrip) {
   EXPECT_NE(text.find("\n0,0.000000,artefact,lost,,,,,,,,,,,0,0,,"
                       "position=1;repeat=1;direction=1\n"),
             std::string::npos);
-  EXPECT_NE(text.find("0,0.000000,cube,ok,812.1130,-40.2210,901.5500,0.512000,-1.003000,"
-                      "44.870000,"),
-            std::string::npos);
-  EXPECT_NE(text.find(",0.500000000,-0.500000000,0.500000000,-0.500000000,18,4,0.0310,\n"),
-            std::string::npos);
+  EXPECT_NE(
+      text.find("0,0.000000,cube,ok,812.1130,-40.2210,901.5500,0.512000,-1.003000,"
+                "44.870000,"),
+      std::string::npos);
+  EXPECT_NE(
+      text.find(",0.500000000,-0.500000000,0.500000000,-0.500000000,18,4,0.0310,\n"),
+      std::string::npos);
 
   const std::vector<PoseRecord> read = ReadPoseLog(path);
   ASSERT_EQ(read.size(), 3u);
@@ -619,10 +655,11 @@ TEST_F(IoTest, PoseLogRoundTrip) {
     EXPECT_LT(RotationAngleDeg(read[i].T_world_object.rotation,
                                written[i].T_world_object.rotation),
               1e-6);
-    EXPECT_LT((read[i].T_world_object.translation - written[i].T_world_object.translation)
-                  .cwiseAbs()
-                  .maxCoeff(),
-              0.5e-4);
+    EXPECT_LT(
+        (read[i].T_world_object.translation - written[i].T_world_object.translation)
+            .cwiseAbs()
+            .maxCoeff(),
+        0.5e-4);
   }
 }
 
@@ -665,8 +702,9 @@ TEST(PivotData, ReadsRealPoseLog) {
   }
   ASSERT_TRUE(in.good());
   const Eigen::Matrix4d actual = poses[0].T_world_object.ToMatrix();
-  EXPECT_LT((actual - expected).cwiseAbs().maxCoeff(), 1e-6)
-      << "actual\n" << actual << "\nexpected\n" << expected;
+  EXPECT_LT((actual - expected).cwiseAbs().maxCoeff(), 1e-6) << "actual\n"
+                                                             << actual << "\nexpected\n"
+                                                             << expected;
 }
 
 TEST_F(IoTest, TcpReportRoundTrip) {
@@ -718,8 +756,9 @@ TEST_F(IoTest, ObjectUnknownFormatVersion) {
   json j = CubeJson();
   j["format"] = "retrotrack.object/2";
   const std::string path = WriteJson("cube.json", j);
-  ExpectError<FormatError>([&] { ReadObjectFile(path); },
-                           {"cube.json: format:", "retrotrack.object/2", "unknown format"});
+  ExpectError<FormatError>(
+      [&] { ReadObjectFile(path); },
+      {"cube.json: format:", "retrotrack.object/2", "unknown format"});
 }
 
 TEST_F(IoTest, ObjectMissingFormat) {
@@ -759,8 +798,9 @@ TEST_F(IoTest, ObjectNullForNumber) {
   json j = CubeJson();
   j["targets"][2]["xyz"][1] = nullptr;
   const std::string path = WriteJson("cube.json", j);
-  ExpectError<FormatError>([&] { ReadObjectFile(path); },
-                           {"cube.json: targets[2].xyz[1]: expected a number, got null"});
+  ExpectError<FormatError>(
+      [&] { ReadObjectFile(path); },
+      {"cube.json: targets[2].xyz[1]: expected a number, got null"});
 }
 
 TEST_F(IoTest, ObjectNanInMemory) {
@@ -790,8 +830,9 @@ TEST_F(IoTest, ObjectTileNamesMissingTarget) {
   json j = CubeJson();
   j["tiles"][1]["targets"] = {"T2.1", "T9.9"};
   const std::string path = WriteJson("cube.json", j);
-  ExpectError<FormatError>([&] { ReadObjectFile(path); },
-                           {"cube.json: tiles[1].targets[1]:", "missing target", "T9.9"});
+  ExpectError<FormatError>(
+      [&] { ReadObjectFile(path); },
+      {"cube.json: tiles[1].targets[1]:", "missing target", "T9.9"});
 }
 
 TEST_F(IoTest, ObjectDuplicateCode) {
@@ -853,6 +894,14 @@ TEST_F(IoTest, ObjectFeatureRadiusNotPositive) {
                            {"cube.json: features.sphere.radius:", "positive"});
 }
 
+TEST_F(IoTest, ObjectEmptyBodyBox) {
+  json j = CubeJson();
+  j["body"]["box_max"][1] = -40;
+  const std::string path = WriteJson("cube.json", j);
+  ExpectError<FormatError>([&] { ReadObjectFile(path); },
+                           {"cube.json: body.box_max:", "box_min"});
+}
+
 TEST_F(IoTest, ObjectTargetNameWithSlash) {
   json j = CubeJson();
   j["targets"][0]["name"] = "cube/T1.1";
@@ -871,15 +920,15 @@ TEST_F(IoTest, NetworkWrongType) {
 
 TEST_F(IoTest, NetworkNonUnitQuaternion) {
   json j = NetworkJson();
-  j["cameras"][0]["T_camera_world"]["q"] = {1, 0, 0.001, 0};
+  j["cameras"][0]["T_camera_world"]["q"] = {1, 0, 0.01, 0};
   const std::string path = WriteJson("net.json", j);
   ExpectError<FormatError>([&] { ReadNetworkFile(path); },
                            {"net.json: cameras[0].T_camera_world.q:", "not unit"});
 }
 
 TEST_F(IoTest, NetworkBadImageSize) {
-  const json bad_sizes[] = {{2448}, {2448, 2048, 1}, {2448, 0}, {2448, -5}, {2448.5, 2048},
-                            "2448x2048"};
+  const json bad_sizes[] = {{2448},     {2448, 2048, 1}, {2448, 0},
+                            {2448, -5}, {2448.5, 2048},  "2448x2048"};
   for (const json& size : bad_sizes) {
     SCOPED_TRACE(size.dump());
     json j = NetworkJson();
@@ -914,8 +963,9 @@ TEST_F(IoTest, NetworkDuplicateCameraIds) {
   json j = NetworkJson();
   j["cameras"][1]["id"] = "node1";
   const std::string path = WriteJson("net.json", j);
-  ExpectError<FormatError>([&] { ReadNetworkFile(path); },
-                           {"net.json: cameras[1].id:", "duplicate camera id", "node1"});
+  ExpectError<FormatError>(
+      [&] { ReadNetworkFile(path); },
+      {"net.json: cameras[1].id:", "duplicate camera id", "node1"});
 }
 
 TEST_F(IoTest, NetworkMissingTransform) {
@@ -929,7 +979,8 @@ TEST_F(IoTest, NetworkMissingTransform) {
 TEST_F(IoTest, TruncatedJson) {
   const std::string text = NetworkJson().dump(2);
   const std::string path = WriteText("net.json", text.substr(0, text.size() / 2));
-  ExpectError<FormatError>([&] { ReadNetworkFile(path); }, {"net.json: not valid JSON"});
+  ExpectError<FormatError>([&] { ReadNetworkFile(path); },
+                           {"net.json: not valid JSON"});
 }
 
 TEST_F(IoTest, MissingJsonFile) {
@@ -1016,13 +1067,15 @@ TEST_F(IoTest, PoseLogMissingTimeColumn) {
   const std::string path = WriteText("poses.csv",
                                      "frame,object,status,x,y,z,rx,ry,rz\n"
                                      "0,cube,ok,1,2,3,0,0,0\n");
-  ExpectError<FormatError>([&] { ReadPoseLog(path); }, {"poses.csv: line 1: column time:"});
+  ExpectError<FormatError>([&] { ReadPoseLog(path); },
+                           {"poses.csv: line 1: column time:"});
 }
 
 TEST_F(IoTest, PoseLogNonNumericField) {
   std::string row = kPoseLogOkRow;
   row.replace(row.find(",2.0,"), 5, ",2.0mm,");
-  const std::string path = WriteText("poses.csv", kPoseLogHeader + std::string(kPoseLogOkRow) + row);
+  const std::string path =
+      WriteText("poses.csv", kPoseLogHeader + std::string(kPoseLogOkRow) + row);
   ExpectError<FormatError>([&] { ReadPoseLog(path); },
                            {"poses.csv: line 3: column y:", "2.0mm"});
 }
@@ -1039,7 +1092,8 @@ TEST_F(IoTest, PoseLogEmptyPoseInOkRow) {
   const std::string path =
       WriteText("poses.csv", std::string(kPoseLogHeader) +
                                  "0,0.0,cube,ok,,,,,,,,,,,0,0,,position=1\n");
-  ExpectError<FormatError>([&] { ReadPoseLog(path); }, {"poses.csv: line 2: column x:"});
+  ExpectError<FormatError>([&] { ReadPoseLog(path); },
+                           {"poses.csv: line 2: column x:"});
 }
 
 TEST_F(IoTest, PoseLogNonUnitQuaternion) {
@@ -1052,10 +1106,26 @@ TEST_F(IoTest, PoseLogNonUnitQuaternion) {
 
 TEST_F(IoTest, PoseLogEulerDisagreesWithQuaternion) {
   std::string row = kPoseLogOkRow;
-  row.replace(row.find("90.000000"), 9, "90.100000");
+  row.replace(row.find("90.000000"), 9, "92.000000");
   const std::string path = WriteText("poses.csv", kPoseLogHeader + row);
   ExpectError<FormatError>([&] { ReadPoseLog(path); },
                            {"poses.csv: line 2: column rx:", "disagree"});
+}
+
+TEST_F(IoTest, PoseLogReadsTheSpecExample) {
+  // The rows of spec section 7, quaternion printed to four decimals.
+  const std::string path = WriteText(
+      "poses.csv",
+      "frame,time,object,status,x,y,z,rx,ry,rz,qw,qx,qy,qz,targets,cameras,rms_px,tags\n"
+      "0,0.000,cube,ok,812.113,-40.221,901.550,0.512,-1.003,44.870,0.9238,0.0031,-0.0091,"
+      "0.3826,18,4,0.031,position=1;repeat=1;direction=1\n"
+      "0,0.000,artefact,lost,,,,,,,,,,,0,0,,position=1;repeat=1;direction=1\n");
+  const auto records = ReadPoseLog(path);
+  ASSERT_EQ(records.size(), 2u);
+  EXPECT_TRUE(records[0].ok());
+  EXPECT_NEAR(records[0].T_world_object.rotation.norm(), 1.0, 1e-12);
+  EXPECT_EQ(records[1].status, "lost");
+  EXPECT_EQ(records[0].targets, 18);
 }
 
 TEST_F(IoTest, PoseLogBadTags) {
@@ -1111,9 +1181,10 @@ TEST_F(IoTest, DetectionsNonNumericCoordinate) {
 }
 
 TEST_F(IoTest, DetectionsNonIntegerFrame) {
-  const std::string path = WriteText("detections.csv",
-                                     "camera,frame,u,v,name,diameter_px,peak,quality\n"
-                                     "node1,zero,1022.4183,733.0917,T1.3,8.41,211,0.98\n");
+  const std::string path =
+      WriteText("detections.csv",
+                "camera,frame,u,v,name,diameter_px,peak,quality\n"
+                "node1,zero,1022.4183,733.0917,T1.3,8.41,211,0.98\n");
   ExpectError<FormatError>([&] { ReadDetections(path); },
                            {"detections.csv: line 2: column frame:"});
 }
@@ -1180,7 +1251,8 @@ TEST_F(IoTest, TcpReportMissingTcp) {
   json j = TcpJson();
   j.erase("tcp");
   const std::string path = WriteJson("tcp.json", j);
-  ExpectError<FormatError>([&] { ReadTcpReport(path); }, {"tcp.json: tcp: missing key"});
+  ExpectError<FormatError>([&] { ReadTcpReport(path); },
+                           {"tcp.json: tcp: missing key"});
 }
 
 TEST_F(IoTest, TcpReportMethodWithShortVector) {

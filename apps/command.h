@@ -1,0 +1,34 @@
+// Shared plumbing of the subcommands: parsing with CLI11 and mapping errors
+// to the exit codes of the spec (0 ok, 1 failure explained in one line on
+// stderr, 2 usage).
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace retrotrack {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+
+// Parses argv with `app` and runs `body`; catches everything the libraries
+// throw and prints "retrotrack <command>: <message>" on stderr.
+int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
+
+// Progress on stderr: "name: 12/240 frames, 3.1 frames/s, 71 s left", at most
+// a few times per second, and a final line. Silent when quiet.
+class ProgressPrinter {
+ public:
+  ProgressPrinter(std::string name, bool quiet) : name_(std::move(name)), quiet_(quiet) {}
+  void Update(int done, int total, double elapsed_s);
+
+ private:
+  std::string name_;
+  bool quiet_;
+  double last_print_s_ = -1;
+};
+
+}  // namespace retrotrack

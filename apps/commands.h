@@ -1,0 +1,8 @@
+// The subcommands of `retrotrack`, one file each (COLMAP style).
+#pragma once
+
+namespace retrotrack {
+
+int RunSimulate(int argc, char** argv);
+
+}  // namespace retrotrack

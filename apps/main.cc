@@ -1,0 +1,58 @@
+// retrotrack: one binary, subcommands per spec section 9.
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "apps/command.h"
+#include "apps/commands.h"
+#include "retrotrack/version.h"
+
+namespace {
+
+struct Subcommand {
+  const char* name;
+  int (*run)(int, char**);
+  const char* help;
+};
+
+const std::vector<Subcommand>& Subcommands() {
+  static const std::vector<Subcommand> commands = {
+      {"simulate", &retrotrack::RunSimulate,
+       "simulate the robot cell: a dataset with images and truth.json"},
+  };
+  return commands;
+}
+
+void PrintUsage(std::FILE* out) {
+  std::fprintf(out,
+               "retrotrack %s: photogrammetry of retro-reflective targets\n\n"
+               "usage: retrotrack <command> [options]   (retrotrack <command> --help)\n\n"
+               "commands:\n",
+               RETROTRACK_VERSION);
+  for (const auto& c : Subcommands()) std::fprintf(out, "  %-10s %s\n", c.name, c.help);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    PrintUsage(stderr);
+    return retrotrack::kExitUsage;
+  }
+  const std::string command = argv[1];
+  if (command == "--help" || command == "-h" || command == "help") {
+    PrintUsage(stdout);
+    return retrotrack::kExitOk;
+  }
+  if (command == "--version") {
+    std::printf("retrotrack %s\n", RETROTRACK_VERSION);
+    return retrotrack::kExitOk;
+  }
+  for (const auto& c : Subcommands()) {
+    if (command == c.name) return c.run(argc - 1, argv + 1);
+  }
+  std::fprintf(stderr, "retrotrack: unknown command '%s'\n", command.c_str());
+  PrintUsage(stderr);
+  return retrotrack::kExitUsage;
+}

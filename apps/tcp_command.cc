@@ -1,0 +1,164 @@
+#include "apps/tcp_command.h"
+
+#include <cmath>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "modules/core/errors.h"
+#include "modules/core/object.h"
+#include "modules/core/pose_log.h"
+#include "modules/core/tcp_report.h"
+#include "modules/tcp/contact_frames.h"
+#include "modules/tcp/tcp_calibration.h"
+
+namespace retrotrack {
+
+namespace {
+
+std::vector<std::string> SplitComma(const std::string& text) {
+  std::vector<std::string> parts;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, ',')) {
+    if (!part.empty()) parts.push_back(part);
+  }
+  return parts;
+}
+
+Eigen::Vector3d ParseExpected(const std::string& text) {
+  const std::vector<std::string> parts = SplitComma(text);
+  Eigen::Vector3d v;
+  if (parts.size() != 3) {
+    throw UsageError("--expected: expected X,Y,Z (mm), got '" + text + "'");
+  }
+  for (int i = 0; i < 3; ++i) {
+    size_t used = 0;
+    try {
+      v[i] = std::stod(parts[i], &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != parts[i].size() || !std::isfinite(v[i])) {
+      throw UsageError("--expected: '" + parts[i] + "' is not a number");
+    }
+  }
+  return v;
+}
+
+struct TcpCommandOptions {
+  std::string poses_path;
+  std::string tool;
+  std::string reference;
+  std::vector<std::string> object_files;
+  std::optional<double> radius_mm;
+  std::string method = "contact";
+  std::string group_by;
+  std::string expected;
+  std::string out_path;
+  bool quiet = false;
+  double alpha = 0.01;
+  int bootstrap = 200;
+  uint64_t seed = 1;
+};
+
+int Run(const TcpCommandOptions& o) {
+  TcpOptions options;
+  options.method = o.method;
+  options.family_alpha = o.alpha;
+  options.bootstrap_samples = o.bootstrap;
+  options.seed = o.seed;
+  options.group_by = SplitComma(o.group_by);
+  if (!o.expected.empty()) options.expected_tcp = ParseExpected(o.expected);
+
+  Eigen::Vector3d sphere_centre = Eigen::Vector3d::Zero();
+  if (!o.reference.empty()) {
+    const ObjectModel* reference = nullptr;
+    std::vector<ObjectModel> objects;
+    std::vector<std::string> names;
+    for (const std::string& file : o.object_files) objects.push_back(ReadObjectFile(file));
+    for (size_t i = 0; i < objects.size(); ++i) {
+      if (objects[i].name == o.reference) {
+        reference = &objects[i];
+        const Feature* sphere = reference->FindFeature("sphere");
+        if (sphere == nullptr || !sphere->radius_mm) {
+          throw InputError(o.object_files[i] + ": features.sphere with a radius is missing (" +
+                           "needed for --reference " + o.reference + ")");
+        }
+        sphere_centre = sphere->xyz;
+        if (!o.radius_mm) options.radius_mm = *sphere->radius_mm;
+      }
+    }
+    if (reference == nullptr) {
+      throw UsageError("--reference " + o.reference +
+                       ": no --object file defines an object of that name");
+    }
+  }
+  if (o.radius_mm) options.radius_mm = *o.radius_mm;
+  options.Check(!o.reference.empty());
+
+  const std::vector<PoseRecord> log = ReadPoseLog(o.poses_path);
+  const ContactFrameSet data =
+      ExtractContactFrames(log, o.poses_path, o.tool, o.reference, sphere_centre);
+  const TcpReport report = CalibrateTcp(data, options);
+  WriteTcpReport(o.out_path, report);
+  if (!o.quiet) {
+    std::cout << FormatTcpSummary(report);
+    std::cout << "wrote " << o.out_path << "\n";
+  } else if (report.extra.contains("warnings")) {
+    for (const auto& w : report.extra["warnings"]) {
+      std::cerr << "retrotrack tcp: warning: " << w.get<std::string>() << "\n";
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int RunTcp(int argc, char** argv) {
+  TcpCommandOptions o;
+  CLI::App app{
+      "TCP of a tool from a pose log (spec section 8). With --reference, the tool's tip "
+      "touches the reference object's sphere; without, the contact point is fixed in "
+      "world (--radius 0: pivot calibration in a divot).",
+      "retrotrack tcp"};
+  app.add_option("poses", o.poses_path, "pose log (CSV, spec section 7)")->required();
+  app.add_option("--tool", o.tool, "name of the tool object in the log")->required();
+  app.add_option("--reference", o.reference,
+                 "name of the reference object carrying the sphere (needs --object)");
+  app.add_option("--object", o.object_files, "object files (the reference's, at least)");
+  app.add_option("--radius", o.radius_mm,
+                 "contact radius in mm (default: the reference sphere's radius, or 0 "
+                 "without --reference)");
+  app.add_option("--method", o.method,
+                 "recommended estimate: contact (default), lsq, paper1, paper2, paper2_z3");
+  app.add_option("--group-by", o.group_by,
+                 "tags, comma-separated: one solution per group (e.g. position,repeat)");
+  app.add_option("--expected", o.expected, "known TCP X,Y,Z (mm): adds an error table");
+  app.add_option("--out", o.out_path, "TCP report to write (JSON)")->required();
+  app.add_flag("--quiet", o.quiet, "no summary on stdout");
+  app.add_option("--alpha", o.alpha, "family-wise alpha of the outlier tests (0.01)");
+  app.add_option("--bootstrap", o.bootstrap, "bootstrap resamples (200; 0: none)");
+  app.add_option("--seed", o.seed, "seed of RANSAC and bootstrap (1)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "retrotrack tcp: usage error: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+  try {
+    return Run(o);
+  } catch (const UsageError& e) {
+    std::cerr << "retrotrack tcp: usage error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "retrotrack tcp: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace retrotrack

@@ -1,0 +1,477 @@
+#include "modules/sim/render.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <mutex>
+
+#include "modules/core/errors.h"
+
+namespace retrotrack {
+
+namespace {
+
+constexpr double kRadPerDeg = M_PI / 180.0;
+
+// Normal CDF on [-kCdfRange, kCdfRange], linearly interpolated (error below
+// 2e-7, far under the 8- and 16-bit quantisation).
+constexpr double kCdfRange = 8.0;
+constexpr int kCdfSize = 8192;
+
+struct CdfTable {
+  std::array<float, kCdfSize + 2> value;
+  double scale;
+  CdfTable() {
+    scale = kCdfSize / (2 * kCdfRange);
+    for (int i = 0; i < kCdfSize + 2; ++i) {
+      const double x = -kCdfRange + i / scale;
+      value[i] = static_cast<float>(0.5 * std::erfc(-x / std::sqrt(2.0)));
+    }
+  }
+  double operator()(double x) const {
+    double t = (x + kCdfRange) * scale;
+    if (t <= 0) return 0.0;
+    if (t >= kCdfSize) return 1.0;
+    const int i = static_cast<int>(t);
+    const double f = t - i;
+    return value[i] + f * (value[i + 1] - value[i]);
+  }
+};
+
+const CdfTable& Cdf() {
+  static const CdfTable table;
+  return table;
+}
+
+// Standard normal quantiles at (k + 0.5) / 65536: a 16-bit random index gives
+// a normal deviate (exact to the table's resolution, tails to 4.3 sigma).
+const std::array<float, 65536>& NormalTable() {
+  static const std::array<float, 65536> table = [] {
+    std::array<float, 65536> t{};
+    // Invert the CDF by bisection once at start-up.
+    for (int k = 0; k < 65536; ++k) {
+      const double p = (k + 0.5) / 65536.0;
+      double lo = -6, hi = 6;
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p) {
+          lo = mid;
+        } else {
+          hi = mid;
+        }
+      }
+      t[k] = static_cast<float>(0.5 * (lo + hi));
+    }
+    return t;
+  }();
+  return table;
+}
+
+// Gauss-Legendre nodes and weights on [0, 1].
+struct GaussLegendre {
+  std::vector<double> node, weight;
+};
+
+const GaussLegendre& GaussLegendreRule(int n) {
+  static std::mutex mutex;
+  static std::vector<GaussLegendre> cache(129);
+  std::lock_guard<std::mutex> lock(mutex);
+  GaussLegendre& rule = cache[n];
+  if (rule.node.empty()) {
+    for (int i = 0; i < n; ++i) {
+      double x = std::cos(M_PI * (i + 0.75) / (n + 0.5));
+      double dp = 0;
+      for (int it = 0; it < 100; ++it) {
+        double p0 = 1, p1 = x;
+        for (int k = 2; k <= n; ++k) {
+          const double p2 = ((2 * k - 1) * x * p1 - (k - 1) * p0) / k;
+          p0 = p1;
+          p1 = p2;
+        }
+        dp = n * (x * p1 - p0) / (x * x - 1);
+        const double dx = p1 / dp;
+        x -= dx;
+        if (std::abs(dx) < 1e-15) break;
+      }
+      rule.node.push_back(0.5 * (1 + x));
+      rule.weight.push_back(1.0 / ((1 - x * x) * dp * dp));  // 2/(..) on [-1,1], halved
+    }
+  }
+  return rule;
+}
+
+// xorshift64*: fast, and good enough for noise.
+struct FastRng {
+  uint64_t state;
+  explicit FastRng(uint64_t seed) : state(seed * 0x9E3779B97F4A7C15ull + 1) {}
+  uint64_t Next() {
+    state ^= state >> 12;
+    state ^= state << 25;
+    state ^= state >> 27;
+    return state * 0x2545F4914F6CDD1Dull;
+  }
+};
+
+// Does the segment p0 -> p1 (object frame) pass through the box, shrunk by
+// `shrink` mm? Slab test over t in (0, 1).
+bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
+                    double shrink) {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = p1 - p0;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = box.box_min[k] + shrink, hi = box.box_max[k] - shrink;
+    if (std::abs(d[k]) < 1e-12) {
+      if (p0[k] < lo || p0[k] > hi) return false;
+      continue;
+    }
+    double a = (lo - p0[k]) / d[k], b = (hi - p0[k]) / d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return t1 > 1e-9 && t0 < 1 - 1e-9;
+}
+
+void PerpendicularBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
+  const Eigen::Vector3d helper =
+      std::abs(n.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  *e1 = helper.cross(n).normalized();
+  *e2 = n.cross(*e1);
+}
+
+}  // namespace
+
+void RenderOptions::Check() const {
+  if (bits != 8 && bits != 16) throw UsageError("--bits: expected 8 or 16");
+  if (!(psf_sigma_px >= 0.3 && psf_sigma_px <= 5)) {
+    throw UsageError("render: psf_sigma_px must be in [0.3, 5]");
+  }
+  if (!(read_noise_dn >= 0) || !(electrons_per_dn > 0)) {
+    throw UsageError("render: noise parameters must be positive");
+  }
+}
+
+ImageRenderer::ImageRenderer(const RenderOptions& options) : options_(options) {
+  options_.Check();
+  Cdf();
+  NormalTable();
+}
+
+void ImageRenderer::AddRect(int x0, int y0, int x1, int y1) {
+  x0 = std::max(x0, 0);
+  y0 = std::max(y0, 0);
+  x1 = std::min(x1, width_ - 1);
+  y1 = std::min(y1, height_ - 1);
+  if (x0 <= x1 && y0 <= y1) rects_.push_back({x0, y0, x1, y1});
+}
+
+void ImageRenderer::Splat(double u, double v, double weight, double sigma_px) {
+  const double reach = 3.6 * sigma_px + 0.5;
+  const int x0 = std::max(0, static_cast<int>(std::floor(u - reach + 0.5)));
+  const int x1 = std::min(width_ - 1, static_cast<int>(std::floor(u + reach + 0.5)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(v - reach + 0.5)));
+  const int y1 = std::min(height_ - 1, static_cast<int>(std::floor(v + reach + 0.5)));
+  if (x0 > x1 || y0 > y1) return;
+  const CdfTable& cdf = Cdf();
+  const double inv = 1.0 / sigma_px;
+  wx_.resize(x1 - x0 + 1);
+  wy_.resize(y1 - y0 + 1);
+  double prev = cdf((x0 - 0.5 - u) * inv);
+  for (int i = x0; i <= x1; ++i) {
+    const double next = cdf((i + 0.5 - u) * inv);
+    wx_[i - x0] = next - prev;
+    prev = next;
+  }
+  prev = cdf((y0 - 0.5 - v) * inv);
+  for (int j = y0; j <= y1; ++j) {
+    const double next = cdf((j + 0.5 - v) * inv);
+    wy_[j - y0] = (next - prev) * weight;
+    prev = next;
+  }
+  for (int j = y0; j <= y1; ++j) {
+    float* row = signal_.data() + static_cast<size_t>(j) * width_;
+    const double wj = wy_[j - y0];
+    for (int i = x0; i <= x1; ++i) row[i] += static_cast<float>(wj * wx_[i - x0]);
+  }
+}
+
+void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
+                           const std::vector<SceneObject>& objects, int frame,
+                           uint64_t seed, Image* image,
+                           std::vector<TruthImagePoint>* points) {
+  width_ = camera.width;
+  height_ = camera.height;
+  const size_t n_pixels = static_cast<size_t>(width_) * height_;
+  if (signal_.size() != n_pixels) signal_.assign(n_pixels, 0.0f);
+  rects_.clear();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  gradient_x_ = options_.max_gradient_dn * (2 * uni(rng) - 1);
+  gradient_y_ = options_.max_gradient_dn * (2 * uni(rng) - 1);
+
+  const auto params = camera.Params();
+  const Rigid3d T_world_camera = T_camera_world.Inverse();
+  const Eigen::Vector3d centre_world = T_world_camera.translation;
+  const double sigma = options_.psf_sigma_px;
+  const double f_px = 0.5 * (camera.fx + camera.fy);
+
+  struct Drawn {
+    size_t point_index;
+    int x0, y0, x1, y1;
+  };
+  std::vector<Drawn> drawn;
+  std::vector<Eigen::Vector2d> rim;
+
+  for (const SceneObject& object : objects) {
+    const Rigid3d T_camera_object = T_camera_world * object.T_world_object;
+    for (const Target& target : object.model->targets) {
+      const Eigen::Vector3d X_world = object.T_world_object * target.xyz;
+      const Eigen::Vector3d X = T_camera_object * target.xyz;
+      if (X.z() <= 1.0) continue;
+      const double distance = X.norm();
+      const double radius_mm = 0.5 * target.diameter_mm;
+      double view_angle_deg = 0.0;
+      double angular_gain = 0.8;  // retro spheres return less than film
+      if (target.shape == TargetShape::kDisc) {
+        const Eigen::Vector3d n = T_camera_object.rotation * target.normal;
+        const double cos_view = -n.dot(X) / distance;
+        view_angle_deg = std::acos(std::clamp(cos_view, -1.0, 1.0)) / kRadPerDeg;
+        if (view_angle_deg >= options_.max_view_angle_deg) continue;
+        // Retro-reflective film: brightness falls with the entrance angle,
+        // and to nothing at the film's limit.
+        const double taper = std::clamp((options_.max_view_angle_deg - view_angle_deg) / 15.0,
+                                        0.0, 1.0);
+        angular_gain = std::sqrt(cos_view) * taper;
+      } else if (distance <= radius_mm * 1.01) {
+        continue;
+      }
+      // Hidden behind an object's body (its own, for spheres off the body).
+      bool hidden = false;
+      for (const SceneObject& other : objects) {
+        if (!other.model->body) continue;
+        if (other.model == object.model && target.shape == TargetShape::kDisc) continue;
+        const Rigid3d T_other_world = other.T_world_object.Inverse();
+        // Aim at the point of the target nearest the camera, so a sphere on a
+        // bar is hidden only when its centre line of sight is blocked.
+        if (SegmentHitsBox(T_other_world * centre_world, T_other_world * X_world,
+                           *other.model->body, 0.3)) {
+          hidden = true;
+          break;
+        }
+      }
+      if (hidden) continue;
+      Eigen::Vector2d uv;
+      if (!OpenCVProject(params.data(), X.data(), uv.data())) continue;
+      if (!camera.IsInImage(uv)) continue;
+
+      // Rim: the disc's edge circle, or the sphere's silhouette circle (the
+      // tangent points of the cone from the camera centre).
+      Eigen::Vector3d rim_centre, e1, e2;
+      double rim_radius;
+      if (target.shape == TargetShape::kDisc) {
+        const Eigen::Vector3d n = T_camera_object.rotation * target.normal;
+        PerpendicularBasis(n, &e1, &e2);
+        rim_centre = X;
+        rim_radius = radius_mm;
+      } else {
+        const Eigen::Vector3d w = X / distance;
+        PerpendicularBasis(w, &e1, &e2);
+        rim_centre = X - (radius_mm * radius_mm / distance) * w;
+        rim_radius = radius_mm * std::sqrt(1 - radius_mm * radius_mm / (distance * distance));
+      }
+      const double approx_radius_px = f_px * radius_mm / X.z();
+      const int n_rim = std::clamp(static_cast<int>(std::ceil(4 * M_PI * approx_radius_px /
+                                                                std::min(sigma, 1.0))),
+                                   48, 2048) &
+                        ~1;
+      rim.resize(n_rim);
+      bool rim_ok = true;
+      double umin = uv.x(), umax = uv.x(), vmin = uv.y(), vmax = uv.y();
+      for (int j = 0; j < n_rim; ++j) {
+        const double psi = 2 * M_PI * j / n_rim;
+        const Eigen::Vector3d P =
+            rim_centre + rim_radius * (std::cos(psi) * e1 + std::sin(psi) * e2);
+        if (!OpenCVProject(params.data(), P.data(), rim[j].data())) {
+          rim_ok = false;
+          break;
+        }
+        umin = std::min(umin, rim[j].x());
+        umax = std::max(umax, rim[j].x());
+        vmin = std::min(vmin, rim[j].y());
+        vmax = std::max(vmax, rim[j].y());
+      }
+      if (!rim_ok) continue;
+      double diameter_px = 0;
+      for (int j = 0; j < n_rim / 2; ++j) {
+        diameter_px = std::max(diameter_px, (rim[j] - rim[j + n_rim / 2]).norm());
+      }
+
+      // Radiance in DN per unit of covered image area.
+      const double ray_cos = X.z() / distance;
+      const double vignetting = std::pow(ray_cos, 4);
+      const double flash = std::pow(options_.reference_distance_mm / distance, 2);
+      const double reflectivity = 0.92 + 0.16 * uni(rng);
+      const double radiance =
+          options_.reference_peak_dn * flash * angular_gain * vignetting * reflectivity;
+
+      // Fan quadrature from the projected centre over the rim polygon.
+      const int n_radial = std::clamp(
+          static_cast<int>(std::ceil(1.2 * 0.5 * diameter_px / sigma)) + 2, 3, 128);
+      const GaussLegendre& gl = GaussLegendreRule(n_radial);
+      double sum_w = 0, sum_u = 0, sum_v = 0;
+      for (int j = 0; j < n_rim; ++j) {
+        const Eigen::Vector2d& a = rim[j];
+        const Eigen::Vector2d& b = rim[(j + 1) % n_rim];
+        const Eigen::Vector2d da = a - uv, db = b - uv;
+        const double tri_area = 0.5 * std::abs(da.x() * db.y() - da.y() * db.x());
+        const Eigen::Vector2d mid = 0.5 * (da + db);
+        for (int k = 0; k < n_radial; ++k) {
+          const double s = gl.node[k];
+          const double w = radiance * tri_area * 2 * s * gl.weight[k];
+          const double pu = uv.x() + s * mid.x(), pv = uv.y() + s * mid.y();
+          Splat(pu, pv, w, sigma);
+          sum_w += w;
+          sum_u += w * pu;
+          sum_v += w * pv;
+        }
+      }
+      const int reach = static_cast<int>(std::ceil(3.6 * sigma + 1));
+      const int x0 = static_cast<int>(std::floor(umin)) - reach;
+      const int x1 = static_cast<int>(std::ceil(umax)) + reach;
+      const int y0 = static_cast<int>(std::floor(vmin)) - reach;
+      const int y1 = static_cast<int>(std::ceil(vmax)) + reach;
+      AddRect(x0, y0, x1, y1);
+
+      TruthImagePoint p;
+      p.camera = camera.id;
+      p.frame = frame;
+      p.target = object.model->name + "/" + target.name;
+      p.u = uv.x();
+      p.v = uv.y();
+      p.diameter_px = diameter_px;
+      p.centroid_du = sum_u / sum_w - uv.x();
+      p.centroid_dv = sum_v / sum_w - uv.y();
+      p.view_angle_deg = view_angle_deg;
+      drawn.push_back({points->size(), x0, y0, x1, y1});
+      points->push_back(p);
+    }
+  }
+
+  if (options_.distractors && options_.noise) {
+    std::poisson_distribution<int> n_glints(options_.glints_per_image);
+    std::poisson_distribution<int> n_streaks(options_.streaks_per_image);
+    std::poisson_distribution<int> n_hot(options_.hot_pixels_per_image);
+    // Specular glints: round spots, some of them target-like.
+    for (int g = n_glints(rng); g > 0; --g) {
+      const double u = width_ * uni(rng), v = height_ * uni(rng);
+      const double s = 0.6 + 1.6 * uni(rng);
+      const double peak = 60 + 200 * uni(rng);
+      Splat(u, v, peak * 2 * M_PI * s * s, s);
+      const int r = static_cast<int>(4 * s + 2);
+      AddRect(static_cast<int>(u) - r, static_cast<int>(v) - r, static_cast<int>(u) + r,
+              static_cast<int>(v) + r);
+    }
+    // Streaks: glints smeared along the robot's motion during the exposure.
+    for (int g = n_streaks(rng); g > 0; --g) {
+      const double u = width_ * uni(rng), v = height_ * uni(rng);
+      const double angle = 2 * M_PI * uni(rng);
+      const double length = 30 + 220 * uni(rng);
+      const double s = 0.6 + 0.8 * uni(rng);
+      const double line_density = (40 + 160 * uni(rng)) * std::sqrt(2 * M_PI) * s;
+      const double step = 0.25;
+      const double du = std::cos(angle) * step, dv = std::sin(angle) * step;
+      const int n = static_cast<int>(length / step);
+      for (int k = 0; k < n; ++k) Splat(u + k * du, v + k * dv, line_density * step, s);
+      const double u1 = u + n * du, v1 = v + n * dv;
+      const int r = static_cast<int>(4 * s + 2);
+      AddRect(static_cast<int>(std::min(u, u1)) - r, static_cast<int>(std::min(v, v1)) - r,
+              static_cast<int>(std::max(u, u1)) + r, static_cast<int>(std::max(v, v1)) + r);
+    }
+    // Hot pixels: single pixels, no optics.
+    for (int g = n_hot(rng); g > 0; --g) {
+      const int x = std::min(width_ - 1, static_cast<int>(width_ * uni(rng)));
+      const int y = std::min(height_ - 1, static_cast<int>(height_ * uni(rng)));
+      signal_[static_cast<size_t>(y) * width_ + x] += static_cast<float>(80 + 175 * uni(rng));
+      AddRect(x, y, x, y);
+    }
+  }
+
+  // Noise-free peaks, background included, before composing clears the signal.
+  for (const Drawn& d : drawn) {
+    double peak = 0;
+    for (int y = std::max(d.y0, 0); y <= std::min(d.y1, height_ - 1); ++y) {
+      for (int x = std::max(d.x0, 0); x <= std::min(d.x1, width_ - 1); ++x) {
+        peak = std::max(peak, static_cast<double>(signal_[static_cast<size_t>(y) * width_ + x]));
+      }
+    }
+    const TruthImagePoint& p = (*points)[d.point_index];
+    const double background = options_.pedestal_dn + gradient_x_ * p.u / width_ +
+                              gradient_y_ * p.v / height_;
+    const double scale = options_.bits == 8 ? 1.0 : 256.0;
+    (*points)[d.point_index].peak_dn =
+        std::min((peak + background) * scale, options_.bits == 8 ? 255.0 : 65535.0);
+  }
+
+  Compose(rng, image);
+}
+
+void ImageRenderer::Compose(std::mt19937_64& rng, Image* image) {
+  image->Allocate(width_, height_, options_.bits);
+  const double scale = options_.bits == 8 ? 1.0 : 256.0;
+  const double max_value = options_.bits == 8 ? 255.0 : 65535.0;
+  const float sigma_read = static_cast<float>(options_.noise ? options_.read_noise_dn : 0.0);
+  const auto& normal = NormalTable();
+  FastRng fast(rng());
+  const float gx = static_cast<float>(gradient_x_ / width_);
+  const float gy = static_cast<float>(gradient_y_ / height_);
+  const float pedestal = static_cast<float>(options_.pedestal_dn);
+
+  // Background: dark level, gradient, read noise; four deviates per draw.
+  for (int y = 0; y < height_; ++y) {
+    const float row_level = pedestal + gy * y;
+    const size_t row = static_cast<size_t>(y) * width_;
+    int x = 0;
+    while (x < width_) {
+      uint64_t bits = fast.Next();
+      for (int k = 0; k < 4 && x < width_; ++k, ++x, bits >>= 16) {
+        const float value = (row_level + gx * x + sigma_read * normal[bits & 0xFFFF]) *
+                            static_cast<float>(scale);
+        const float clamped =
+            std::min(std::max(value + 0.5f, 0.0f), static_cast<float>(max_value));
+        if (options_.bits == 8) {
+          image->data8[row + x] = static_cast<uint8_t>(clamped);
+        } else {
+          image->data16[row + x] = static_cast<uint16_t>(clamped);
+        }
+      }
+    }
+  }
+  // Signal: shot noise on top of read noise, then quantise and saturate.
+  const double read_var = static_cast<double>(sigma_read) * sigma_read;
+  for (const Rect& r : rects_) {
+    for (int y = r.y0; y <= r.y1; ++y) {
+      const size_t row = static_cast<size_t>(y) * width_;
+      for (int x = r.x0; x <= r.x1; ++x) {
+        float& s = signal_[row + x];
+        if (s == 0.0f) continue;
+        double value = pedestal + gx * x + gy * y + s;
+        if (options_.noise) {
+          const double sd = std::sqrt(read_var + std::max(0.0, static_cast<double>(s)) /
+                                                     options_.electrons_per_dn);
+          value += sd * normal[fast.Next() & 0xFFFF];
+        }
+        const double q = std::clamp(value * scale + 0.5, 0.0, max_value);
+        if (options_.bits == 8) {
+          image->data8[row + x] = static_cast<uint8_t>(q);
+        } else {
+          image->data16[row + x] = static_cast<uint16_t>(q);
+        }
+        s = 0.0f;
+      }
+    }
+  }
+  rects_.clear();
+}
+
+}  // namespace retrotrack

@@ -1,0 +1,86 @@
+// Image formation for retro-reflective targets lit by the camera's flash.
+//
+// Each target is drawn from the true geometry: a flat disc's rim (or a
+// sphere's silhouette circle) is projected through the full camera model,
+// so its image is the exact distorted ellipse, whose centroid is not the
+// projection of the centre. The region is integrated with a fan quadrature
+// (Gauss-Legendre along rays from the projected centre, one ray per rim
+// segment at most PSF/2 apart), and every quadrature point is splatted as a
+// Gaussian PSF integrated exactly over pixel areas (differences of the normal
+// CDF). Brightness falls with the flash distance squared, with the viewing
+// angle of discs and with vignetting. Then: a background with a gradient,
+// read noise and shot noise, 8- or 16-bit quantisation and saturation, and
+// distractors (round specular glints, streaks from the robot, hot pixels).
+// Targets hidden behind another object's body box are not drawn; dots of a
+// tile merge when their images overlap at grazing views.
+#pragma once
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "modules/core/camera.h"
+#include "modules/core/object.h"
+#include "modules/core/rigid.h"
+#include "modules/core/truth.h"
+#include "modules/image/image.h"
+
+namespace retrotrack {
+
+struct RenderOptions {
+  int bits = 8;                    // 8 or 16
+  double psf_sigma_px = 0.7;       // Gaussian PSF, 1-sigma
+  double read_noise_dn = 1.5;      // 1-sigma, in 8-bit DN
+  double electrons_per_dn = 40.0;  // conversion gain (8-bit DN) for shot noise
+  double pedestal_dn = 6.0;        // dark level
+  double max_gradient_dn = 8.0;    // ambient light gradient across the image
+  // Peak of a face-on 6 mm disc at the reference distance, before noise.
+  double reference_peak_dn = 190.0;
+  double reference_distance_mm = 2600.0;
+  double max_view_angle_deg = 85.0;  // retro film returns nothing beyond
+  bool noise = true;
+  bool distractors = true;
+  double glints_per_image = 3.0;   // Poisson means
+  double streaks_per_image = 0.7;
+  double hot_pixels_per_image = 15.0;
+
+  void Check() const;  // throws UsageError
+};
+
+// One object in the scene.
+struct SceneObject {
+  const ObjectModel* model = nullptr;
+  Rigid3d T_world_object;
+};
+
+class ImageRenderer {
+ public:
+  explicit ImageRenderer(const RenderOptions& options);
+
+  // Renders what `camera` at T_camera_world sees of the objects into `image`
+  // (allocated to the camera's size) and appends the truth row of every
+  // visible target to `points` (camera id and frame filled). `seed` makes the
+  // noise and distractors of this image reproducible.
+  void Render(const Camera& camera, const Rigid3d& T_camera_world,
+              const std::vector<SceneObject>& objects, int frame, uint64_t seed,
+              Image* image, std::vector<TruthImagePoint>* points);
+
+ private:
+  struct Rect {
+    int x0, y0, x1, y1;  // inclusive
+  };
+  // Adds weight * (PSF integrated over each pixel) at p; returns the touched
+  // rectangle.
+  void Splat(double u, double v, double weight, double sigma_px);
+  void AddRect(int x0, int y0, int x1, int y1);
+  void Compose(std::mt19937_64& rng, Image* image);
+
+  RenderOptions options_;
+  int width_ = 0, height_ = 0;
+  std::vector<float> signal_;  // noise-free signal, DN, zero outside rects
+  std::vector<Rect> rects_;
+  double gradient_x_ = 0, gradient_y_ = 0;
+  std::vector<double> wx_, wy_;  // scratch for Splat
+};
+
+}  // namespace retrotrack

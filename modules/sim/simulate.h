@@ -1,0 +1,54 @@
+// `retrotrack simulate`: writes a dataset of the simulated cell (spec
+// sections 4 and 5) frame by frame: dataset.json, one image per camera and
+// frame, truth.json streamed, and network_truth.json (the true network as a
+// network file). Memory does not depend on the number of frames.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "modules/core/object.h"
+#include "modules/sim/cell.h"
+#include "modules/sim/motion.h"
+#include "modules/sim/render.h"
+
+namespace retrotrack {
+
+struct SimulateOptions {
+  std::string scenario = "tcp";  // tcp | calibration
+  uint64_t seed = 1;
+  int frames_per_direction = 5;
+  int positions = 2;
+  int repeats = 3;
+  int cameras = 4;
+  int frames = 120;  // calibration
+  int bits = 8;
+  std::string image_extension = "png";  // png | tif
+  int threads = 0;                      // 0: all cores
+  std::string cube_file;                // empty: the built-in calib/cube.json
+  std::string artefact_file;            // empty: the built-in calib/artefact.json
+  RenderOptions render;
+
+  void Check() const;  // throws UsageError
+};
+
+struct SimulateSummary {
+  int frames = 0;
+  int images = 0;
+  long long image_points = 0;
+  double seconds = 0;
+  double render_seconds = 0;  // summed over threads, excluding file writing
+};
+
+// Progress callback: frames done, frames in all, seconds since start.
+using ProgressFn = std::function<void(int, int, double)>;
+
+SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& options,
+                         const ProgressFn& progress = nullptr);
+
+// The objects of calib/ compiled into the binary.
+ObjectModel DefaultCube();
+ObjectModel DefaultArtefact();
+
+}  // namespace retrotrack

@@ -1,0 +1,13 @@
+retrotrack_add_library(retrotrack_tcp
+  SRCS
+    contact_frames.cc
+    robust_stats.cc
+    sphere_fit.cc
+    tcp_calibration.cc
+    tracking_noise.cc
+  DEPS
+    retrotrack_core
+    Ceres::ceres
+    Eigen3::Eigen
+    nlohmann_json::nlohmann_json
+)

@@ -1,0 +1,103 @@
+#include "modules/tcp/contact_frames.h"
+
+#include <map>
+#include <set>
+
+#include "modules/core/errors.h"
+
+namespace retrotrack {
+
+namespace {
+
+bool PoseFinite(const Rigid3d& T) {
+  return T.translation.allFinite() && T.rotation.coeffs().allFinite();
+}
+
+}  // namespace
+
+ContactFrameSet ExtractContactFrames(const std::vector<PoseRecord>& log,
+                                     const std::string& source, const std::string& tool,
+                                     const std::string& reference,
+                                     const Eigen::Vector3d& sphere_centre_reference) {
+  ContactFrameSet set;
+  set.source = source;
+  set.tool = tool;
+  set.reference = reference;
+
+  std::set<std::string> objects;
+  // Per frame, in log order: the tool and reference rows.
+  std::vector<int> frame_order;
+  std::map<int, const PoseRecord*> tool_rows, reference_rows;
+  std::set<int> seen_frames;
+  for (const PoseRecord& r : log) {
+    objects.insert(r.object);
+    if (seen_frames.insert(r.frame).second) frame_order.push_back(r.frame);
+    const bool is_tool = r.object == tool;
+    const bool is_reference = !reference.empty() && r.object == reference;
+    if (!is_tool && !is_reference) continue;
+    std::map<int, const PoseRecord*>& rows = is_tool ? tool_rows : reference_rows;
+    if (!rows.emplace(r.frame, &r).second) {
+      throw InputError(source + ": frame " + std::to_string(r.frame) + ": object '" +
+                       r.object + "' has two rows");
+    }
+    if (r.ok() && !PoseFinite(r.T_world_object)) {
+      throw InputError(source + ": frame " + std::to_string(r.frame) + ": object '" +
+                       r.object + "': status ok but the pose is not finite (NaN)");
+    }
+  }
+  const auto list_objects = [&] {
+    std::string names;
+    for (const std::string& o : objects) names += (names.empty() ? "" : ", ") + o;
+    return names.empty() ? std::string("none") : names;
+  };
+  if (tool_rows.empty()) {
+    throw InputError(source + ": tool '" + tool + "' is not in the pose log (objects: " +
+                     list_objects() + ")");
+  }
+  if (!reference.empty() && reference_rows.empty()) {
+    throw InputError(source + ": reference '" + reference +
+                     "' is not in the pose log (objects: " + list_objects() + ")");
+  }
+  set.frames_in_log = static_cast<int>(frame_order.size());
+
+  for (int frame : frame_order) {
+    const auto tool_it = tool_rows.find(frame);
+    if (tool_it == tool_rows.end()) {
+      set.skipped.push_back({frame, "no row for the tool"});
+      continue;
+    }
+    const PoseRecord& t = *tool_it->second;
+    if (!t.ok()) {
+      set.skipped.push_back({frame, "tool " + t.status});
+      continue;
+    }
+    ContactFrame f;
+    f.frame = frame;
+    f.time = t.time;
+    f.tags = t.tags;
+    f.T_world_tool = t.T_world_object;
+    if (reference.empty()) {
+      f.T_sphere_tool = f.T_world_tool;
+    } else {
+      const auto ref_it = reference_rows.find(frame);
+      if (ref_it == reference_rows.end()) {
+        set.skipped.push_back({frame, "no row for the reference"});
+        continue;
+      }
+      const PoseRecord& ref = *ref_it->second;
+      if (!ref.ok()) {
+        set.skipped.push_back({frame, "reference " + ref.status});
+        continue;
+      }
+      // T_S_ref: the reference's axes, origin at the sphere centre.
+      const Rigid3d T_sphere_ref(Eigen::Quaterniond::Identity(), -sphere_centre_reference);
+      f.T_sphere_tool = T_sphere_ref * ref.T_world_object.Inverse() * f.T_world_tool;
+      f.sphere_centre_tool = f.T_sphere_tool.Inverse().translation;
+    }
+    f.tool_origin_sphere = f.T_sphere_tool.translation;
+    set.frames.push_back(std::move(f));
+  }
+  return set;
+}
+
+}  // namespace retrotrack

@@ -1,0 +1,1 @@
+retrotrack_add_test(tcp_sphere_fit_test SRCS sphere_fit_test.cc DEPS retrotrack_tcp)

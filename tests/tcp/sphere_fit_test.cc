@@ -1,0 +1,3 @@
+#include "modules/tcp/sphere_fit.h"
+#include <gtest/gtest.h>
+TEST(SphereFit, Placeholder) {}
