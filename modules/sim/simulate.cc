@@ -13,6 +13,7 @@
 #include "modules/core/dataset.h"
 #include "modules/core/errors.h"
 #include "modules/core/network.h"
+#include "modules/core/pose_log.h"
 #include "modules/core/truth.h"
 #include "modules/image/image.h"
 #include "modules/sim/default_objects.h"
@@ -96,6 +97,7 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
   std::map<std::string, ObjectModel> object_map;
   for (const ObjectModel& m : models) object_map[m.name] = m;
   TruthWriter truth((fs::path(out_dir) / "truth.json").string(), network, object_map, tcp);
+  PoseLogWriter true_poses((fs::path(out_dir) / "poses_truth.csv").string());
 
   const int n_cameras = static_cast<int>(network.cameras.size());
   int n_threads = options.threads > 0 ? options.threads
@@ -153,9 +155,29 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
     pose.frame = frame.info.frame;
     pose.T_world_object = frame.T_world_object;
     truth.AddPose(pose);
+    std::map<std::string, std::pair<int, int>> seen;  // object: targets, cameras
     for (int c = 0; c < n_cameras; ++c) {
       truth.AddImagePoints(points[c]);
       summary.image_points += static_cast<long long>(points[c].size());
+      std::map<std::string, int> in_camera;
+      for (const TruthImagePoint& p : points[c]) ++in_camera[p.target.substr(0, p.target.find('/'))];
+      for (const auto& [name, n] : in_camera) {
+        seen[name].first += n;
+        seen[name].second += 1;
+      }
+    }
+    // The true poses as a pose log (spec section 7), to test the stages after
+    // tracking on their own.
+    for (const auto& [name, T_world_object] : frame.T_world_object) {
+      PoseRecord r;
+      r.frame = frame.info.frame;
+      r.time = frame.info.time;
+      r.object = name;
+      r.T_world_object = T_world_object;
+      r.targets = seen[name].first;
+      r.cameras = seen[name].second;
+      r.tags = frame.info.tags;
+      true_poses.Write(r);
     }
     summary.images += n_cameras;
     summary.frames += 1;
@@ -165,6 +187,7 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
     }
   }
   truth.Close();
+  true_poses.Close();
   for (const auto& w : workers) summary.render_seconds += w->render_seconds;
   summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -1,7 +1,8 @@
 // `retrotrack simulate`: writes a dataset of the simulated cell (spec
 // sections 4 and 5) frame by frame: dataset.json, one image per camera and
-// frame, truth.json streamed, and network_truth.json (the true network as a
-// network file). Memory does not depend on the number of frames.
+// frame, truth.json streamed, network_truth.json (the true network as a
+// network file) and poses_truth.csv (the true poses as a pose log). Memory
+// does not depend on the number of frames.
 #pragma once
 
 #include <cstdint>

@@ -301,12 +301,6 @@ SphereFit FixedRadiusOver(const std::vector<Eigen::Vector3d>& points,
   return fit;
 }
 
-std::vector<bool> IndicesToMask(size_t n, const std::vector<int>& indices) {
-  std::vector<bool> mask(n, false);
-  for (int i : indices) mask[i] = true;
-  return mask;
-}
-
 // Circumcentre of a triangle and its circumradius; false when degenerate.
 bool Circumcircle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                   const Eigen::Vector3d& c, Eigen::Vector3d* centre, double* radius,
@@ -731,7 +725,8 @@ PivotFit FitPivotRobust(const std::vector<Rigid3d>& T_world_tool,
     std::mt19937_64 rng(options.seed);
     std::uniform_int_distribution<size_t> pick(0, n - 1);
     double best_score = std::numeric_limits<double>::infinity();
-    Eigen::Vector3d best_tip, best_pivot;
+    Eigen::Vector3d best_tip = Eigen::Vector3d::Zero();
+    Eigen::Vector3d best_pivot = Eigen::Vector3d::Zero();
     std::vector<double> scores(n);
     for (int k = 0; k < options.num_samples; ++k) {
       std::vector<int> sample(3);

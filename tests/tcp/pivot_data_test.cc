@@ -1,0 +1,79 @@
+// The real pivot recording of ../shared/data/pivot (scikit-surgerycore's
+// PivotCalibration test data, 1151 poses). Their regression test
+// (tests/algorithms/test_pivot.py, test_return_value, method "aos") expects
+// for the plain linear least-squares pivot calibration of these poses:
+//   tip offset (-14.473, 394.634, -7.407), pivot (-804.742, -85.474, -2112.131)
+//   and a residual error (RMS of the 3n linear residuals) of 1.761 mm.
+#include <cmath>
+#include <iostream>
+
+#include <gtest/gtest.h>
+
+#include "modules/core/pose_log.h"
+#include "modules/tcp/contact_frames.h"
+#include "modules/tcp/tcp_calibration.h"
+
+namespace retrotrack {
+namespace {
+
+const char kPivotLog[] = RETROTRACK_SOURCE_DIR "/../shared/data/pivot/poses.csv";
+
+const Eigen::Vector3d kPublishedTip(-14.473, 394.634, -7.407);
+const Eigen::Vector3d kPublishedPivot(-804.742, -85.474, -2112.131);
+constexpr double kPublishedResidual = 1.761;
+constexpr double kFigureTolerance = 0.005;  // the figure, mm
+
+Eigen::Vector3d Vec(const nlohmann::json& j) {
+  return Eigen::Vector3d(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
+}
+
+class PivotData : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const std::vector<PoseRecord> log = ReadPoseLog(kPivotLog);
+    const ContactFrameSet data =
+        ExtractContactFrames(log, kPivotLog, "pointer", "", Eigen::Vector3d::Zero());
+    TcpOptions options;
+    options.method = "lsq";
+    options.radius_mm = 0.0;
+    options.bootstrap_samples = 100;
+    report_ = new TcpReport(CalibrateTcp(data, options));
+  }
+  static void TearDownTestSuite() { delete report_; }
+  static TcpReport* report_;
+};
+
+TcpReport* PivotData::report_ = nullptr;
+
+TEST_F(PivotData, LeastSquaresMatchesPublishedExpectation) {
+  const TcpReport& r = *report_;
+  EXPECT_EQ(r.method, "lsq");
+  ASSERT_TRUE(r.pivot.has_value());
+  std::cout << "lsq tip " << r.tcp.transpose() << "  pivot " << r.pivot->transpose()
+            << "  rms_per_axis "
+            << r.methods.at("lsq").extra["rms_per_axis"].get<double>() << "\n";
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(r.tcp[k], kPublishedTip[k], kFigureTolerance) << "tip axis " << k;
+    EXPECT_NEAR((*r.pivot)[k], kPublishedPivot[k], kFigureTolerance) << "pivot axis " << k;
+  }
+  EXPECT_NEAR(r.methods.at("lsq").extra["rms_per_axis"].get<double>(), kPublishedResidual,
+              0.0005);
+  EXPECT_EQ(r.methods.at("lsq").extra["used"].get<int>(), 1151);
+}
+
+TEST_F(PivotData, ContactRejectsFramesAndStaysNearLeastSquares) {
+  const TcpMethodResult& contact = report_->methods.at("contact");
+  const TcpMethodResult& lsq = report_->methods.at("lsq");
+  std::cout << "contact tip " << contact.tcp.transpose() << " pivot "
+            << Vec(contact.extra["pivot"]).transpose() << " used "
+            << contact.extra["used"] << " rejected " << contact.extra["rejected"]
+            << " rms " << contact.extra["rms"] << "\n"
+            << contact.extra["diagnostics"].dump() << "\n";
+  EXPECT_GT(contact.extra["rejected"].get<int>(), 0);
+  EXPECT_LT((contact.tcp - lsq.tcp).norm(), 3.0);
+  EXPECT_TRUE(contact.sigma.has_value());
+  EXPECT_TRUE(report_->methods.count("paper1"));
+}
+
+}  // namespace
+}  // namespace retrotrack
