@@ -1,11 +1,26 @@
-add_executable(retrotrack
-  main.cc
-  command.cc
-  simulate_command.cc
+# retrotrack_cli: the exit-code and progress plumbing every subcommand uses.
+retrotrack_add_library(retrotrack_cli
+  SRCS command.cc
+  DEPS CLI11::CLI11 retrotrack_core)
+
+# One file per subcommand (COLMAP style), in a library so tests can call the
+# RunX(argc, argv) functions directly.
+retrotrack_add_library(retrotrack_commands
+  SRCS
+    bench_command.cc
+    detect_command.cc
+    simulate_command.cc
+    targets_command.cc
+    tcp_command.cc
+  DEPS
+    retrotrack_cli
+    retrotrack_bench
+    retrotrack_codes
+    retrotrack_detect
+    retrotrack_sim
+    retrotrack_tcp
+    retrotrack_tcp_bench
 )
-target_link_libraries(retrotrack PRIVATE
-  retrotrack_core
-  retrotrack_sim
-  CLI11::CLI11
-)
-target_include_directories(retrotrack PRIVATE ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+
+add_executable(retrotrack main.cc)
+target_link_libraries(retrotrack PRIVATE retrotrack_commands)

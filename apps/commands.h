@@ -4,5 +4,7 @@
 namespace retrotrack {
 
 int RunSimulate(int argc, char** argv);
+int RunBench(int argc, char** argv);
+int RunDetect(int argc, char** argv);
 
 }  // namespace retrotrack

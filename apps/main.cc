@@ -6,6 +6,8 @@
 
 #include "apps/command.h"
 #include "apps/commands.h"
+#include "apps/targets_command.h"
+#include "apps/tcp_command.h"
 #include "retrotrack/version.h"
 
 namespace {
@@ -20,6 +22,12 @@ const std::vector<Subcommand>& Subcommands() {
   static const std::vector<Subcommand> commands = {
       {"simulate", &retrotrack::RunSimulate,
        "simulate the robot cell: a dataset with images and truth.json"},
+      {"detect", &retrotrack::RunDetect,
+       "detect and name targets in every image of a dataset: a detections log"},
+      {"tcp", &retrotrack::RunTcp, "TCP of a tool from a pose log (spec section 8)"},
+      {"targets", &retrotrack::RunTargets,
+       "printable SVG sheets of coded tiles; design new dot4 tiles"},
+      {"bench", &retrotrack::RunBench, "benchmarks against peers: detect, render, tcp"},
   };
   return commands;
 }

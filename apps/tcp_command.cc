@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "apps/command.h"
 #include "modules/core/errors.h"
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
@@ -79,13 +80,15 @@ int Run(const TcpCommandOptions& o) {
     const ObjectModel* reference = nullptr;
     std::vector<ObjectModel> objects;
     std::vector<std::string> names;
-    for (const std::string& file : o.object_files) objects.push_back(ReadObjectFile(file));
+    for (const std::string& file : o.object_files)
+      objects.push_back(ReadObjectFile(file));
     for (size_t i = 0; i < objects.size(); ++i) {
       if (objects[i].name == o.reference) {
         reference = &objects[i];
         const Feature* sphere = reference->FindFeature("sphere");
         if (sphere == nullptr || !sphere->radius_mm) {
-          throw InputError(o.object_files[i] + ": features.sphere with a radius is missing (" +
+          throw InputError(o.object_files[i] +
+                           ": features.sphere with a radius is missing (" +
                            "needed for --reference " + o.reference + ")");
         }
         sphere_centre = sphere->xyz;
@@ -121,7 +124,8 @@ int Run(const TcpCommandOptions& o) {
 int RunTcp(int argc, char** argv) {
   TcpCommandOptions o;
   CLI::App app{
-      "TCP of a tool from a pose log (spec section 8). With --reference, the tool's tip "
+      "TCP of a tool from a pose log (spec section 8). With --reference, the tool's "
+      "tip "
       "touches the reference object's sphere; without, the contact point is fixed in "
       "world (--radius 0: pivot calibration in a divot).",
       "retrotrack tcp"};
@@ -129,36 +133,24 @@ int RunTcp(int argc, char** argv) {
   app.add_option("--tool", o.tool, "name of the tool object in the log")->required();
   app.add_option("--reference", o.reference,
                  "name of the reference object carrying the sphere (needs --object)");
-  app.add_option("--object", o.object_files, "object files (the reference's, at least)");
+  app.add_option("--object", o.object_files,
+                 "object files (the reference's, at least)");
   app.add_option("--radius", o.radius_mm,
                  "contact radius in mm (default: the reference sphere's radius, or 0 "
                  "without --reference)");
-  app.add_option("--method", o.method,
-                 "recommended estimate: contact (default), lsq, paper1, paper2, paper2_z3");
-  app.add_option("--group-by", o.group_by,
-                 "tags, comma-separated: one solution per group (e.g. position,repeat)");
+  app.add_option(
+      "--method", o.method,
+      "recommended estimate: contact (default), lsq, paper1, paper2, paper2_z3");
+  app.add_option(
+      "--group-by", o.group_by,
+      "tags, comma-separated: one solution per group (e.g. position,repeat)");
   app.add_option("--expected", o.expected, "known TCP X,Y,Z (mm): adds an error table");
   app.add_option("--out", o.out_path, "TCP report to write (JSON)")->required();
   app.add_flag("--quiet", o.quiet, "no summary on stdout");
   app.add_option("--alpha", o.alpha, "family-wise alpha of the outlier tests (0.01)");
   app.add_option("--bootstrap", o.bootstrap, "bootstrap resamples (200; 0: none)");
   app.add_option("--seed", o.seed, "seed of RANSAC and bootstrap (1)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);
-    std::cerr << "retrotrack tcp: usage error: " << e.what() << " (see --help)\n";
-    return 2;
-  }
-  try {
-    return Run(o);
-  } catch (const UsageError& e) {
-    std::cerr << "retrotrack tcp: usage error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "retrotrack tcp: error: " << e.what() << "\n";
-    return 1;
-  }
+  return RunCommand(app, argc, argv, [&] { return Run(o); });
 }
 
 }  // namespace retrotrack

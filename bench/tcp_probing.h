@@ -37,7 +37,8 @@ inline std::vector<PoseRecord> SimulateProbingLog(const ObjectModel& reference,
 }
 
 inline ContactFrameSet ProbingFrames(const std::vector<PoseRecord>& records,
-                                     const ObjectModel& reference, const ObjectModel& tool) {
+                                     const ObjectModel& reference,
+                                     const ObjectModel& tool) {
   return ExtractContactFrames(records, "simulated probing", tool.name, reference.name,
                               reference.FindFeature("sphere")->xyz);
 }

@@ -1,4 +1,6 @@
 add_subdirectory(core)
 add_subdirectory(codes)
 add_subdirectory(sim)
+add_subdirectory(detect)
+add_subdirectory(tcp)
 add_subdirectory(acceptance)

@@ -3,6 +3,7 @@ retrotrack_add_library(retrotrack_sim
     cell.cc
     motion.cc
     render.cc
+    target_field.cc
     simulate.cc
   DEPS
     retrotrack_core

@@ -205,6 +205,7 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
   const size_t n_pixels = static_cast<size_t>(width_) * height_;
   if (signal_.size() != n_pixels) signal_.assign(n_pixels, 0.0f);
   rects_.clear();
+  distractors_.clear();
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   gradient_x_ = options_.max_gradient_dn * (2 * uni(rng) - 1);
@@ -368,6 +369,7 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
       const double s = 0.6 + 1.6 * uni(rng);
       const double peak = 60 + 200 * uni(rng);
       Splat(u, v, peak * 2 * M_PI * s * s, s);
+      distractors_.push_back({Distractor::kGlint, u, v, u, v, s});
       const int r = static_cast<int>(4 * s + 2);
       AddRect(static_cast<int>(u) - r, static_cast<int>(v) - r, static_cast<int>(u) + r,
               static_cast<int>(v) + r);
@@ -384,6 +386,7 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
       const int n = static_cast<int>(length / step);
       for (int k = 0; k < n; ++k) Splat(u + k * du, v + k * dv, line_density * step, s);
       const double u1 = u + n * du, v1 = v + n * dv;
+      distractors_.push_back({Distractor::kStreak, u, v, u1, v1, s});
       const int r = static_cast<int>(4 * s + 2);
       AddRect(static_cast<int>(std::min(u, u1)) - r, static_cast<int>(std::min(v, v1)) - r,
               static_cast<int>(std::max(u, u1)) + r, static_cast<int>(std::max(v, v1)) + r);
@@ -393,6 +396,7 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
       const int x = std::min(width_ - 1, static_cast<int>(width_ * uni(rng)));
       const int y = std::min(height_ - 1, static_cast<int>(height_ * uni(rng)));
       signal_[static_cast<size_t>(y) * width_ + x] += static_cast<float>(80 + 175 * uni(rng));
+      distractors_.push_back({Distractor::kHotPixel, double(x), double(y), double(x), double(y), 0});
       AddRect(x, y, x, y);
     }
   }

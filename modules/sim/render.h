@@ -53,6 +53,14 @@ struct SceneObject {
   Rigid3d T_world_object;
 };
 
+// A distractor drawn into the last image, for benchmarks that count false
+// detections by kind.
+struct Distractor {
+  enum Kind { kGlint, kStreak, kHotPixel } kind;
+  double u0, v0, u1, v1;  // position (a streak from (u0, v0) to (u1, v1))
+  double size_px;         // glint or streak 1-sigma width
+};
+
 class ImageRenderer {
  public:
   explicit ImageRenderer(const RenderOptions& options);
@@ -64,6 +72,9 @@ class ImageRenderer {
   void Render(const Camera& camera, const Rigid3d& T_camera_world,
               const std::vector<SceneObject>& objects, int frame, uint64_t seed,
               Image* image, std::vector<TruthImagePoint>* points);
+
+  // The distractors of the last Render().
+  const std::vector<Distractor>& distractors() const { return distractors_; }
 
  private:
   struct Rect {
@@ -79,6 +90,7 @@ class ImageRenderer {
   int width_ = 0, height_ = 0;
   std::vector<float> signal_;  // noise-free signal, DN, zero outside rects
   std::vector<Rect> rects_;
+  std::vector<Distractor> distractors_;
   double gradient_x_ = 0, gradient_y_ = 0;
   std::vector<double> wx_, wy_;  // scratch for Splat
 };

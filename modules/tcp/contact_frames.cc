@@ -51,8 +51,8 @@ ContactFrameSet ExtractContactFrames(const std::vector<PoseRecord>& log,
     return names.empty() ? std::string("none") : names;
   };
   if (tool_rows.empty()) {
-    throw InputError(source + ": tool '" + tool + "' is not in the pose log (objects: " +
-                     list_objects() + ")");
+    throw InputError(source + ": tool '" + tool +
+                     "' is not in the pose log (objects: " + list_objects() + ")");
   }
   if (!reference.empty() && reference_rows.empty()) {
     throw InputError(source + ": reference '" + reference +
@@ -90,7 +90,8 @@ ContactFrameSet ExtractContactFrames(const std::vector<PoseRecord>& log,
         continue;
       }
       // T_S_ref: the reference's axes, origin at the sphere centre.
-      const Rigid3d T_sphere_ref(Eigen::Quaterniond::Identity(), -sphere_centre_reference);
+      const Rigid3d T_sphere_ref(Eigen::Quaterniond::Identity(),
+                                 -sphere_centre_reference);
       f.T_sphere_tool = T_sphere_ref * ref.T_world_object.Inverse() * f.T_world_tool;
       f.sphere_centre_tool = f.T_sphere_tool.Inverse().translation;
     }

@@ -24,7 +24,7 @@ struct ContactFrame {
   double time = 0.0;
   Tags tags;
   Rigid3d T_world_tool;
-  Rigid3d T_sphere_tool;                       // T_S_tool
+  Rigid3d T_sphere_tool;                                         // T_S_tool
   Eigen::Vector3d sphere_centre_tool = Eigen::Vector3d::Zero();  // reference only
   Eigen::Vector3d tool_origin_sphere = Eigen::Vector3d::Zero();  // T_S_tool * 0
 };
@@ -35,9 +35,9 @@ struct SkippedFrame {
 };
 
 struct ContactFrameSet {
-  std::string source;     // the pose log, for messages
+  std::string source;  // the pose log, for messages
   std::string tool;
-  std::string reference;  // empty: no reference, S is the world
+  std::string reference;              // empty: no reference, S is the world
   std::vector<ContactFrame> frames;   // usable frames, in log order
   std::vector<SkippedFrame> skipped;  // frames of the log that are not usable
   int frames_in_log = 0;

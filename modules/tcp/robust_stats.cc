@@ -49,9 +49,8 @@ double NormalUpperQuantile(double upper_tail) {
   if (!(upper_tail > 0.0 && upper_tail < 1.0)) {
     throw InputError("normal quantile: tail probability must be in (0, 1)");
   }
-  return SolveDecreasing(
-      [](double z) { return 0.5 * std::erfc(z / std::sqrt(2.0)); }, upper_tail, -40.0,
-      40.0);
+  return SolveDecreasing([](double z) { return 0.5 * std::erfc(z / std::sqrt(2.0)); },
+                         upper_tail, -40.0, 40.0);
 }
 
 double ChiSquare3UpperTail(double x) {
@@ -76,7 +75,8 @@ double ChiSquareUpperQuantile(int dof, double upper_tail) {
 OutlierTestResult BonferroniOutlierTest(const std::vector<double>& residuals,
                                         const std::vector<double>& weights, int dof,
                                         double family_alpha, double min_scale,
-                                        const std::vector<bool>& active) {
+                                        const std::vector<bool>& active,
+                                        int num_parameters) {
   const size_t n = residuals.size();
   OutlierTestResult result;
   result.inlier.assign(n, true);
@@ -93,6 +93,10 @@ OutlierTestResult BonferroniOutlierTest(const std::vector<double>& residuals,
   } else {
     for (double& v : for_scale) v = v * v;
     result.scale = std::sqrt(Median(for_scale) / kChiSquare3Median);
+  }
+  const double m = static_cast<double>(dof) * static_cast<double>(for_scale.size());
+  if (num_parameters > 0 && m > num_parameters) {
+    result.scale *= std::sqrt(m / (m - num_parameters));
   }
   result.scale = std::max(result.scale, min_scale);
   result.threshold =

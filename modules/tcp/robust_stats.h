@@ -38,10 +38,13 @@ struct OutlierTestResult {
 // residuals: signed (dof 1) or non-negative norms of 3-D residuals (dof 3).
 // weights may be empty (all 1). The scale is at least min_scale.
 // `active` (may be empty: all) selects the residuals that determine the scale;
-// all residuals are tested.
+// all residuals are tested. num_parameters (fitted to these residuals)
+// inflates the scale by sqrt(m / (m - p)), m = dof * n, since residuals of a
+// least-squares fit are smaller than the errors.
 OutlierTestResult BonferroniOutlierTest(const std::vector<double>& residuals,
                                         const std::vector<double>& weights, int dof,
                                         double family_alpha, double min_scale,
-                                        const std::vector<bool>& active = {});
+                                        const std::vector<bool>& active = {},
+                                        int num_parameters = 0);
 
 }  // namespace retrotrack

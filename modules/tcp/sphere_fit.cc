@@ -8,8 +8,8 @@
 #include <random>
 #include <string>
 
-#include <Eigen/Dense>
 #include <ceres/ceres.h>
+#include <Eigen/Dense>
 
 #include "modules/core/errors.h"
 #include "modules/tcp/robust_stats.h"
@@ -38,7 +38,8 @@ struct SphereResidual {
     const T dx = T(x_[0]) - centre[0];
     const T dy = T(x_[1]) - centre[1];
     const T dz = T(x_[2]) - centre[2];
-    residual[0] = T(sqrt_weight_) * (ceres::sqrt(dx * dx + dy * dy + dz * dz) - radius[0]);
+    residual[0] =
+        T(sqrt_weight_) * (ceres::sqrt(dx * dx + dy * dy + dz * dz) - radius[0]);
     return true;
   }
 
@@ -65,8 +66,8 @@ struct PivotSphereResidual {
       v[k] = T(R_(k, 0)) * tip[0] + T(R_(k, 1)) * tip[1] + T(R_(k, 2)) * tip[2] +
              T(p_[k]) - pivot[k];
     }
-    residual[0] =
-        T(sqrt_weight_) * (ceres::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - radius[0]);
+    residual[0] = T(sqrt_weight_) *
+                  (ceres::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - radius[0]);
     return true;
   }
 
@@ -97,14 +98,16 @@ ceres::Solver::Options SolverOptions() {
 
 bool Converged(const ceres::Solver::Summary& summary) {
   return summary.termination_type == ceres::CONVERGENCE ||
-         (summary.termination_type == ceres::NO_CONVERGENCE && summary.final_cost < 1e-20);
+         (summary.termination_type == ceres::NO_CONVERGENCE &&
+          summary.final_cost < 1e-20);
 }
 
 double ConditionNumber(const Eigen::MatrixXd& J) {
   if (J.rows() < J.cols()) return std::numeric_limits<double>::infinity();
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
   const Eigen::VectorXd& s = svd.singularValues();
-  if (s.size() == 0 || s(s.size() - 1) <= 0.0) return std::numeric_limits<double>::infinity();
+  if (s.size() == 0 || s(s.size() - 1) <= 0.0)
+    return std::numeric_limits<double>::infinity();
   return s(0) / s(s.size() - 1);
 }
 
@@ -129,7 +132,8 @@ void FinishSphereFit(const std::vector<Eigen::Vector3d>& points,
     const double e = dist - fit->radius_mm;
     sum_we2 += w * e * e;
     sum_w += w;
-    const Eigen::Vector3d u = dist > 0 ? Eigen::Vector3d(d / dist) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d u =
+        dist > 0 ? Eigen::Vector3d(d / dist) : Eigen::Vector3d::Zero();
     J.row(row).head<3>() = -std::sqrt(w) * u.transpose();
     J(row, 3) = -std::sqrt(w);
     ++row;
@@ -137,6 +141,15 @@ void FinishSphereFit(const std::vector<Eigen::Vector3d>& points,
   fit->rms_mm = sum_w > 0 ? std::sqrt(sum_we2 / sum_w) : 0.0;
   const double s2 = used > p ? sum_we2 / (used - p) : 0.0;
   fit->covariance.setZero();
+  if (radius_fixed && fit->radius_mm == 0.0) {
+    // The points scatter about one point: the weighted mean, whose per-axis
+    // variance is s^2 / sum w with s^2 the per-axis residual variance.
+    const double s2_axis = used > 1 ? sum_we2 / (3.0 * (used - 1)) : 0.0;
+    fit->covariance.topLeftCorner<3, 3>() =
+        (s2_axis / sum_w) * Eigen::Matrix3d::Identity();
+    fit->condition_number = 1.0;
+    return;
+  }
   if (radius_fixed) {
     const Eigen::Matrix3d N = J.leftCols<3>().transpose() * J.leftCols<3>();
     fit->covariance.topLeftCorner<3, 3>() = s2 * N.inverse();
@@ -232,8 +245,9 @@ double SolveGeometricSphere(const std::vector<Eigen::Vector3d>& points,
   double c[3] = {centre->x(), centre->y(), centre->z()};
   double r[1] = {*radius};
   for (int i : indices) {
-    problem.AddResidualBlock(SphereResidual::Create(points[i], std::sqrt(Weight(weights, i))),
-                             nullptr, c, r);
+    problem.AddResidualBlock(
+        SphereResidual::Create(points[i], std::sqrt(Weight(weights, i))), nullptr, c,
+        r);
   }
   if (radius_fixed) problem.SetParameterBlockConstant(r);
   ceres::Solver::Summary summary;
@@ -273,7 +287,8 @@ SphereFit FixedRadiusOver(const std::vector<Eigen::Vector3d>& points,
     for (int i : indices) mean += points[i];
     mean /= static_cast<double>(indices.size());
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-    for (int i : indices) scatter += (points[i] - mean) * (points[i] - mean).transpose();
+    for (int i : indices)
+      scatter += (points[i] - mean) * (points[i] - mean).transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
     const Eigen::Vector3d normal = eig.eigenvectors().col(0);
     double rho2 = 0.0;
@@ -291,7 +306,8 @@ SphereFit FixedRadiusOver(const std::vector<Eigen::Vector3d>& points,
     Eigen::Vector3d c = start;
     double r = radius_mm;
     bool converged = false;
-    const double cost = SolveGeometricSphere(points, weights, indices, true, &c, &r, &converged);
+    const double cost =
+        SolveGeometricSphere(points, weights, indices, true, &c, &r, &converged);
     if (cost < best_cost) {
       best_cost = cost;
       fit.centre = c;
@@ -334,7 +350,8 @@ void RobustFitOptions::Check() const {
 std::vector<double> SphereResiduals(const std::vector<Eigen::Vector3d>& points,
                                     const Eigen::Vector3d& centre, double radius_mm) {
   std::vector<double> e(points.size());
-  for (size_t i = 0; i < points.size(); ++i) e[i] = (points[i] - centre).norm() - radius_mm;
+  for (size_t i = 0; i < points.size(); ++i)
+    e[i] = (points[i] - centre).norm() - radius_mm;
   return e;
 }
 
@@ -393,8 +410,8 @@ SphereFit FitSphereFixedRadius(const std::vector<Eigen::Vector3d>& points,
                      std::to_string(min_points) + " points, got " +
                      std::to_string(points.size()));
   }
-  SphereFit fit =
-      FixedRadiusOver(points, weights, AllIndices(points.size()), radius_mm, initial_centre);
+  SphereFit fit = FixedRadiusOver(points, weights, AllIndices(points.size()), radius_mm,
+                                  initial_centre);
   FinishSphereFit(points, weights, true, &fit);
   return fit;
 }
@@ -453,8 +470,8 @@ SphereFit FitSphereRobust(const std::vector<Eigen::Vector3d>& points,
       }
       Eigen::Vector3d cc, normal;
       double rho;
-      if (!Circumcircle(points[sample[0]], points[sample[1]], points[sample[2]], &cc, &rho,
-                        &normal)) {
+      if (!Circumcircle(points[sample[0]], points[sample[1]], points[sample[2]], &cc,
+                        &rho, &normal)) {
         continue;
       }
       const double h = std::sqrt(std::max(r * r - rho * rho, 0.0));
@@ -469,8 +486,8 @@ SphereFit FitSphereRobust(const std::vector<Eigen::Vector3d>& points,
   std::vector<bool> inlier(n, true);
   if (std::isfinite(best_score)) {
     const double dof = std::max<double>(1.0, static_cast<double>(n) - p);
-    const double sigma0 = std::max(
-        1.4826 * (1.0 + 5.0 / dof) * std::sqrt(best_score), options.min_scale_mm);
+    const double sigma0 = std::max(1.4826 * (1.0 + 5.0 / dof) * std::sqrt(best_score),
+                                   options.min_scale_mm);
     size_t count = 0;
     for (size_t i = 0; i < n; ++i) {
       const double e = ((points[i] - best_centre).norm() - best_radius) *
@@ -512,8 +529,9 @@ SphereFit FitSphereRobust(const std::vector<Eigen::Vector3d>& points,
     if (iteration + 1 >= options.max_iterations) break;
     const std::vector<double> e = SphereResiduals(points, fit.centre, fit.radius_mm);
     const int dof = fixed && *options.radius_mm == 0.0 ? 3 : 1;
-    const OutlierTestResult test = BonferroniOutlierTest(
-        e, weights, dof, options.family_alpha, options.min_scale_mm);
+    const OutlierTestResult test =
+        BonferroniOutlierTest(e, weights, dof, options.family_alpha,
+                              options.min_scale_mm, {}, static_cast<int>(p));
     if (MaskIndices(test.inlier).size() < p) break;
     if (test.inlier == inlier) break;
     inlier = test.inlier;
@@ -525,7 +543,8 @@ SphereFit FitSphereRobust(const std::vector<Eigen::Vector3d>& points,
 
 std::vector<double> PivotResiduals(const std::vector<Rigid3d>& T_world_tool,
                                    const Eigen::Vector3d& tip_tool,
-                                   const Eigen::Vector3d& pivot_world, double radius_mm) {
+                                   const Eigen::Vector3d& pivot_world,
+                                   double radius_mm) {
   std::vector<double> e(T_world_tool.size());
   for (size_t i = 0; i < T_world_tool.size(); ++i) {
     e[i] = (T_world_tool[i] * tip_tool - pivot_world).norm() - radius_mm;
@@ -537,8 +556,9 @@ namespace {
 
 // Linear pivot over the poses in `indices`; false when rank deficient.
 bool SolveLinearPivot(const std::vector<Rigid3d>& T_world_tool,
-                      const std::vector<double>& weights, const std::vector<int>& indices,
-                      Eigen::Vector3d* tip, Eigen::Vector3d* pivot,
+                      const std::vector<double>& weights,
+                      const std::vector<int>& indices, Eigen::Vector3d* tip,
+                      Eigen::Vector3d* pivot,
                       Eigen::Matrix<double, 6, 6>* normal_inverse, double* condition) {
   const int n = static_cast<int>(indices.size());
   if (n < 3) return false;
@@ -565,7 +585,8 @@ bool SolveLinearPivot(const std::vector<Rigid3d>& T_world_tool,
 }
 
 void FinishPivotFit(const std::vector<Rigid3d>& T_world_tool,
-                    const std::vector<double>& weights, bool fit_radius, PivotFit* fit) {
+                    const std::vector<double>& weights, bool fit_radius,
+                    PivotFit* fit) {
   const int n = static_cast<int>(T_world_tool.size());
   if (fit->inlier.size() != T_world_tool.size()) fit->inlier.assign(n, true);
   int used = 0;
@@ -591,8 +612,8 @@ void FinishPivotFit(const std::vector<Rigid3d>& T_world_tool,
     fit->covariance.topLeftCorner<6, 6>() = s2 * N.inverse();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(N);
     const auto ev = eig.eigenvalues();
-    fit->condition_number = ev(0) > 0 ? std::sqrt(ev(5) / ev(0))
-                                      : std::numeric_limits<double>::infinity();
+    fit->condition_number =
+        ev(0) > 0 ? std::sqrt(ev(5) / ev(0)) : std::numeric_limits<double>::infinity();
     return;
   }
   const int p = fit_radius ? 7 : 6;
@@ -606,7 +627,8 @@ void FinishPivotFit(const std::vector<Rigid3d>& T_world_tool,
     const double e = dist - fit->radius_mm;
     sum_we2 += w * e * e;
     sum_w += w;
-    const Eigen::Vector3d u = dist > 0 ? Eigen::Vector3d(v / dist) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d u =
+        dist > 0 ? Eigen::Vector3d(v / dist) : Eigen::Vector3d::Zero();
     const double sw = std::sqrt(w);
     J.row(row).segment<3>(0) = sw * u.transpose() * T_world_tool[i].RotationMatrix();
     J.row(row).segment<3>(3) = -sw * u.transpose();
@@ -627,8 +649,8 @@ void FinishPivotFit(const std::vector<Rigid3d>& T_world_tool,
 
 // Nonlinear pivot over `indices` from the fit's current values.
 void SolvePivotSphere(const std::vector<Rigid3d>& T_world_tool,
-                      const std::vector<double>& weights, const std::vector<int>& indices,
-                      bool fit_radius, PivotFit* fit) {
+                      const std::vector<double>& weights,
+                      const std::vector<int>& indices, bool fit_radius, PivotFit* fit) {
   ceres::Problem problem;
   double t[3] = {fit->tip_tool.x(), fit->tip_tool.y(), fit->tip_tool.z()};
   double q[3] = {fit->pivot_world.x(), fit->pivot_world.y(), fit->pivot_world.z()};
@@ -666,8 +688,8 @@ PivotFit PivotOver(const std::vector<Rigid3d>& T_world_tool,
   fit.radius_mm = options.radius_mm;
   const bool have_start = options.initial_tip_tool && options.initial_pivot_world;
   if (options.radius_mm == 0.0 || !have_start) {
-    if (!SolveLinearPivot(T_world_tool, weights, indices, &fit.tip_tool, &fit.pivot_world,
-                          nullptr, nullptr)) {
+    if (!SolveLinearPivot(T_world_tool, weights, indices, &fit.tip_tool,
+                          &fit.pivot_world, nullptr, nullptr)) {
       throw InputError("pivot fit: the " + std::to_string(indices.size()) +
                        " poses do not rotate enough to determine tip and pivot "
                        "(rank < 6); rotate the tool about more than one axis");
@@ -685,8 +707,8 @@ PivotFit PivotOver(const std::vector<Rigid3d>& T_world_tool,
 
 }  // namespace
 
-PivotFit FitPivot(const std::vector<Rigid3d>& T_world_tool, const PivotFitOptions& options,
-                  const std::vector<double>& weights) {
+PivotFit FitPivot(const std::vector<Rigid3d>& T_world_tool,
+                  const PivotFitOptions& options, const std::vector<double>& weights) {
   CheckPoses(T_world_tool, "pivot fit");
   CheckWeights(T_world_tool.size(), weights, "pivot fit");
   if (!(options.radius_mm >= 0.0 && std::isfinite(options.radius_mm))) {
@@ -700,7 +722,8 @@ PivotFit FitPivot(const std::vector<Rigid3d>& T_world_tool, const PivotFitOption
     throw InputError("pivot fit: need at least " + std::to_string(min_poses) +
                      " poses, got " + std::to_string(T_world_tool.size()));
   }
-  PivotFit fit = PivotOver(T_world_tool, options, weights, AllIndices(T_world_tool.size()));
+  PivotFit fit =
+      PivotOver(T_world_tool, options, weights, AllIndices(T_world_tool.size()));
   FinishPivotFit(T_world_tool, weights, options.fit_radius, &fit);
   return fit;
 }
@@ -715,8 +738,9 @@ PivotFit FitPivotRobust(const std::vector<Rigid3d>& T_world_tool,
   const size_t n = T_world_tool.size();
   const size_t min_poses = pivot_options.radius_mm > 0 ? 7 : 3;
   if (n < min_poses + 1) {
-    throw InputError("robust pivot fit: need at least " + std::to_string(min_poses + 1) +
-                     " poses, got " + std::to_string(n));
+    throw InputError("robust pivot fit: need at least " +
+                     std::to_string(min_poses + 1) + " poses, got " +
+                     std::to_string(n));
   }
   std::vector<bool> inlier(n, true);
   PivotFitOptions current = pivot_options;
@@ -761,8 +785,8 @@ PivotFit FitPivotRobust(const std::vector<Rigid3d>& T_world_tool,
       const double bound = sigma0 * std::sqrt(ChiSquareUpperQuantile(3, 0.0124));
       size_t count = 0;
       for (size_t i = 0; i < n; ++i) {
-        const double e =
-            (T_world_tool[i] * best_tip - best_pivot).norm() * std::sqrt(Weight(weights, i));
+        const double e = (T_world_tool[i] * best_tip - best_pivot).norm() *
+                         std::sqrt(Weight(weights, i));
         inlier[i] = e <= bound;
         count += inlier[i] ? 1 : 0;
       }
@@ -782,7 +806,8 @@ PivotFit FitPivotRobust(const std::vector<Rigid3d>& T_world_tool,
     std::vector<double> e =
         PivotResiduals(T_world_tool, fit.tip_tool, fit.pivot_world, fit.radius_mm);
     const OutlierTestResult test = BonferroniOutlierTest(
-        e, weights, dof, options.family_alpha, options.min_scale_mm);
+        e, weights, dof, options.family_alpha, options.min_scale_mm, {},
+        pivot_options.fit_radius ? 7 : 6);
     if (MaskIndices(test.inlier).size() < min_poses + 1) break;
     if (test.inlier == inlier) break;
     inlier = test.inlier;

@@ -58,9 +58,9 @@ SphereFit FitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points,
 // Geometric fit: minimises sum w_i (|x_i - c| - r)^2 over (c, r) by
 // Levenberg-Marquardt, started from `initial` (centre, radius) or from the
 // algebraic fit.
-SphereFit FitSphereGeometric(const std::vector<Eigen::Vector3d>& points,
-                             const std::vector<double>& weights = {},
-                             const std::optional<Eigen::Vector4d>& initial = std::nullopt);
+SphereFit FitSphereGeometric(
+    const std::vector<Eigen::Vector3d>& points, const std::vector<double>& weights = {},
+    const std::optional<Eigen::Vector4d>& initial = std::nullopt);
 
 // Geometric fit with the radius known: minimises sum w_i (|x_i - c| - r)^2
 // over c. Needs 3 points. Without `initial_centre` it starts from the
@@ -68,19 +68,19 @@ SphereFit FitSphereGeometric(const std::vector<Eigen::Vector3d>& points,
 // from the centroid along the normal of the points' best plane, and keeps
 // the best; a cap of a sphere has a mirror solution on the other side.
 // radius_mm = 0 is the centroid (the points scatter about one point).
-SphereFit FitSphereFixedRadius(const std::vector<Eigen::Vector3d>& points,
-                               double radius_mm, const std::vector<double>& weights = {},
-                               const std::optional<Eigen::Vector3d>& initial_centre =
-                                   std::nullopt);
+SphereFit FitSphereFixedRadius(
+    const std::vector<Eigen::Vector3d>& points, double radius_mm,
+    const std::vector<double>& weights = {},
+    const std::optional<Eigen::Vector3d>& initial_centre = std::nullopt);
 
 struct RobustFitOptions {
   // Known radius (FitSphereFixedRadius) or free radius (FitSphereGeometric).
   std::optional<double> radius_mm;
-  int num_samples = 300;        // RANSAC minimal sets drawn
-  uint64_t seed = 1;            // of the sampling: results are reproducible
-  double family_alpha = 0.01;   // of the Bonferroni outlier test (robust_stats.h)
-  double min_scale_mm = 1e-4;   // floor of the robust scale (exact data)
-  int max_iterations = 10;      // of rejection and refit
+  int num_samples = 300;       // RANSAC minimal sets drawn
+  uint64_t seed = 1;           // of the sampling: results are reproducible
+  double family_alpha = 0.01;  // of the Bonferroni outlier test (robust_stats.h)
+  double min_scale_mm = 1e-4;  // floor of the robust scale (exact data)
+  int max_iterations = 10;     // of rejection and refit
 
   void Check() const;  // throws UsageError
 };
@@ -113,7 +113,7 @@ struct PivotFit {
 };
 
 struct PivotFitOptions {
-  double radius_mm = 0.0;  // 0: tip in a divot; > 0: tip touching a fixed sphere
+  double radius_mm = 0.0;   // 0: tip in a divot; > 0: tip touching a fixed sphere
   bool fit_radius = false;  // estimate r too (needs r > 0 as the starting value)
   std::optional<Eigen::Vector3d> initial_tip_tool;
   std::optional<Eigen::Vector3d> initial_pivot_world;
@@ -123,7 +123,8 @@ struct PivotFitOptions {
 // solution. r > 0: Levenberg-Marquardt from the r = 0 solution or the given
 // starting values.
 PivotFit FitPivot(const std::vector<Rigid3d>& T_world_tool,
-                  const PivotFitOptions& options, const std::vector<double>& weights = {});
+                  const PivotFitOptions& options,
+                  const std::vector<double>& weights = {});
 
 // Robust pivot fit. r = 0: RANSAC over minimal sets of three poses scored by
 // the least median of squared residual lengths, then the Bonferroni test with
@@ -137,7 +138,8 @@ PivotFit FitPivotRobust(const std::vector<Rigid3d>& T_world_tool,
 // Residuals of a pivot fit for every pose: the lengths |R_i t + p_i - q| - r.
 std::vector<double> PivotResiduals(const std::vector<Rigid3d>& T_world_tool,
                                    const Eigen::Vector3d& tip_tool,
-                                   const Eigen::Vector3d& pivot_world, double radius_mm);
+                                   const Eigen::Vector3d& pivot_world,
+                                   double radius_mm);
 // Signed orthogonal residuals |x_i - c| - r.
 std::vector<double> SphereResiduals(const std::vector<Eigen::Vector3d>& points,
                                     const Eigen::Vector3d& centre, double radius_mm);

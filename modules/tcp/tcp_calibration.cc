@@ -22,6 +22,9 @@ constexpr double kDegPerRad = 180.0 / M_PI;
 constexpr double kMaxBootstrapRatio = 2.0;
 // Fewer successful bootstrap resamples than this give no bootstrap sigma.
 constexpr int kMinBootstrapSamples = 20;
+// Without robot stops the bootstrap resamples this many blocks of
+// consecutive frames.
+constexpr size_t kBootstrapBlocks = 24;
 
 std::string Fixed(double v, int decimals) {
   char text[64];
@@ -84,7 +87,8 @@ RobustFitOptions MakeRobustOptions(const TcpOptions& options, double radius_mm) 
   return robust;
 }
 
-std::vector<Eigen::Vector3d> SphereCentresInTool(const std::vector<Rigid3d>& T_sphere_tool) {
+std::vector<Eigen::Vector3d> SphereCentresInTool(
+    const std::vector<Rigid3d>& T_sphere_tool) {
   std::vector<Eigen::Vector3d> x(T_sphere_tool.size());
   for (size_t i = 0; i < x.size(); ++i) x[i] = T_sphere_tool[i].Inverse().translation;
   return x;
@@ -92,7 +96,8 @@ std::vector<Eigen::Vector3d> SphereCentresInTool(const std::vector<Rigid3d>& T_s
 
 ContactModelFit FitContactModel(const std::vector<Rigid3d>& T_sphere_tool,
                                 const std::vector<double>& weights, bool has_reference,
-                                double radius_mm, bool robust, const TcpOptions& options,
+                                double radius_mm, bool robust,
+                                const TcpOptions& options,
                                 const ContactModelFit* initial) {
   ContactModelFit out;
   if (has_reference) {
@@ -118,10 +123,9 @@ ContactModelFit FitContactModel(const std::vector<Rigid3d>& T_sphere_tool,
       pivot_options.initial_tip_tool = initial->tcp;
       pivot_options.initial_pivot_world = initial->pivot;
     }
-    const PivotFit fit =
-        robust ? FitPivotRobust(T_sphere_tool, pivot_options, weights,
-                                MakeRobustOptions(options, radius_mm))
-               : FitPivot(T_sphere_tool, pivot_options, weights);
+    const PivotFit fit = robust ? FitPivotRobust(T_sphere_tool, pivot_options, weights,
+                                                 MakeRobustOptions(options, radius_mm))
+                                : FitPivot(T_sphere_tool, pivot_options, weights);
     out.tcp = fit.tip_tool;
     out.pivot = fit.pivot_world;
     out.tcp_covariance = fit.covariance.topLeftCorner<3, 3>();
@@ -147,8 +151,8 @@ double ContactResidual(const Rigid3d& T_sphere_tool, const ContactModelFit& fit,
 // to the sphere centre, in the tool frame (the contact normal). r = 0: the
 // tool's axis from the tip to the tool origin, in the sphere frame (the cone
 // the tool sweeps about the fixed point).
-Eigen::Vector3d ContactDirection(const Rigid3d& T_sphere_tool, const ContactModelFit& fit,
-                                 double radius_mm) {
+Eigen::Vector3d ContactDirection(const Rigid3d& T_sphere_tool,
+                                 const ContactModelFit& fit, double radius_mm) {
   if (radius_mm > 0.0) {
     const Eigen::Vector3d centre =
         fit.pivot ? *fit.pivot : Eigen::Vector3d(Eigen::Vector3d::Zero());
@@ -188,12 +192,14 @@ Eigen::Vector3d SigmaOf(const Eigen::Matrix3d& covariance) {
 }
 
 // Coverage checks shared by lsq and contact; throws when degenerate.
-void CheckCoverage(const std::vector<Rigid3d>& poses, const std::vector<double>& weights,
-                   const ContactModelFit& fit, double radius_mm, const TcpOptions& options,
-                   const char* method, nlohmann::json* diagnostics,
-                   std::vector<std::string>* warnings, bool* reliable) {
+void CheckCoverage(const std::vector<Rigid3d>& poses,
+                   const std::vector<double>& weights, const ContactModelFit& fit,
+                   double radius_mm, const TcpOptions& options, const char* method,
+                   nlohmann::json* diagnostics, std::vector<std::string>* warnings,
+                   bool* reliable) {
   std::vector<Eigen::Vector3d> directions;
-  for (const Rigid3d& T : poses) directions.push_back(ContactDirection(T, fit, radius_mm));
+  for (const Rigid3d& T : poses)
+    directions.push_back(ContactDirection(T, fit, radius_mm));
   const Coverage coverage = DirectionCoverage(directions, weights);
   (*diagnostics)["cone_half_angle_deg"] = coverage.cone_half_angle_deg;
   (*diagnostics)["cone_rms_angle_deg"] = coverage.rms_angle_deg;
@@ -206,7 +212,8 @@ void CheckCoverage(const std::vector<Rigid3d>& poses, const std::vector<double>&
   if (coverage.cone_half_angle_deg < options.degenerate_cone_half_angle_deg) {
     throw InputError(std::string(method) + ": all " + std::to_string(poses.size()) +
                      " contacts come from one direction (" + what +
-                     " span a cone of half-angle " + Fixed(coverage.cone_half_angle_deg, 2) +
+                     " span a cone of half-angle " +
+                     Fixed(coverage.cone_half_angle_deg, 2) +
                      " deg); the TCP is undetermined: probe from several directions");
   }
   if (coverage.cone_half_angle_deg < options.min_cone_half_angle_deg) {
@@ -214,7 +221,8 @@ void CheckCoverage(const std::vector<Rigid3d>& poses, const std::vector<double>&
         std::string(method) + ": " + what + " span a cone of half-angle only " +
         Fixed(coverage.cone_half_angle_deg, 1) + " deg (< " +
         Fixed(options.min_cone_half_angle_deg, 0) +
-        "): the TCP along the cone axis is poorly determined; tilt the tool by 20 to 40 "
+        "): the TCP along the cone axis is poorly determined; tilt the tool by 20 to "
+        "40 "
         "deg between contacts, from directions spread around the sphere");
     *reliable = false;
   }
@@ -227,7 +235,8 @@ void CheckCoverage(const std::vector<Rigid3d>& poses, const std::vector<double>&
     *reliable = false;
   }
   if (!fit.converged) {
-    warnings->push_back(std::string(method) + ": the least-squares solve did not converge");
+    warnings->push_back(std::string(method) +
+                        ": the least-squares solve did not converge");
     *reliable = false;
   }
 }
@@ -249,8 +258,8 @@ TcpMethodResult SolveLsq(const std::vector<ContactFrame>& frames, bool has_refer
                          const TcpOptions& options) {
   const std::vector<Rigid3d> poses = PosesOf(frames);
   const std::vector<double> weights(poses.size(), 1.0);
-  const ContactModelFit fit = FitContactModel(poses, {}, has_reference, options.radius_mm,
-                                              false, options, nullptr);
+  const ContactModelFit fit = FitContactModel(
+      poses, {}, has_reference, options.radius_mm, false, options, nullptr);
   TcpMethodResult result;
   result.tcp = fit.tcp;
   result.sigma = SigmaOf(fit.tcp_covariance);
@@ -314,8 +323,8 @@ TcpMethodResult SolvePaper2(const std::vector<ContactFrame>& frames,
   return result;
 }
 
-TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_reference,
-                             const TcpOptions& options) {
+TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames,
+                             bool has_reference, const TcpOptions& options) {
   const double r = options.radius_mm;
   const int n = static_cast<int>(frames.size());
   const std::vector<Rigid3d> poses = PosesOf(frames);
@@ -357,6 +366,7 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
   // In-stop test on the contact point (the tip in the sphere frame), which
   // stands still during a stop.
   nlohmann::json stop_test = nullptr;
+  double stop_scale_mm = 0.0;
   {
     std::vector<double> deviation;
     std::vector<int> frame_of;
@@ -378,6 +388,7 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
       const OutlierTestResult test = BonferroniOutlierTest(
           deviation, {}, 3, options.family_alpha, options.min_scale_mm);
       const double bound = test.threshold * test.scale;
+      stop_scale_mm = test.scale;
       for (size_t j = 0; j < deviation.size(); ++j) {
         if (test.inlier[j]) continue;
         frame_used[frame_of[j]] = false;
@@ -386,8 +397,8 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
              {"test", "stop"},
              {"deviation_mm", deviation[j]},
              {"reason", "its contact point deviates " + Fixed(deviation[j], 3) +
-                            " mm from the median of its stop (bound " + Fixed(bound, 3) +
-                            " mm)"}});
+                            " mm from the median of its stop (bound " +
+                            Fixed(bound, 3) + " mm)"}});
       }
       stop_test = {{"frames", static_cast<int>(deviation.size())},
                    {"scale_mm", test.scale},
@@ -425,15 +436,63 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
   }
 
   // 4. Robust fit over the stops, with the Bonferroni test on their residuals.
-  ContactModelFit fit = FitContactModel(unit_poses, unit_weights, has_reference, r, true,
-                                        options, nullptr);
-  std::vector<double> unit_residuals(units.size());
-  for (size_t u = 0; u < units.size(); ++u) {
-    unit_residuals[u] = ContactResidual(unit_poses[u], fit, r);
-  }
+  // A stop mean of k frames has sigma s / sqrt(k) at least, s the in-stop
+  // per-frame sigma: the floor of the robust scale, so that the MAD of a few
+  // stops does not reject good ones.
+  TcpOptions unit_options = options;
+  unit_options.min_scale_mm = std::max(options.min_scale_mm, stop_scale_mm);
+  // With robot stops there are few units and gross errors were already
+  // removed inside the stops: backward elimination from the least-squares fit
+  // of all stops (remove the worst stop while any fails the test), which
+  // does not reject good stops the way a RANSAC mask of a few stops can.
+  // Without stops (frames as units): RANSAC over minimal sets, then the test.
   const int dof = r > 0 ? 1 : 3;
-  const OutlierTestResult unit_test = BonferroniOutlierTest(
-      unit_residuals, unit_weights, dof, options.family_alpha, options.min_scale_mm);
+  const int num_parameters = has_reference ? 3 : 6;
+  std::vector<double> unit_residuals(units.size());
+  OutlierTestResult unit_test;
+  ContactModelFit fit;
+  const auto residuals_of = [&](const ContactModelFit& f) {
+    for (size_t u = 0; u < units.size(); ++u) {
+      unit_residuals[u] = ContactResidual(unit_poses[u], f, r);
+    }
+  };
+  if (have_stops) {
+    std::vector<bool> inlier(units.size(), true);
+    for (;;) {
+      std::vector<Rigid3d> kept_poses;
+      std::vector<double> kept_weights;
+      for (size_t u = 0; u < units.size(); ++u) {
+        if (!inlier[u]) continue;
+        kept_poses.push_back(unit_poses[u]);
+        kept_weights.push_back(unit_weights[u]);
+      }
+      fit = FitContactModel(kept_poses, kept_weights, has_reference, r, false,
+                            unit_options, nullptr);
+      residuals_of(fit);
+      unit_test =
+          BonferroniOutlierTest(unit_residuals, unit_weights, dof, options.family_alpha,
+                                unit_options.min_scale_mm, inlier, num_parameters);
+      int worst = -1;
+      double worst_z = 0.0;
+      for (size_t u = 0; u < units.size(); ++u) {
+        const double z = std::abs(unit_residuals[u]) * std::sqrt(unit_weights[u]);
+        if (inlier[u] && !unit_test.inlier[u] && z > worst_z) {
+          worst_z = z;
+          worst = static_cast<int>(u);
+        }
+      }
+      if (worst < 0 || kept_poses.size() <= min_units) break;
+      inlier[worst] = false;
+    }
+    fit.inlier = inlier;
+  } else {
+    fit = FitContactModel(unit_poses, unit_weights, has_reference, r, true,
+                          unit_options, nullptr);
+    residuals_of(fit);
+    unit_test =
+        BonferroniOutlierTest(unit_residuals, unit_weights, dof, options.family_alpha,
+                              unit_options.min_scale_mm, fit.inlier, num_parameters);
+  }
   std::vector<Rigid3d> inlier_poses;
   std::vector<double> inlier_weights;
   int used_frames = 0;
@@ -444,16 +503,17 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
       used_frames += static_cast<int>(units[u].frames.size());
       continue;
     }
-    const double bound = unit_test.threshold * unit_test.scale / std::sqrt(unit_weights[u]);
+    const double bound =
+        unit_test.threshold * unit_test.scale / std::sqrt(unit_weights[u]);
     for (int i : units[u].frames) {
       frame_used[i] = false;
-      rejected.push_back({{"frame", frames[i].frame},
-                          {"test", units[u].is_stop ? "stop residual" : "residual"},
-                          {"residual_mm", unit_residuals[u]},
-                          {"reason", std::string(units[u].is_stop ? "its stop's" : "its") +
-                                         " contact residual " +
-                                         Fixed(unit_residuals[u], 3) + " mm exceeds " +
-                                         Fixed(bound, 3) + " mm"}});
+      rejected.push_back(
+          {{"frame", frames[i].frame},
+           {"test", units[u].is_stop ? "stop residual" : "residual"},
+           {"residual_mm", unit_residuals[u]},
+           {"reason", std::string(units[u].is_stop ? "its stop's" : "its") +
+                          " contact residual " + Fixed(unit_residuals[u], 3) +
+                          " mm exceeds " + Fixed(bound, 3) + " mm"}});
     }
   }
 
@@ -492,10 +552,11 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
   CheckCoverage(inlier_poses, inlier_weights, fit, r, options, "contact", &diagnostics,
                 &warnings, &reliable);
   diagnostics["stop_test"] = stop_test;
-  diagnostics["residual_test"] = {{"scale_mm", unit_test.scale},
-                                  {"bound_sigma", unit_test.threshold},
-                                  {"rejected", static_cast<int>(units.size()) -
-                                                   static_cast<int>(inlier_poses.size())}};
+  diagnostics["residual_test"] = {
+      {"scale_mm", unit_test.scale},
+      {"bound_sigma", unit_test.threshold},
+      {"rejected",
+       static_cast<int>(units.size()) - static_cast<int>(inlier_poses.size())}};
 
   // Per-direction residuals.
   if (have_stops) {
@@ -562,19 +623,28 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
   // 5. Bootstrap over the stops (directions), or frames without tags.
   if (options.bootstrap_samples > 0 && inlier_poses.size() >= min_units + 1) {
     std::mt19937_64 rng(options.seed * 7919 + 17);
-    std::uniform_int_distribution<size_t> pick(0, inlier_poses.size() - 1);
     std::vector<Eigen::Vector3d> estimates;
-    std::vector<Rigid3d> sample_poses(inlier_poses.size());
-    std::vector<double> sample_weights(inlier_poses.size());
+    std::vector<Rigid3d> sample_poses;
+    std::vector<double> sample_weights;
+    // Without stops, consecutive frames share their errors (the tool moves
+    // slowly): resample blocks of consecutive frames, which stand for the
+    // directions the tool passes through.
+    const size_t m = inlier_poses.size();
+    const size_t num_blocks = have_stops ? m : std::min<size_t>(m, kBootstrapBlocks);
+    std::uniform_int_distribution<size_t> pick_block(0, num_blocks - 1);
     for (int b = 0; b < options.bootstrap_samples; ++b) {
-      for (size_t k = 0; k < inlier_poses.size(); ++k) {
-        const size_t j = pick(rng);
-        sample_poses[k] = inlier_poses[j];
-        sample_weights[k] = inlier_weights[j];
+      sample_poses.clear();
+      sample_weights.clear();
+      for (size_t k = 0; k < num_blocks; ++k) {
+        const size_t block = pick_block(rng);
+        for (size_t j = block * m / num_blocks; j < (block + 1) * m / num_blocks; ++j) {
+          sample_poses.push_back(inlier_poses[j]);
+          sample_weights.push_back(inlier_weights[j]);
+        }
       }
       try {
-        const ContactModelFit f = FitContactModel(sample_poses, sample_weights,
-                                                  has_reference, r, false, options, &fit);
+        const ContactModelFit f = FitContactModel(
+            sample_poses, sample_weights, has_reference, r, false, options, &fit);
         if (f.tcp.allFinite()) estimates.push_back(f.tcp);
       } catch (const InputError&) {
         // A resample without enough distinct directions: skipped.
@@ -587,13 +657,15 @@ TcpMethodResult SolveContact(const std::vector<ContactFrame>& frames, bool has_r
       Eigen::Vector3d var = Eigen::Vector3d::Zero();
       for (const Eigen::Vector3d& e : estimates) var += (e - mean).cwiseAbs2();
       const Eigen::Vector3d sigma_boot = (var / (estimates.size() - 1.0)).cwiseSqrt();
-      const Eigen::Vector3d ratio = sigma_boot.cwiseQuotient(
-          result.sigma->cwiseMax(1e-12));
-      diagnostics["bootstrap"] = {{"samples", static_cast<int>(estimates.size())},
-                                  {"over", have_stops ? "stops" : "frames"},
-                                  {"sigma", Vector3ToJson(sigma_boot)},
-                                  {"ratio_to_covariance", Vector3ToJson(ratio)}};
-      if (ratio.maxCoeff() > kMaxBootstrapRatio || ratio.minCoeff() < 1.0 / kMaxBootstrapRatio) {
+      const Eigen::Vector3d ratio =
+          sigma_boot.cwiseQuotient(result.sigma->cwiseMax(1e-12));
+      diagnostics["bootstrap"] = {
+          {"samples", static_cast<int>(estimates.size())},
+          {"over", have_stops ? "stops" : "blocks of consecutive frames"},
+          {"sigma", Vector3ToJson(sigma_boot)},
+          {"ratio_to_covariance", Vector3ToJson(ratio)}};
+      if (ratio.maxCoeff() > kMaxBootstrapRatio ||
+          ratio.minCoeff() < 1.0 / kMaxBootstrapRatio) {
         warnings.push_back(
             "contact: the bootstrap sigma (" + VectorText(sigma_boot, 4) +
             " mm) differs from the covariance sigma by up to a factor " +
@@ -627,7 +699,8 @@ void TcpOptions::Check(bool has_reference) const {
                      "' (expected contact, lsq, paper1, paper2 or paper2_z3)");
   }
   if (!has_reference && (method == "paper2" || method == "paper2_z3")) {
-    throw UsageError("--method " + method + ": needs --reference (a sphere on an object)");
+    throw UsageError("--method " + method +
+                     ": needs --reference (a sphere on an object)");
   }
   if (!(radius_mm >= 0.0 && std::isfinite(radius_mm))) {
     throw UsageError("--radius: must be a finite number >= 0 (mm)");
@@ -654,10 +727,11 @@ std::vector<std::string> ApplicableTcpMethods(bool has_reference) {
 }
 
 std::map<std::string, TcpMethodResult> SolveTcpMethods(
-    const std::vector<ContactFrame>& frames, bool has_reference, const TcpOptions& options,
-    nlohmann::json* errors) {
+    const std::vector<ContactFrame>& frames, bool has_reference,
+    const TcpOptions& options, nlohmann::json* errors) {
   if (static_cast<int>(frames.size()) < options.min_frames) {
-    throw InputError("only " + std::to_string(frames.size()) + " usable frames; need at least " +
+    throw InputError("only " + std::to_string(frames.size()) +
+                     " usable frames; need at least " +
                      std::to_string(options.min_frames));
   }
   std::map<std::string, TcpMethodResult> methods;
@@ -718,10 +792,12 @@ TcpReport CalibrateTcp(const ContactFrameSet& data, const TcpOptions& options) {
   report.sigma = recommended->second.sigma;
   if (recommended->second.extra.contains("pivot")) {
     const auto& p = recommended->second.extra["pivot"];
-    report.pivot = Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    report.pivot =
+        Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
   } else if (!data.has_reference() && report.methods.count("lsq")) {
     const auto& p = report.methods["lsq"].extra["pivot"];
-    report.pivot = Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    report.pivot =
+        Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
   }
   bool reliable = recommended->second.extra.value("reliable", true);
   std::vector<std::string> warnings;
@@ -771,8 +847,8 @@ TcpReport CalibrateTcp(const ContactFrameSet& data, const TcpOptions& options) {
       nlohmann::json group_errors = nlohmann::json::object();
       try {
         TcpOptions group_options = options;
-        group.methods = SolveTcpMethods(frames, data.has_reference(), group_options,
-                                        &group_errors);
+        group.methods =
+            SolveTcpMethods(frames, data.has_reference(), group_options, &group_errors);
       } catch (const InputError& e) {
         group.extra["error"] = e.what();
       }
@@ -831,7 +907,8 @@ std::string FormatTcpSummary(const TcpReport& report) {
     std::snprintf(line, sizeof(line), "  %-10s %10.4f %10.4f %10.4f", name.c_str(),
                   m.tcp.x(), m.tcp.y(), m.tcp.z());
     out << line;
-    if (m.extra.contains("rms")) out << "  rms " << Fixed(m.extra["rms"].get<double>(), 4);
+    if (m.extra.contains("rms"))
+      out << "  rms " << Fixed(m.extra["rms"].get<double>(), 4);
     if (m.extra.contains("rejected") && m.extra["rejected"].get<int>() > 0) {
       out << "  rejected " << m.extra["rejected"].get<int>();
     }
@@ -841,29 +918,31 @@ std::string FormatTcpSummary(const TcpReport& report) {
     out << "\n";
   }
   if (extra.contains("errors")) {
-    out << "errors against expected " << VectorText(
-                                           Eigen::Vector3d(extra["expected"][0].get<double>(),
-                                                           extra["expected"][1].get<double>(),
-                                                           extra["expected"][2].get<double>()),
-                                           3)
+    out << "errors against expected "
+        << VectorText(Eigen::Vector3d(extra["expected"][0].get<double>(),
+                                      extra["expected"][1].get<double>(),
+                                      extra["expected"][2].get<double>()),
+                      3)
         << " (mm):\n";
     char line[256];
-    std::snprintf(line, sizeof(line), "  %-28s %-10s %9s %9s %9s %9s\n", "group", "method",
-                  "dx", "dy", "dz", "|e|");
+    std::snprintf(line, sizeof(line), "  %-28s %-10s %9s %9s %9s %9s\n", "group",
+                  "method", "dx", "dy", "dz", "|e|");
     out << line;
     for (const auto& row : extra["errors"]) {
       std::snprintf(line, sizeof(line), "  %-28s %-10s %9.4f %9.4f %9.4f %9.4f\n",
                     row["group"].get<std::string>().c_str(),
-                    row["method"].get<std::string>().c_str(), row["error"][0].get<double>(),
-                    row["error"][1].get<double>(), row["error"][2].get<double>(),
-                    row["norm"].get<double>());
+                    row["method"].get<std::string>().c_str(),
+                    row["error"][0].get<double>(), row["error"][1].get<double>(),
+                    row["error"][2].get<double>(), row["norm"].get<double>());
       out << line;
     }
   }
   if (extra.contains("warnings")) {
-    for (const auto& w : extra["warnings"]) out << "warning: " << w.get<std::string>() << "\n";
+    for (const auto& w : extra["warnings"])
+      out << "warning: " << w.get<std::string>() << "\n";
   }
-  if (!extra.value("reliable", true)) out << "result flagged UNRELIABLE (see warnings)\n";
+  if (!extra.value("reliable", true))
+    out << "result flagged UNRELIABLE (see warnings)\n";
   return out.str();
 }
 

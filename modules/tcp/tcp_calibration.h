@@ -43,15 +43,15 @@
 namespace retrotrack {
 
 struct TcpOptions {
-  std::string method = "contact";  // the recommended estimate in the report
-  double radius_mm = 0.0;          // contact radius (0: tip in a divot)
+  std::string method = "contact";     // the recommended estimate in the report
+  double radius_mm = 0.0;             // contact radius (0: tip in a divot)
   std::vector<std::string> group_by;  // tags; one solution per combination
   std::optional<Eigen::Vector3d> expected_tcp;  // gives an error table
   std::string direction_tag = "direction";
-  double family_alpha = 0.01;     // of the outlier tests
-  double min_scale_mm = 1e-4;     // floor of robust scales
-  int bootstrap_samples = 200;    // 0: no bootstrap
-  uint64_t seed = 1;              // RANSAC and bootstrap
+  double family_alpha = 0.01;   // of the outlier tests
+  double min_scale_mm = 1e-4;   // floor of robust scales
+  int bootstrap_samples = 200;  // 0: no bootstrap
+  uint64_t seed = 1;            // RANSAC and bootstrap
   // Coverage of the contact directions (cone half-angle in the tool frame):
   // below `min_cone_half_angle_deg` the result is flagged unreliable, below
   // `degenerate_cone_half_angle_deg` it is an error.

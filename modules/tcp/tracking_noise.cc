@@ -29,8 +29,9 @@ void AddTrackingNoise(std::vector<PoseRecord>* records,
     const Eigen::Vector3d rotation_vector = sigma_rad * w;
     const double angle = rotation_vector.norm();
     const Eigen::Quaterniond dq =
-        angle > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, rotation_vector / angle))
-                  : Eigen::Quaterniond::Identity();
+        angle > 0
+            ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, rotation_vector / angle))
+            : Eigen::Quaterniond::Identity();
     Eigen::Vector3d dt(gauss(rng), gauss(rng), gauss(rng));
     dt *= options.sigma_mm;
     const bool candidate =
@@ -41,7 +42,8 @@ void AddTrackingNoise(std::vector<PoseRecord>* records,
     if (candidate && u < options.outlier_fraction) {
       dt += options.outlier_mm * direction.normalized();
     }
-    r.T_world_object = Rigid3d(r.T_world_object.rotation * dq, r.T_world_object.translation + dt);
+    r.T_world_object =
+        Rigid3d(r.T_world_object.rotation * dq, r.T_world_object.translation + dt);
   }
 }
 

@@ -13,11 +13,11 @@
 namespace retrotrack {
 
 struct TrackingNoiseOptions {
-  double sigma_mm = 0.01;      // per axis, 1-sigma, on the object origin
-  double sigma_deg = 0.004;    // per axis, 1-sigma, rotation about the origin
+  double sigma_mm = 0.01;         // per axis, 1-sigma, on the object origin
+  double sigma_deg = 0.004;       // per axis, 1-sigma, rotation about the origin
   double outlier_fraction = 0.0;  // of the rows of `outlier_object`
-  double outlier_mm = 1.5;     // length of a gross error (random direction)
-  std::string outlier_object;  // empty: any object
+  double outlier_mm = 1.5;        // length of a gross error (random direction)
+  std::string outlier_object;     // empty: any object
   uint64_t seed = 1;
 
   void Check() const;  // throws UsageError

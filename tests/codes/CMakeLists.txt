@@ -1,1 +1,5 @@
 retrotrack_add_test(codes_dot4_test SRCS dot4_test.cc DEPS retrotrack_codes)
+retrotrack_add_test(codes_identify_test SRCS identify_test.cc DEPS retrotrack_codes retrotrack_sim)
+retrotrack_add_test(codes_codebook_test SRCS codebook_test.cc DEPS retrotrack_codes)
+
+retrotrack_add_test(codes_targets_command_test SRCS targets_command_test.cc DEPS retrotrack_commands)

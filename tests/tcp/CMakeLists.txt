@@ -3,6 +3,4 @@ retrotrack_add_test(tcp_contact_frames_test SRCS contact_frames_test.cc DEPS ret
 retrotrack_add_test(tcp_calibration_test SRCS tcp_calibration_test.cc
                     DEPS retrotrack_tcp retrotrack_sim)
 retrotrack_add_test(tcp_pivot_data_test SRCS pivot_data_test.cc DEPS retrotrack_tcp)
-retrotrack_add_test(tcp_command_test
-                    SRCS tcp_command_test.cc ${PROJECT_SOURCE_DIR}/apps/tcp_command.cc
-                    DEPS retrotrack_tcp retrotrack_sim CLI11::CLI11)
+retrotrack_add_test(tcp_command_test SRCS tcp_command_test.cc DEPS retrotrack_commands)

@@ -31,11 +31,13 @@ TEST(ContactFrames, RelativeTransforms) {
   const Rigid3d T_world_tool = Pose(2.0, {1, 1, 0}, {850, 60, 700});
   const std::vector<PoseRecord> log = {Row(0, "cube", T_world_ref),
                                        Row(0, "artefact", T_world_tool)};
-  const ContactFrameSet set = ExtractContactFrames(log, "log.csv", "artefact", "cube", sphere_ref);
+  const ContactFrameSet set =
+      ExtractContactFrames(log, "log.csv", "artefact", "cube", sphere_ref);
   ASSERT_EQ(set.frames.size(), 1u);
   const ContactFrame& f = set.frames[0];
   const Eigen::Vector3d sphere_world = T_world_ref * sphere_ref;
-  EXPECT_LT((f.sphere_centre_tool - T_world_tool.Inverse() * sphere_world).norm(), 1e-12);
+  EXPECT_LT((f.sphere_centre_tool - T_world_tool.Inverse() * sphere_world).norm(),
+            1e-12);
   // Tool origin in the sphere frame: reference axes, origin at the centre.
   const Eigen::Vector3d origin_ref = T_world_ref.Inverse() * T_world_tool.translation;
   EXPECT_LT((f.tool_origin_sphere - (origin_ref - sphere_ref)).norm(), 1e-12);
@@ -55,10 +57,12 @@ TEST(ContactFrames, WithoutReferenceTheSphereFrameIsTheWorld) {
 TEST(ContactFrames, SkipsFramesWithoutBothPoses) {
   const Rigid3d T = Pose(0.1, {1, 0, 0}, {0, 0, 0});
   const std::vector<PoseRecord> log = {
-      Row(0, "cube", T), Row(0, "artefact", T),           Row(1, "cube", T, "lost"),
-      Row(1, "artefact", T), Row(2, "cube", T), Row(2, "artefact", T, "too_few_targets"),
+      Row(0, "cube", T),         Row(0, "artefact", T),
+      Row(1, "cube", T, "lost"), Row(1, "artefact", T),
+      Row(2, "cube", T),         Row(2, "artefact", T, "too_few_targets"),
       Row(3, "artefact", T)};
-  const ContactFrameSet set = ExtractContactFrames(log, "log.csv", "artefact", "cube", {});
+  const ContactFrameSet set =
+      ExtractContactFrames(log, "log.csv", "artefact", "cube", {});
   EXPECT_EQ(set.frames.size(), 1u);
   EXPECT_EQ(set.frames_in_log, 4);
   ASSERT_EQ(set.skipped.size(), 3u);
@@ -74,11 +78,13 @@ TEST(ContactFrames, ToolNotInLogNamesTheObjectsThatAre) {
                          "cube", {});
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_STREQ(e.what(),
-                 "log.csv: tool 'spike' is not in the pose log (objects: artefact, cube)");
+    EXPECT_STREQ(
+        e.what(),
+        "log.csv: tool 'spike' is not in the pose log (objects: artefact, cube)");
   }
-  EXPECT_THROW(ExtractContactFrames({Row(0, "artefact", T)}, "log.csv", "artefact", "cube", {}),
-               InputError);
+  EXPECT_THROW(
+      ExtractContactFrames({Row(0, "artefact", T)}, "log.csv", "artefact", "cube", {}),
+      InputError);
 }
 
 TEST(ContactFrames, NanPoseAndDuplicateRowsAreErrors) {
@@ -91,9 +97,9 @@ TEST(ContactFrames, NanPoseAndDuplicateRowsAreErrors) {
     EXPECT_NE(std::string(e.what()).find("log.csv: frame 7: object 'artefact'"),
               std::string::npos);
   }
-  EXPECT_THROW(ExtractContactFrames({Row(1, "artefact", Rigid3d()),
-                                     Row(1, "artefact", Rigid3d())},
-                                    "log.csv", "artefact", "", {}),
+  EXPECT_THROW(ExtractContactFrames(
+                   {Row(1, "artefact", Rigid3d()), Row(1, "artefact", Rigid3d())},
+                   "log.csv", "artefact", "", {}),
                InputError);
 }
 

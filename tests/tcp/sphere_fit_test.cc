@@ -15,8 +15,8 @@ constexpr double kExact = 1e-9;
 
 // Points on a sphere within a cap of the given half-angle about `axis`.
 std::vector<Eigen::Vector3d> CapPoints(const Eigen::Vector3d& centre, double radius,
-                                       const Eigen::Vector3d& axis, double half_angle_deg,
-                                       int n, uint64_t seed) {
+                                       const Eigen::Vector3d& axis,
+                                       double half_angle_deg, int n, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   const Eigen::Vector3d a = axis.normalized();
@@ -33,15 +33,18 @@ std::vector<Eigen::Vector3d> CapPoints(const Eigen::Vector3d& centre, double rad
   return points;
 }
 
-std::vector<Rigid3d> PivotPoses(const Eigen::Vector3d& tip, const Eigen::Vector3d& pivot,
-                                double radius, int n, uint64_t seed) {
+std::vector<Rigid3d> PivotPoses(const Eigen::Vector3d& tip,
+                                const Eigen::Vector3d& pivot, double radius, int n,
+                                uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
   std::vector<Rigid3d> poses;
   for (int i = 0; i < n; ++i) {
     const Eigen::Quaterniond q =
-        Eigen::Quaterniond(Eigen::AngleAxisd(0.6 * uni(rng), Eigen::Vector3d::UnitX())) *
-        Eigen::Quaterniond(Eigen::AngleAxisd(0.6 * uni(rng), Eigen::Vector3d::UnitY())) *
+        Eigen::Quaterniond(
+            Eigen::AngleAxisd(0.6 * uni(rng), Eigen::Vector3d::UnitX())) *
+        Eigen::Quaterniond(
+            Eigen::AngleAxisd(0.6 * uni(rng), Eigen::Vector3d::UnitY())) *
         Eigen::Quaterniond(Eigen::AngleAxisd(3.0 * uni(rng), Eigen::Vector3d::UnitZ()));
     const Eigen::Vector3d normal =
         Eigen::Vector3d(0.5 * uni(rng), 0.5 * uni(rng), 1.0).normalized();
@@ -96,7 +99,8 @@ TEST(SphereFit, GeometricExactAndCovariance) {
     auto points = CapPoints(centre, 3.0, Eigen::Vector3d::UnitZ(), 50.0, 200, 10 + t);
     for (auto& p : points) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     const SphereFit noisy = FitSphereGeometric(points);
-    const double z = (noisy.centre.z() - centre.z()) / std::sqrt(noisy.covariance(2, 2));
+    const double z =
+        (noisy.centre.z() - centre.z()) / std::sqrt(noisy.covariance(2, 2));
     within += std::abs(z) < 2.0 ? 1 : 0;
   }
   // About 95% within 2 sigma; 40 trials: at least 32.
@@ -105,7 +109,8 @@ TEST(SphereFit, GeometricExactAndCovariance) {
 
 TEST(SphereFit, FixedRadiusExactOnSmallCapWithoutStart) {
   const Eigen::Vector3d centre(-41.6, -174.3, -145.9);
-  const auto points = CapPoints(centre, 3.0, Eigen::Vector3d(0.3, -0.2, 1), 25.0, 60, 5);
+  const auto points =
+      CapPoints(centre, 3.0, Eigen::Vector3d(0.3, -0.2, 1), 25.0, 60, 5);
   const SphereFit fit = FitSphereFixedRadius(points, 3.0);
   EXPECT_LT((fit.centre - centre).norm(), kExact);
   EXPECT_LT(fit.rms_mm, kExact);
@@ -175,9 +180,43 @@ TEST(PivotFit, RobustRejectsGrossErrors) {
 }
 
 TEST(PivotFit, OneRotationThrows) {
-  std::vector<Rigid3d> poses(10, Rigid3d(Eigen::Quaterniond::Identity(),
-                                         Eigen::Vector3d(1, 2, 3)));
+  std::vector<Rigid3d> poses(
+      10, Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1, 2, 3)));
   EXPECT_THROW(FitPivot(poses, {}), InputError);
+}
+
+}  // namespace
+}  // namespace retrotrack
+
+namespace retrotrack {
+namespace {
+
+TEST(SphereFit, ZeroRadiusIsTheMeanWithItsStandardError) {
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 400; ++i) {
+    points.push_back(Eigen::Vector3d(1, 2, 3) +
+                     Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+  }
+  const SphereFit fit = FitSphereFixedRadius(points, 0.0);
+  EXPECT_LT((fit.centre - Eigen::Vector3d(1, 2, 3)).norm(), 0.03);
+  // sigma of the mean: 0.1 / sqrt(400) = 0.005.
+  EXPECT_NEAR(std::sqrt(fit.covariance(0, 0)), 0.005, 0.0005);
+}
+
+TEST(RobustStats, BonferroniTestRejectsOnlyTheGrossError) {
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  std::vector<double> e;
+  for (int i = 0; i < 300; ++i) e.push_back(noise(rng));
+  e[17] = 0.2;  // 10 sigma
+  const OutlierTestResult test = BonferroniOutlierTest(e, {}, 1, 0.01, 1e-6);
+  EXPECT_EQ(test.num_rejected, 1);
+  EXPECT_FALSE(test.inlier[17]);
+  EXPECT_NEAR(test.scale, 0.02, 0.003);
+  // Bound: the (1 - 0.01 / 300 / 2) normal quantile.
+  EXPECT_NEAR(test.threshold, NormalUpperQuantile(0.01 / 300 / 2), 1e-9);
 }
 
 }  // namespace

@@ -70,18 +70,27 @@ TEST_F(Probing, ExactDataAllContactMethodsExact) {
 }
 
 TEST_F(Probing, RecommendedTcpWithinTenMicronsWithTrackingNoiseAndOutliers) {
-  const auto clean = SimulateProbingLog(cube_, artefact_, TcpMotionOptions(),
-                                        [] { TrackingNoiseOptions n; n.sigma_mm = 0; n.sigma_deg = 0; return n; }());
+  const auto clean = SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), [] {
+    TrackingNoiseOptions n;
+    n.sigma_mm = 0;
+    n.sigma_deg = 0;
+    return n;
+  }());
   for (uint64_t seed = 1; seed <= 3; ++seed) {
-    const auto log = SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(seed));
+    const auto log =
+        SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(seed));
     int outliers = 0;
     for (size_t i = 0; i < log.size(); ++i) {
-      outliers += (log[i].T_world_object.translation - clean[i].T_world_object.translation)
-                              .norm() > 1.0 ? 1 : 0;
+      outliers +=
+          (log[i].T_world_object.translation - clean[i].T_world_object.translation)
+                      .norm() > 1.0
+              ? 1
+              : 0;
     }
     TcpOptions options = Options();
     options.expected_tcp = truth_;
-    const TcpReport report = CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
+    const TcpReport report =
+        CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
     const double contact_error = (report.tcp - truth_).norm();
     std::cout << "seed " << seed << ": " << outliers << " outliers in "
               << log.size() / 2 << " frames\n"
@@ -103,11 +112,13 @@ TEST_F(Probing, RecommendedTcpWithinTenMicronsWithTrackingNoiseAndOutliers) {
 }
 
 TEST_F(Probing, BootstrapAgreesWithCovariance) {
-  const auto log = SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(11));
+  const auto log =
+      SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(11));
   TcpOptions options = Options();
   options.bootstrap_samples = 400;
   const TcpReport report = CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
-  const auto& bootstrap = report.methods.at("contact").extra["diagnostics"]["bootstrap"];
+  const auto& bootstrap =
+      report.methods.at("contact").extra["diagnostics"]["bootstrap"];
   ASSERT_TRUE(bootstrap.is_object());
   for (int k = 0; k < 3; ++k) {
     const double ratio = bootstrap["ratio_to_covariance"][k].get<double>();
@@ -120,14 +131,16 @@ TEST_F(Probing, CovarianceSigmaMatchesScatterOverTrials) {
   // The spread of the contact TCP over independent noise draws against the
   // reported 1-sigma (both are about 2 microns here).
   const int trials = 24;
-  Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero(), sum_sigma2 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero(),
+                  sum_sigma2 = Eigen::Vector3d::Zero();
   for (int t = 0; t < trials; ++t) {
     TcpMotionOptions motion;
     motion.seed = 1;
     const auto log = SimulateProbingLog(cube_, artefact_, motion, IssueNoise(100 + t));
     TcpOptions options = Options();
     options.bootstrap_samples = 0;
-    const TcpReport report = CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
+    const TcpReport report =
+        CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
     sum_sq += (report.tcp - truth_).cwiseAbs2();
     sum_sigma2 += report.sigma->cwiseAbs2();
   }
@@ -139,7 +152,8 @@ TEST_F(Probing, CovarianceSigmaMatchesScatterOverTrials) {
 }
 
 TEST_F(Probing, GroupsAndErrorTable) {
-  const auto log = SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(2));
+  const auto log =
+      SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(2));
   TcpOptions options = Options();
   options.group_by = {"position", "repeat"};
   options.expected_tcp = truth_;
@@ -167,7 +181,8 @@ TEST_F(Probing, AllContactsFromOneDirectionIsAnError) {
   std::vector<PoseRecord> one_direction;
   for (const PoseRecord& r : log) {
     const std::string tags = TagsToString(r.tags);
-    if (tags.rfind("position=1;", 0) == 0 && tags.find("direction=1") != std::string::npos) {
+    if (tags.rfind("position=1;", 0) == 0 &&
+        tags.find("direction=1") != std::string::npos) {
       one_direction.push_back(r);
     }
   }
@@ -176,7 +191,8 @@ TEST_F(Probing, AllContactsFromOneDirectionIsAnError) {
     CalibrateTcp(ProbingFrames(one_direction, cube_, artefact_), Options());
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("one direction"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("one direction"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -185,7 +201,8 @@ TEST_F(Probing, NarrowConeIsFlaggedUnreliableWithAdvice) {
   motion.min_tilt_deg = 2.0;
   motion.max_tilt_deg = 5.0;
   const auto log = SimulateProbingLog(cube_, artefact_, motion, IssueNoise(4));
-  const TcpReport report = CalibrateTcp(ProbingFrames(log, cube_, artefact_), Options());
+  const TcpReport report =
+      CalibrateTcp(ProbingFrames(log, cube_, artefact_), Options());
   EXPECT_FALSE(report.extra["reliable"].get<bool>());
   bool advice = false;
   for (const auto& w : report.extra["warnings"]) {

@@ -1,6 +1,7 @@
 // `retrotrack tcp` end to end: exit codes, messages, the report file.
 #include "apps/tcp_command.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -17,7 +18,12 @@ namespace retrotrack {
 namespace {
 
 const std::string kCube = RETROTRACK_SOURCE_DIR "/calib/cube.json";
-const std::string kPivotLog = RETROTRACK_SOURCE_DIR "/../shared/data/pivot/poses.csv";
+const std::string kPivotLog = [] {
+  const std::string in_tree = RETROTRACK_SOURCE_DIR "/testdata/pivot/poses.csv";
+  return std::ifstream(in_tree).good()
+             ? in_tree
+             : std::string(RETROTRACK_SOURCE_DIR "/../shared/data/pivot/poses.csv");
+}();
 
 std::string TempDir() {
   const std::string dir = std::string(RETROTRACK_BINARY_DIR) + "/tcp_command_test";
@@ -25,7 +31,7 @@ std::string TempDir() {
   return dir;
 }
 
-int Run(std::vector<std::string> args) {
+int RunCommand(std::vector<std::string> args) {
   args.insert(args.begin(), "tcp");
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
@@ -35,11 +41,13 @@ int Run(std::vector<std::string> args) {
 std::string ProbingLog() {
   const std::string path = TempDir() + "/probing.csv";
   const ObjectModel cube = ReadObjectFile(kCube);
-  const ObjectModel artefact = ReadObjectFile(RETROTRACK_SOURCE_DIR "/calib/artefact.json");
+  const ObjectModel artefact =
+      ReadObjectFile(RETROTRACK_SOURCE_DIR "/calib/artefact.json");
   TrackingNoiseOptions noise;
   noise.outlier_fraction = 0.01;
   PoseLogWriter writer(path);
-  for (const PoseRecord& r : SimulateProbingLog(cube, artefact, TcpMotionOptions(), noise)) {
+  for (const PoseRecord& r :
+       SimulateProbingLog(cube, artefact, TcpMotionOptions(), noise)) {
     writer.Write(r);
   }
   writer.Close();
@@ -48,9 +56,9 @@ std::string ProbingLog() {
 
 TEST(TcpCommand, ProbingWithReference) {
   const std::string out = TempDir() + "/tcp.json";
-  ASSERT_EQ(Run({ProbingLog(), "--tool", "artefact", "--reference", "cube", "--object", kCube,
-                 "--group-by", "position", "--expected", "-41.612,-174.279,-145.913", "--out",
-                 out, "--quiet"}),
+  ASSERT_EQ(RunCommand({ProbingLog(), "--tool", "artefact", "--reference", "cube",
+                        "--object", kCube, "--group-by", "position", "--expected",
+                        "-41.612,-174.279,-145.913", "--out", out, "--quiet"}),
             0);
   const TcpReport report = ReadTcpReport(out);
   EXPECT_EQ(report.method, "contact");
@@ -63,27 +71,33 @@ TEST(TcpCommand, ProbingWithReference) {
 
 TEST(TcpCommand, PivotRecordingCarriesPivot) {
   const std::string out = TempDir() + "/pivot.json";
-  ASSERT_EQ(Run({kPivotLog, "--tool", "pointer", "--radius", "0", "--method", "lsq", "--out",
-                 out, "--quiet", "--bootstrap", "0"}),
+  ASSERT_EQ(RunCommand({kPivotLog, "--tool", "pointer", "--radius", "0", "--method",
+                        "lsq", "--out", out, "--quiet", "--bootstrap", "0"}),
             0);
   const TcpReport report = ReadTcpReport(out);
   ASSERT_TRUE(report.pivot.has_value());
-  EXPECT_NEAR(report.tcp.y(), 394.634, 0.005);
-  EXPECT_NEAR(report.pivot->z(), -2112.131, 0.005);
+  EXPECT_NEAR(report.tcp.y(), 395.143, 0.005);
+  EXPECT_NEAR(report.pivot->z(), -2112.066, 0.005);
 }
 
 TEST(TcpCommand, ExitCodes) {
   const std::string out = TempDir() + "/unused.json";
   testing::internal::CaptureStderr();
-  EXPECT_EQ(Run({kPivotLog, "--tool", "pointer"}), 2);  // no --out
-  EXPECT_EQ(Run({kPivotLog, "--tool", "pointer", "--out", out, "--method", "magic"}), 2);
-  EXPECT_EQ(Run({kPivotLog, "--tool", "pointer", "--out", out, "--reference", "cube"}), 2);
-  EXPECT_EQ(Run({kPivotLog, "--tool", "pointer", "--out", out, "--expected", "1,2"}), 2);
+  EXPECT_EQ(RunCommand({kPivotLog, "--tool", "pointer"}), 2);  // no --out
+  EXPECT_EQ(
+      RunCommand({kPivotLog, "--tool", "pointer", "--out", out, "--method", "magic"}),
+      2);
+  EXPECT_EQ(
+      RunCommand({kPivotLog, "--tool", "pointer", "--out", out, "--reference", "cube"}),
+      2);
+  EXPECT_EQ(
+      RunCommand({kPivotLog, "--tool", "pointer", "--out", out, "--expected", "1,2"}),
+      2);
   const std::string usage = testing::internal::GetCapturedStderr();
   EXPECT_NE(usage.find("--method: unknown method 'magic'"), std::string::npos) << usage;
 
   testing::internal::CaptureStderr();
-  EXPECT_EQ(Run({kPivotLog, "--tool", "spike", "--out", out}), 1);
+  EXPECT_EQ(RunCommand({kPivotLog, "--tool", "spike", "--out", out}), 1);
   std::string error = testing::internal::GetCapturedStderr();
   EXPECT_NE(error.find("tool 'spike' is not in the pose log (objects: pointer)"),
             std::string::npos)
@@ -91,7 +105,8 @@ TEST(TcpCommand, ExitCodes) {
   EXPECT_EQ(std::count(error.begin(), error.end(), '\n'), 1);
 
   testing::internal::CaptureStderr();
-  EXPECT_EQ(Run({TempDir() + "/missing.csv", "--tool", "pointer", "--out", out}), 1);
+  EXPECT_EQ(RunCommand({TempDir() + "/missing.csv", "--tool", "pointer", "--out", out}),
+            1);
   testing::internal::GetCapturedStderr();
 }
 
@@ -107,7 +122,8 @@ TEST(TcpCommand, NanInLogIsAOneLineError) {
   }
   outf.close();
   testing::internal::CaptureStderr();
-  EXPECT_EQ(Run({path, "--tool", "pointer", "--out", TempDir() + "/nan.json"}), 1);
+  EXPECT_EQ(RunCommand({path, "--tool", "pointer", "--out", TempDir() + "/nan.json"}),
+            1);
   const std::string error = testing::internal::GetCapturedStderr();
   EXPECT_NE(error.find("nan.csv: line"), std::string::npos) << error;
   EXPECT_EQ(std::count(error.begin(), error.end(), '\n'), 1);

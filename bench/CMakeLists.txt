@@ -1,0 +1,15 @@
+# Benchmarks: long measurements behind `retrotrack bench ...`, not tests.
+retrotrack_add_library(retrotrack_bench
+  SRCS
+    detect_bench.cc
+    render_bench.cc
+    opencv_peers.cc
+  DEPS
+    retrotrack_detect
+    retrotrack_sim
+    opencv_core
+    opencv_imgproc
+    opencv_features2d
+)
+
+include(${PROJECT_SOURCE_DIR}/bench/tcp_bench.cmake)

@@ -1,0 +1,335 @@
+#include "bench/detect_bench.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "bench/opencv_peers.h"
+#include "modules/detect/detect.h"
+#include "modules/sim/cell.h"
+#include "modules/sim/render.h"
+#include "modules/sim/target_field.h"
+
+namespace retrotrack {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+cv::Mat AsMat(const Image& image) {
+  return image.bits == 8
+             ? cv::Mat(image.height, image.width, CV_8U, const_cast<uint8_t*>(image.data8.data()))
+             : cv::Mat(image.height, image.width, CV_16U,
+                       const_cast<uint16_t*>(image.data16.data()));
+}
+
+Camera BenchCamera() {
+  CellOptions cell;
+  cell.num_cameras = 1;
+  Camera c = MakeCell(cell).cameras[0].camera;
+  return c;
+}
+
+struct Errors {
+  std::vector<double> isolated;  // radial error of found isolated targets
+  std::vector<double> all;       // radial error of every matched target
+  int isolated_total = 0, isolated_found = 0;
+  int matched = 0, truth = 0;
+  int false_streak_hot = 0, false_glint = 0, false_other = 0;
+  bool debug = false;
+
+  double Rms(const std::vector<double>& e) const {
+    double s = 0;
+    for (double v : e) s += v * v;
+    return e.empty() ? 0 : std::sqrt(s / e.size());
+  }
+  double Percentile(std::vector<double> e, double p) const {
+    if (e.empty()) return 0;
+    std::sort(e.begin(), e.end());
+    return e[std::min(e.size() - 1, static_cast<size_t>(p * e.size()))];
+  }
+};
+
+double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                         const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0;
+  return (a + t * ab - p).norm();
+}
+
+// Matches detections to truth: a truth target is found by the nearest
+// detection within min(1 px, d / 4); isolated targets have no other target
+// within 2.5 mean diameters + 4 px. Unmatched detections are classified by
+// the nearest distractor.
+void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Eigen::Vector2d>& found,
+           const std::vector<Distractor>& distractors, Errors* errors) {
+  std::vector<bool> used(found.size(), false);
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const Eigen::Vector2d t(truth[i].u, truth[i].v);
+    bool isolated = true;
+    for (size_t j = 0; j < truth.size(); ++j) {
+      if (j == i) continue;
+      const double gap = (Eigen::Vector2d(truth[j].u, truth[j].v) - t).norm();
+      if (gap < 2.5 * 0.5 * (truth[i].diameter_px + truth[j].diameter_px) + 4) isolated = false;
+    }
+    int best = -1;
+    double best_d = 1e9;
+    for (size_t k = 0; k < found.size(); ++k) {
+      const double d = (found[k] - t).norm();
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(k);
+      }
+    }
+    ++errors->truth;
+    if (isolated) ++errors->isolated_total;
+    if (best >= 0 && best_d < std::max(1.5, 0.5 * truth[i].diameter_px)) used[best] = true;
+    if (best >= 0 && best_d <= std::min(1.0, truth[i].diameter_px / 4)) {
+      ++errors->matched;
+      errors->all.push_back(best_d);
+      if (isolated) {
+        ++errors->isolated_found;
+        errors->isolated.push_back(best_d);
+        if (getenv("RT_DEBUG") && errors->debug && best_d > 0.06)
+          std::fprintf(stderr, "outlier %.3f at %.1f %.1f d=%.1f peak=%.0f view=%.0f\n", best_d, truth[i].u, truth[i].v, truth[i].diameter_px, truth[i].peak_dn, truth[i].view_angle_deg);
+      }
+    }
+  }
+  for (size_t k = 0; k < found.size(); ++k) {
+    if (used[k]) continue;
+    double best = 1e9;
+    const Distractor* kind = nullptr;
+    for (const Distractor& d : distractors) {
+      const double dist = DistanceToSegment(found[k], {d.u0, d.v0}, {d.u1, d.v1});
+      if (dist < best) {
+        best = dist;
+        kind = &d;
+      }
+    }
+    if (kind && best < 8 + 4 * kind->size_px) {
+      if (kind->kind == Distractor::kGlint) {
+        ++errors->false_glint;
+      } else {
+        ++errors->false_streak_hot;
+      }
+    } else {
+      ++errors->false_other;
+    }
+  }
+}
+
+// Cramér-Rao bound of the centre of each isolated target: Fisher information
+// sum_i (d mu_i / du)^2 / var_i over its window, with mu from noise-free
+// renders shifted by +-delta (moving the principal point moves every image
+// point by the same amount) and var_i = read^2 + signal / gain + 1/12.
+std::vector<double> CramerRao(const Camera& camera, const ObjectModel& field,
+                              const RenderOptions& noisy, uint64_t seed,
+                              const std::vector<TruthImagePoint>& truth) {
+  RenderOptions o = noisy;
+  o.noise = false;
+  o.distractors = false;
+  o.bits = 16;
+  ImageRenderer renderer(o);
+  const double delta = 0.02;
+  std::vector<Image> shifted(4);
+  Image base;
+  std::vector<TruthImagePoint> ignore;
+  const std::vector<SceneObject> scene = {{&field, Rigid3d()}};
+  renderer.Render(camera, Rigid3d(), scene, 0, seed, &base, &ignore);
+  for (int k = 0; k < 4; ++k) {
+    Camera c = camera;
+    (k < 2 ? c.cx : c.cy) += (k % 2 == 0 ? delta : -delta);
+    ignore.clear();
+    renderer.Render(c, Rigid3d(), scene, 0, seed, &shifted[k], &ignore);
+  }
+  std::vector<double> bound(truth.size(), 0);
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const int r = static_cast<int>(std::ceil(0.5 * truth[i].diameter_px + 4 * o.psf_sigma_px + 2));
+    const int x0 = std::max(0, static_cast<int>(truth[i].u) - r);
+    const int x1 = std::min(camera.width - 1, static_cast<int>(truth[i].u) + r);
+    const int y0 = std::max(0, static_cast<int>(truth[i].v) - r);
+    const int y1 = std::min(camera.height - 1, static_cast<int>(truth[i].v) + r);
+    double fu = 0, fv = 0;
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        const size_t p = static_cast<size_t>(y) * camera.width + x;
+        const double mu = base.data16[p] / 256.0;
+        const double signal = std::max(0.0, mu - o.pedestal_dn);
+        const double var =
+            o.read_noise_dn * o.read_noise_dn + signal / o.electrons_per_dn + 1.0 / 12;
+        if (mu >= 254.5) continue;  // saturated pixels carry no information
+        const double du = (shifted[0].data16[p] - shifted[1].data16[p]) / 256.0 / (2 * delta);
+        const double dv = (shifted[2].data16[p] - shifted[3].data16[p]) / 256.0 / (2 * delta);
+        fu += du * du / var;
+        fv += dv * dv / var;
+      }
+    }
+    // Radial bound: sqrt(var_u + var_v).
+    bound[i] = (fu > 0 && fv > 0) ? std::sqrt(1 / fu + 1 / fv) : 0;
+  }
+  return bound;
+}
+
+template <typename F>
+double MedianMs(int repeats, F&& f) {
+  std::vector<double> t;
+  for (int r = 0; r < repeats; ++r) {
+    const auto t0 = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+}  // namespace
+
+int RunDetectBench(const DetectBenchOptions& options) {
+  const Camera camera = BenchCamera();
+  std::mt19937_64 rng(options.seed);
+  std::uniform_real_distribution<double> uni(0, 1);
+  DetectOptions detect_options;
+  DetectWorkspace workspace;
+  std::vector<Blob> blobs;
+
+  // ---- accuracy ----
+  Errors ours, cc, sbd;
+  ours.debug = true;
+  std::vector<double> crb_isolated;  // bound of isolated targets
+  int n_targets = 0;
+  for (int i = 0; i < options.accuracy_images; ++i) {
+    TargetFieldOptions fo;
+    fo.seed = options.seed * 1000 + i;
+    const ObjectModel field = MakeTargetField(camera, fo);
+    RenderOptions ro;
+    ro.read_noise_dn = 1 + uni(rng);
+    ro.psf_sigma_px = 0.5 + 0.5 * uni(rng);
+    ro.reference_peak_dn = 150 + 60 * uni(rng);
+    ro.glints_per_image = 4;
+    ro.streaks_per_image = 1.5;
+    ImageRenderer renderer(ro);
+    Image image;
+    std::vector<TruthImagePoint> truth;
+    const uint64_t seed = options.seed * 7777 + i;
+    renderer.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, seed, &image, &truth);
+    n_targets += static_cast<int>(truth.size());
+    DetectBlobs(image, detect_options, &workspace, &blobs);
+    std::vector<Eigen::Vector2d> found;
+    for (const Blob& b : blobs) found.emplace_back(b.u, b.v);
+    Score(truth, found, renderer.distractors(), &ours);
+    Score(truth, OpenCVThresholdCentroids(AsMat(image)), renderer.distractors(), &cc);
+    Score(truth, OpenCVSimpleBlobs(AsMat(image)), renderer.distractors(), &sbd);
+    const std::vector<double> bound = CramerRao(camera, field, ro, seed, truth);
+    // The bound of isolated targets, in the same order as ours.isolated is
+    // not kept; the RMS of the bound over isolated targets is what is
+    // compared.
+    for (size_t t = 0; t < truth.size(); ++t) {
+      bool isolated = true;
+      for (size_t j = 0; j < truth.size(); ++j) {
+        if (j == t) continue;
+        const double gap = std::hypot(truth[j].u - truth[t].u, truth[j].v - truth[t].v);
+        if (gap < 2.5 * 0.5 * (truth[t].diameter_px + truth[j].diameter_px) + 4) isolated = false;
+      }
+      if (isolated && bound[t] > 0) crb_isolated.push_back(bound[t]);
+    }
+  }
+  double crb_rms = 0;
+  for (double b : crb_isolated) crb_rms += b * b;
+  crb_rms = crb_isolated.empty() ? 0 : std::sqrt(crb_rms / crb_isolated.size());
+
+  std::printf("accuracy: %d renders of 2448x2048, %d targets (5-15 px, 1/5 in near pairs), read "
+              "noise 1-2 DN, PSF 0.5-1 px, glints, streaks and hot pixels in every image\n",
+              options.accuracy_images, n_targets);
+  std::printf("  %-28s %9s %10s %10s %10s %8s %8s\n", "method", "isolated", "rms_px", "p99_px",
+              "p99_all", "fp_shape", "fp_glint");
+  auto row = [&](const char* name, const Errors& e) {
+    std::printf("  %-28s %8.2f%% %10.4f %10.4f %10.4f %8d %8d\n", name,
+                100.0 * e.isolated_found / std::max(1, e.isolated_total), e.Rms(e.isolated),
+                e.Percentile(e.isolated, 0.99), e.Percentile(e.all, 0.99),
+                e.false_streak_hot + e.false_other, e.false_glint);
+  };
+  row("retrotrack", ours);
+  row("opencv threshold+cc+centroid", cc);
+  row("opencv SimpleBlobDetector", sbd);
+  std::printf("  Cramér-Rao bound (radial rms over isolated targets): %.4f px; retrotrack / bound "
+              "= %.2f\n",
+              crb_rms, crb_rms > 0 ? ours.Rms(ours.isolated) / crb_rms : 0.0);
+
+  // ---- speed ----
+  std::vector<Image> images8(options.speed_images), images16(options.speed_images);
+  for (int i = 0; i < options.speed_images; ++i) {
+    TargetFieldOptions fo;
+    fo.seed = options.seed * 5000 + i;
+    fo.neighbour_fraction = 0.1;
+    const ObjectModel field = MakeTargetField(camera, fo);
+    RenderOptions ro;
+    std::vector<TruthImagePoint> truth;
+    ImageRenderer r8(ro);
+    r8.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, 99 + i, &images8[i], &truth);
+    ro.bits = 16;
+    ImageRenderer r16(ro);
+    r16.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, 99 + i, &images16[i], &truth);
+  }
+  double t_ours = 0, t_ours16 = 0, t_cc = 0, t_sbd = 0, t_floor = 0, t_floor16 = 0;
+  for (int i = 0; i < options.speed_images; ++i) {
+    t_ours += MedianMs(options.repeats, [&] { DetectBlobs(images8[i], detect_options, &workspace, &blobs); });
+    t_ours16 += MedianMs(options.repeats, [&] { DetectBlobs(images16[i], detect_options, &workspace, &blobs); });
+    t_cc += MedianMs(options.repeats, [&] { OpenCVThresholdCentroids(AsMat(images8[i])); });
+    t_sbd += MedianMs(std::max(1, options.repeats / 2), [&] { OpenCVSimpleBlobs(AsMat(images8[i])); });
+    double mn, mx;
+    t_floor += MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images8[i]), &mn, &mx); });
+    t_floor16 += MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images16[i]), &mn, &mx); });
+  }
+  const double n = options.speed_images;
+  t_ours /= n;
+  t_ours16 /= n;
+  t_cc /= n;
+  t_sbd /= n;
+  t_floor /= n;
+  t_floor16 /= n;
+  const double mpix = camera.width * camera.height / 1e6;
+  std::printf("\nspeed: one thread, %d renders of %.1f Mpix with about 50 targets and glints, "
+              "median of %d runs\n",
+              options.speed_images, mpix, options.repeats);
+  std::printf("  %-34s %10s %10s %10s\n", "method", "ms/frame", "Mpix/s", "ratio");
+  auto srow = [&](const char* name, double ms, double ref) {
+    std::printf("  %-34s %10.3f %10.0f %10.2f\n", name, ms, mpix / ms * 1000, ms / ref);
+  };
+  srow("retrotrack 8-bit", t_ours, t_ours);
+  srow("retrotrack 16-bit", t_ours16, t_ours);
+  srow("opencv threshold+cc+centroid", t_cc, t_ours);
+  srow("opencv SimpleBlobDetector", t_sbd, t_ours);
+  srow("floor: cv::minMaxLoc 8-bit", t_floor, t_ours);
+  srow("floor: cv::minMaxLoc 16-bit", t_floor16, t_ours);
+
+  if (options.json) {
+    nlohmann::json j;
+    j["mpix_per_s"] = mpix / t_ours * 1000;
+    j["mpix_per_s_16bit"] = mpix / t_ours16 * 1000;
+    j["rate_16_vs_8"] = t_ours / t_ours16;
+    j["vs_opencv_cc"] = t_cc / t_ours;
+    j["vs_opencv_sbd"] = t_sbd / t_ours;
+    j["vs_floor"] = t_ours / t_floor;
+    j["ms_per_frame"] = t_ours;
+    j["isolated_found"] = static_cast<double>(ours.isolated_found) / std::max(1, ours.isolated_total);
+    j["rms_px"] = ours.Rms(ours.isolated);
+    j["opencv_cc_rms_px"] = cc.Rms(cc.isolated);
+    j["opencv_sbd_rms_px"] = sbd.Rms(sbd.isolated);
+    j["rms_vs_opencv_cc"] = ours.Rms(ours.isolated) / std::max(1e-12, cc.Rms(cc.isolated));
+    j["crb_px"] = crb_rms;
+    j["rms_vs_crb"] = crb_rms > 0 ? ours.Rms(ours.isolated) / crb_rms : 0.0;
+    j["p99_all_px"] = ours.Percentile(ours.all, 0.99);
+    j["false_positive_rate"] =
+        static_cast<double>(ours.false_streak_hot + ours.false_other) / std::max(1, ours.truth);
+    std::printf("%s\n", j.dump().c_str());
+  }
+  return 0;
+}
+
+}  // namespace retrotrack

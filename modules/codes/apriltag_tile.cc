@@ -1,0 +1,127 @@
+#include "modules/codes/apriltag_tile.h"
+
+#include <algorithm>
+#include <cstdlib>
+
+extern "C" {
+#include "apriltag.h"
+#include "common/matd.h"
+#include "common/zarray.h"
+#include "tag36h11.h"
+#include "tagStandard41h12.h"
+}
+
+namespace retrotrack {
+
+namespace {
+
+constexpr double kAprilCorner[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
+
+// Families are created once and never destroyed (libapriltag keeps them as
+// static tables; the create functions only wrap them).
+apriltag_family_t* Family(CodeFamily family) {
+  static apriltag_family_t* tag36h11 = tag36h11_create();
+  static apriltag_family_t* tag41h12 = tagStandard41h12_create();
+  return family == CodeFamily::kApriltag41h12 ? tag41h12 : tag36h11;
+}
+
+}  // namespace
+
+double AprilTileDotScale(CodeFamily family) {
+  return family == CodeFamily::kApriltag41h12 ? 2.2 : 1.6;
+}
+
+Eigen::Vector2d AprilTileDotTag(CodeFamily family, int k) {
+  const double s = AprilTileDotScale(family);
+  return Eigen::Vector2d(s * kAprilCorner[k][0], s * kAprilCorner[k][1]);
+}
+
+Eigen::Vector2d AprilTagReading::DotImage(int k) const {
+  const Eigen::Vector2d t = AprilTileDotTag(family, k);
+  const Eigen::Vector3d p = H_image_tag * Eigen::Vector3d(t.x(), t.y(), 1.0);
+  return p.head<2>() / p.z();
+}
+
+struct AprilTagDecoder::Impl {
+  apriltag_detector_t* detector = nullptr;
+  AprilTagOptions options;
+  std::vector<uint8_t> buffer;  // 8-bit copy of 16-bit images, reused
+};
+
+AprilTagDecoder::AprilTagDecoder(bool tag36h11, bool tag41h12, const AprilTagOptions& options)
+    : impl_(new Impl) {
+  impl_->options = options;
+  impl_->detector = apriltag_detector_create();
+  impl_->detector->quad_decimate = options.quad_decimate;
+  impl_->detector->nthreads = std::max(1, options.threads);
+  if (tag36h11) {
+    apriltag_detector_add_family_bits(impl_->detector, Family(CodeFamily::kApriltag36h11),
+                                      options.max_hamming);
+  }
+  if (tag41h12) {
+    apriltag_detector_add_family_bits(impl_->detector, Family(CodeFamily::kApriltag41h12),
+                                      options.max_hamming);
+  }
+}
+
+AprilTagDecoder::~AprilTagDecoder() { apriltag_detector_destroy(impl_->detector); }
+
+std::vector<AprilTagReading> AprilTagDecoder::Decode(const Image& image) {
+  std::vector<AprilTagReading> readings;
+  if (image.empty()) return readings;
+  const uint8_t* pixels = image.data8.data();
+  if (image.bits == 16) {
+    // Scale by the image's own maximum so a dim 16-bit frame keeps contrast.
+    const uint16_t top = std::max<uint16_t>(
+        1, *std::max_element(image.data16.begin(), image.data16.end()));
+    impl_->buffer.resize(image.data16.size());
+    for (size_t i = 0; i < image.data16.size(); ++i) {
+      impl_->buffer[i] = static_cast<uint8_t>((255u * image.data16[i]) / top);
+    }
+    pixels = impl_->buffer.data();
+  }
+  image_u8_t im = {image.width, image.height, image.width, const_cast<uint8_t*>(pixels)};
+  zarray_t* detections = apriltag_detector_detect(impl_->detector, &im);
+  for (int i = 0; i < zarray_size(detections); ++i) {
+    apriltag_detection_t* det;
+    zarray_get(detections, i, &det);
+    if (det->hamming > impl_->options.max_hamming ||
+        det->decision_margin < impl_->options.min_decision_margin) {
+      continue;
+    }
+    AprilTagReading r;
+    r.family = det->family == Family(CodeFamily::kApriltag41h12) ? CodeFamily::kApriltag41h12
+                                                                  : CodeFamily::kApriltag36h11;
+    r.id = det->id;
+    r.hamming = det->hamming;
+    r.decision_margin = det->decision_margin;
+    for (int row = 0; row < 3; ++row) {
+      for (int col = 0; col < 3; ++col) r.H_image_tag(row, col) = MATD_EL(det->H, row, col);
+    }
+    // libapriltag's pixel coordinates put (0, 0) at the corner of the first
+    // pixel; ours at its centre (spec section 1).
+    Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
+    shift(0, 2) = shift(1, 2) = -0.5;
+    r.H_image_tag = shift * r.H_image_tag;
+    readings.push_back(r);
+  }
+  apriltag_detections_destroy(detections);
+  return readings;
+}
+
+std::vector<uint8_t> AprilTagCells(CodeFamily family, int id, int* n, int* w_border) {
+  apriltag_family_t* fam = Family(family);
+  image_u8_t* im = apriltag_to_image(fam, id);
+  *n = im->width;
+  *w_border = fam->width_at_border;
+  std::vector<uint8_t> cells(static_cast<size_t>(im->width) * im->height);
+  for (int r = 0; r < im->height; ++r) {
+    for (int c = 0; c < im->width; ++c) cells[r * im->width + c] = im->buf[r * im->stride + c];
+  }
+  // image_u8_destroy lives in libapriltag-utils; it frees these two blocks.
+  std::free(im->buf);
+  std::free(im);
+  return cells;
+}
+
+}  // namespace retrotrack

@@ -1,0 +1,73 @@
+// AprilTag tiles: a tag36h11 or tagStandard41h12 AprilTag printed on
+// retro-reflective film, with four retro-reflective dots around it that are
+// the tile's targets. libapriltag finds and decodes the tag; its homography
+// (tag coordinates -> pixels) predicts the dots, which the blob detector has
+// measured, so the dots carry the metrology and the tag only the name.
+//
+// Tag coordinates are libapriltag's: the detection corners (the outer edge of
+// the black border for tag36h11, the inner black/white border for
+// tagStandard41h12) are at (+-1, +-1), corner k at kAprilCorner[k] =
+// (-1, 1), (1, 1), (1, -1), (-1, -1). Dot k sits at s * kAprilCorner[k] with
+// s = AprilTileDotScale(family) (1.6 for tag36h11, whose white border ends
+// at 1.25; 2.2 for tagStandard41h12, whose outer data ring ends at 1.8). A
+// tile's targets are listed in that order. The printed size is free: with
+// border length L mm the dots form a square of side s * L.
+//
+// Printed orientation: row r, column c of the family's tag image
+// (apriltag_to_image) has tag coordinates x = -b + (2b / n) (c + 0.5),
+// y = -b + (2b / n) (r + 0.5) with n the image's width in cells and
+// b = n / w_border; see AprilTagCellToTag.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "modules/codes/codebook.h"
+#include "modules/image/image.h"
+
+namespace retrotrack {
+
+double AprilTileDotScale(CodeFamily family);
+// Dot k (0..3) in tag coordinates.
+Eigen::Vector2d AprilTileDotTag(CodeFamily family, int k);
+
+struct AprilTagReading {
+  CodeFamily family = CodeFamily::kApriltag36h11;
+  int id = 0;
+  int hamming = 0;
+  double decision_margin = 0;
+  Eigen::Matrix3d H_image_tag = Eigen::Matrix3d::Identity();  // tag coords -> pixels
+  Eigen::Vector2d DotImage(int k) const;                      // predicted dot k
+};
+
+struct AprilTagOptions {
+  float quad_decimate = 2.0f;
+  int threads = 1;
+  int max_hamming = 1;  // accept at most this many corrected bits
+  double min_decision_margin = 30.0;
+};
+
+// Owns a libapriltag detector with the families wanted; not thread safe (one
+// per thread).
+class AprilTagDecoder {
+ public:
+  AprilTagDecoder(bool tag36h11, bool tag41h12, const AprilTagOptions& options);
+  ~AprilTagDecoder();
+  AprilTagDecoder(const AprilTagDecoder&) = delete;
+  AprilTagDecoder& operator=(const AprilTagDecoder&) = delete;
+
+  // Tags in the image (8-bit used directly, 16-bit scaled to 8).
+  std::vector<AprilTagReading> Decode(const Image& image);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Image of tag `id` of a family as cells (0 black, 255 white), row-major,
+// n x n; n returned. w_border: the width in cells at the detection corners.
+std::vector<uint8_t> AprilTagCells(CodeFamily family, int id, int* n, int* w_border);
+
+}  // namespace retrotrack

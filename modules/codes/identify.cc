@@ -1,0 +1,755 @@
+#include "modules/codes/identify.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+
+#include "modules/codes/dot4.h"
+#include "modules/core/errors.h"
+
+namespace retrotrack {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr double kBodyShrinkMm = 0.3;        // targets on a body's faces are not behind it
+constexpr double kIppeAlternativePx = 0.5;   // see SeedPoses
+
+bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
+                    double shrink) {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = p1 - p0;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = box.box_min[k] + shrink, hi = box.box_max[k] - shrink;
+    if (std::abs(d[k]) < 1e-12) {
+      if (p0[k] < lo || p0[k] > hi) return false;
+      continue;
+    }
+    double a = (lo - p0[k]) / d[k], b = (hi - p0[k]) / d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return t1 > 1e-9 && t0 < 1 - 1e-9;
+}
+
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// A tile reading: the tile (code book index) and the blob of each of its
+// four targets, in the family's order.
+struct Seed {
+  int tile = 0;
+  std::array<int, 4> blobs{};
+};
+
+// A pose of one object and the matches it makes.
+struct PoseResult {
+  Rigid3d T_camera_object;
+  std::vector<int> blob_of_target;  // -1: not matched
+  int count = 0;
+  int confirming = 0;  // matched targets outside the seed tile
+  int sought = 0;      // targets the pose predicts in view
+  bool accepted = false;
+  double rms_px = 0;
+};
+
+Rigid3d FromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  Eigen::Matrix3d Re;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) Re(r, c) = R(r, c);
+  }
+  return Rigid3d::FromRotationTranslation(Re, Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
+}
+
+
+}  // namespace
+
+void IdentifyOptions::Check() const {
+  dot4.Check();
+  if (!(gate_px > 0) || !(gate_no_intrinsics_px > 0) || !(seed_gate_factor >= 1) ||
+      !(max_rms_px > 0) || !(max_rms_no_intrinsics_px > 0) || min_confirming_targets < 0 ||
+      !(ambiguity_fraction > 0) || !(max_view_angle_deg > 0 && max_view_angle_deg <= 90) ||
+      !(min_focal_widths > 0) || !(max_focal_widths > min_focal_widths)) {
+    throw UsageError("identify options out of range");
+  }
+}
+
+struct TargetIdentifier::Work {
+  std::vector<char> usable;
+  std::vector<Eigen::Vector2d> uv;      // measured, pixels
+  std::vector<Eigen::Vector2d> affine;  // where tiles are affine: undistorted pixels
+  std::vector<Dot4Reading> dot4;
+  std::vector<Seed> seeds;
+};
+
+TargetIdentifier::TargetIdentifier(const std::vector<ObjectModel>& objects,
+                                   const IdentifyOptions& options,
+                                   const std::vector<std::string>& sources)
+    : objects_(objects), options_(options), work_(new Work) {
+  options_.Check();
+  codebook_ = BuildCodeBook(objects_, sources);
+  dot4_diameter_mm_.assign(Dot4Dictionary().size(), 0.0);
+  for (size_t id = 0; id < codebook_.dot4.size(); ++id) {
+    if (codebook_.dot4[id] >= 0) {
+      dot4_diameter_mm_[id] = codebook_.tiles[codebook_.dot4[id]].dot_diameter_mm;
+    }
+  }
+  if (codebook_.has_apriltag36h11 || codebook_.has_apriltag41h12) {
+    apriltag_.reset(new AprilTagDecoder(codebook_.has_apriltag36h11,
+                                        codebook_.has_apriltag41h12, options_.apriltag));
+  }
+}
+
+TargetIdentifier::~TargetIdentifier() = default;
+
+namespace {
+
+// Everything the pose stage needs for one camera model.
+class PoseNamer {
+ public:
+  PoseNamer(const std::vector<ObjectModel>& objects, const CodeBook& book,
+            const IdentifyOptions& options, const Camera& camera, double gate_px,
+            double max_rms_px, const std::vector<Eigen::Vector2d>& uv,
+            const std::vector<char>& usable, const std::vector<Blob>& blobs)
+      : objects_(objects),
+        book_(book),
+        options_(options),
+        camera_(camera),
+        params_(camera.Params()),
+        gate_px_(gate_px),
+        max_rms_px_(max_rms_px),
+        uv_(uv),
+        usable_(usable),
+        blobs_(blobs) {
+    xn_.resize(uv.size());
+    for (size_t i = 0; i < uv.size(); ++i) {
+      if (usable[i]) xn_[i] = camera.ImageToNormalized(uv[i]);
+    }
+    cos_max_view_ = std::cos(options.max_view_angle_deg * M_PI / 180.0);
+  }
+
+  // Pose hypotheses of a seed (IPPE: up to two).
+  std::vector<Rigid3d> SeedPoses(const Seed& seed) const {
+    const CodedTile& tile = book_.tiles[seed.tile];
+    const ObjectModel& object = objects_[tile.object];
+    std::vector<cv::Point3d> X;
+    std::vector<cv::Point2d> x;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d& p = object.targets[tile.targets[k]].xyz;
+      X.emplace_back(p.x(), p.y(), p.z());
+      x.emplace_back(xn_[seed.blobs[k]].x(), xn_[seed.blobs[k]].y());
+    }
+    std::vector<cv::Mat> rvecs, tvecs;
+    std::vector<double> errors;
+    std::vector<Rigid3d> poses;
+    try {
+      cv::solvePnPGeneric(X, x, cv::Matx33d::eye(), cv::noArray(), rvecs, tvecs, false,
+                          cv::SOLVEPNP_IPPE, cv::noArray(), cv::noArray(), errors);
+    } catch (const cv::Exception&) {
+      return poses;  // degenerate reading (near-collinear dots)
+    }
+    // The second IPPE solution is a real alternative only when it explains
+    // the four dots about as well (errors are normalized; 1/fx is a pixel).
+    if (rvecs.size() == 2 && errors.size() == 2 &&
+        errors[1] * camera_.fx > std::max(kIppeAlternativePx, 3.0 * errors[0] * camera_.fx)) {
+      rvecs.resize(1);
+    }
+    for (size_t s = 0; s < rvecs.size(); ++s) {
+      const cv::Vec3d r(rvecs[s]), t(tvecs[s]);
+      if (t[2] > 0) poses.push_back(FromRvecTvec(r, t));
+    }
+    return poses;
+  }
+
+  // Projects the targets of `object` that face the camera and are not
+  // behind its own body; visible_ is 1 for those, 2 for targets only just
+  // out of sight (beyond the view angle limit, up to grazing), which are not
+  // sought but keep blobs near them from being named.
+  void Predict(const ObjectModel& object, const Rigid3d& T) {
+    const size_t n = object.targets.size();
+    predicted_.resize(n);
+    size_px_.resize(n);
+    visible_.assign(n, 0);
+    const Eigen::Matrix3d R = T.RotationMatrix();
+    const Eigen::Vector3d eye_object = -(R.transpose() * T.translation);
+    for (size_t t = 0; t < n; ++t) {
+      const Target& target = object.targets[t];
+      const Eigen::Vector3d X = R * target.xyz + T.translation;
+      if (X.z() <= 1.0) continue;
+      char state = 1;
+      double c = 1.0;
+      if (target.shape == TargetShape::kDisc) {
+        c = -(R * target.normal).dot(X) / X.norm();
+        if (c <= 0.02) continue;
+        if (c < cos_max_view_) state = 2;
+      } else if (object.body &&
+                 SegmentHitsBox(eye_object, target.xyz, *object.body, kBodyShrinkMm)) {
+        continue;
+      }
+      double uv[2];
+      if (!OpenCVProject(params_.data(), X.data(), uv)) continue;
+      predicted_[t] = Eigen::Vector2d(uv[0], uv[1]);
+      if (camera_.width > 0 && !camera_.IsInImage(predicted_[t], -gate_px_)) continue;
+      const double major = camera_.fx * target.diameter_mm / X.z();
+      size_px_[t] = Eigen::Vector2d(major, major * c);
+      visible_[t] = state;
+    }
+  }
+
+  // Gated, separated matching of the predictions (see identify.h).
+  int MatchPredictions(double gate, double separation, std::vector<int>* blob_of_target) {
+    const size_t n = predicted_.size();
+    blob_of_target->assign(n, -1);
+    candidate_.assign(n, {-1, 0.0});
+    for (size_t t = 0; t < n; ++t) {
+      if (visible_[t] != 1) continue;
+      double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
+      int best = -1;
+      const Eigen::Vector2d& p = predicted_[t];
+      for (size_t b = 0; b < uv_.size(); ++b) {
+        if (!usable_[b]) continue;
+        const double dx = uv_[b].x() - p.x();
+        if (std::abs(dx) > gate + separation) continue;
+        const double dy = uv_[b].y() - p.y();
+        if (std::abs(dy) > gate + separation) continue;
+        const double d = std::sqrt(dx * dx + dy * dy);
+        if (d < d1) {
+          d2 = d1;
+          d1 = d;
+          best = static_cast<int>(b);
+        } else if (d < d2) {
+          d2 = d;
+        }
+      }
+      if (best >= 0 && d1 <= gate && d2 >= d1 + separation &&
+          SizeAgrees(blobs_[best], size_px_[t])) {
+        candidate_[t] = {best, d1};
+      }
+    }
+    int count = 0;
+    for (size_t t = 0; t < n; ++t) {
+      const int b = candidate_[t].first;
+      if (b < 0) continue;
+      // No other predicted target as near to this blob.
+      bool alone = true;
+      for (size_t o = 0; o < n && alone; ++o) {
+        if (o == t || !visible_[o]) continue;
+        alone = (predicted_[o] - uv_[b]).norm() >= candidate_[t].second + separation;
+      }
+      if (alone) {
+        (*blob_of_target)[t] = b;
+        ++count;
+      }
+    }
+    return count;
+  }
+
+  // Gauss-Newton on the normalized reprojection error of the matches from
+  // T (the pose is close: seeds come from IPPE); false when it fails.
+  bool Refine(const ObjectModel& object, const std::vector<int>& blob_of_target, Rigid3d* T) {
+    int m = 0;
+    for (int b : blob_of_target) m += b >= 0;
+    if (m < 4) return false;
+    Eigen::Matrix3d R = T->RotationMatrix();
+    Eigen::Vector3d t = T->translation;
+    for (int it = 0; it < 6; ++it) {
+      Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
+      Eigen::Matrix<double, 6, 1> Jtr = Eigen::Matrix<double, 6, 1>::Zero();
+      for (size_t k = 0; k < blob_of_target.size(); ++k) {
+        const int b = blob_of_target[k];
+        if (b < 0) continue;
+        const Eigen::Vector3d X = R * object.targets[k].xyz + t;
+        if (X.z() <= 1e-6) return false;
+        const double iz = 1.0 / X.z();
+        const Eigen::Vector2d r(X.x() * iz - xn_[b].x(), X.y() * iz - xn_[b].y());
+        // d(x/z, y/z)/dX, and dX = dw x X + dt for a left rotation update.
+        Eigen::Matrix<double, 2, 3> dp;
+        dp << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
+        Eigen::Matrix3d skew;
+        skew << 0, X.z(), -X.y(), -X.z(), 0, X.x(), X.y(), -X.x(), 0;
+        Eigen::Matrix<double, 2, 6> J;
+        J.leftCols<3>() = dp * skew;
+        J.rightCols<3>() = dp;
+        JtJ += J.transpose() * J;
+        Jtr += J.transpose() * r;
+      }
+      const Eigen::Matrix<double, 6, 1> delta = -JtJ.ldlt().solve(Jtr);
+      if (!delta.allFinite()) return false;
+      const Eigen::Vector3d w = delta.head<3>();
+      const double angle = w.norm();
+      const Eigen::Matrix3d dR =
+          angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                    : Eigen::Matrix3d::Identity();
+      R = dR * R;
+      t = dR * t + delta.tail<3>();
+      if (delta.norm() < 1e-10 * std::max(1.0, t.norm())) break;
+    }
+    if (!(t.z() > 0)) return false;
+    *T = Rigid3d::FromRotationTranslation(R, t);
+    return true;
+  }
+
+  double MaxResidualPx(const ObjectModel& object, const Rigid3d& T,
+                       const std::vector<int>& blob_of_target) const {
+    double worst = 0;
+    for (size_t t = 0; t < blob_of_target.size(); ++t) {
+      const int b = blob_of_target[t];
+      if (b < 0) continue;
+      const Eigen::Vector3d X = T * object.targets[t].xyz;
+      double uv[2];
+      if (!OpenCVProject(params_.data(), X.data(), uv)) return 1e9;
+      worst = std::max(worst, (Eigen::Vector2d(uv[0], uv[1]) - uv_[b]).norm());
+    }
+    return worst;
+  }
+
+  double RmsPx(const ObjectModel& object, const Rigid3d& T, const std::vector<int>& blob_of_target,
+               int* count) const {
+    double sum = 0;
+    int n = 0;
+    for (size_t t = 0; t < blob_of_target.size(); ++t) {
+      const int b = blob_of_target[t];
+      if (b < 0) continue;
+      const Eigen::Vector3d X = T * object.targets[t].xyz;
+      double uv[2];
+      if (!OpenCVProject(params_.data(), X.data(), uv)) return 1e9;
+      sum += (Eigen::Vector2d(uv[0], uv[1]) - uv_[b]).squaredNorm();
+      ++n;
+    }
+    if (count != nullptr) *count = n;
+    return n > 0 ? std::sqrt(sum / n) : 0.0;
+  }
+
+  // Seed pose -> refined pose and matches. False when it falls apart.
+  bool Evaluate(const Seed& seed, const Rigid3d& T0, PoseResult* result) {
+    const CodedTile& tile = book_.tiles[seed.tile];
+    const ObjectModel& object = objects_[tile.object];
+    Rigid3d T = T0;
+    std::vector<int> match;
+    // Wide to narrow; the separation is the stage's gate, so a rough pose
+    // does not pick among close dots (a tile at a grazing view).
+    const double gates[3] = {options_.seed_gate_factor * gate_px_, 2.0 * gate_px_, gate_px_};
+    for (double gate : gates) {
+      Predict(object, T);
+      if (MatchPredictions(gate, gate, &match) < 4) return false;
+      if (!Refine(object, match, &T)) return false;
+    }
+    // Final matching at a gate the pose's own residuals justify.
+    const double rms0 = RmsPx(object, T, match, nullptr);
+    const double gate = std::clamp(options_.rms_gate_factor * rms0, 0.25 * gate_px_, gate_px_);
+    Predict(object, T);
+    result->count = MatchPredictions(gate, gate_px_, &match);
+    if (result->count < 4) return false;
+    result->T_camera_object = T;
+    result->rms_px = RmsPx(object, T, match, nullptr);
+    result->confirming = 0;
+    for (size_t t = 0; t < match.size(); ++t) {
+      if (match[t] < 0) continue;
+      if (std::find(tile.targets.begin(), tile.targets.end(), static_cast<int>(t)) ==
+          tile.targets.end()) {
+        ++result->confirming;
+      }
+    }
+    result->sought = 0;
+    for (char v : visible_) result->sought += v == 1;
+    result->blob_of_target = std::move(match);
+    return true;
+  }
+
+  bool Accepted(const PoseResult& r) const {
+    return r.rms_px <= max_rms_px_ && r.count >= options_.min_coverage * r.sought &&
+           (r.confirming >= options_.min_confirming_targets || options_.name_unconfirmed_tiles);
+  }
+
+  // Best accepted pose of an object from its seeds; false when there is none
+  // or it is ambiguous.
+  bool NameObject(int object_index, const std::vector<Seed>& seeds, PoseResult* best) {
+    std::vector<PoseResult> accepted;
+    for (const Seed& seed : seeds) {
+      if (book_.tiles[seed.tile].object != object_index) continue;
+      // A seed the best pose so far already explains would only find it again.
+      if (!accepted.empty()) {
+        const PoseResult& top = *std::max_element(
+            accepted.begin(), accepted.end(),
+            [](const PoseResult& a, const PoseResult& b) { return a.count < b.count; });
+        bool explained = true;
+        for (int k = 0; k < 4 && explained; ++k) {
+          explained = top.blob_of_target[book_.tiles[seed.tile].targets[k]] == seed.blobs[k];
+        }
+        if (explained) continue;
+      }
+      for (const Rigid3d& T0 : SeedPoses(seed)) {
+        PoseResult r;
+        const bool ok = Evaluate(seed, T0, &r);
+        if (ok && r.rms_px <= max_rms_px_) {
+          r.accepted = Accepted(r);
+          accepted.push_back(std::move(r));
+        }
+      }
+    }
+    // The best accepted pose; every other fitting pose competes with it.
+    int top = -1;
+    for (size_t i = 0; i < accepted.size(); ++i) {
+      if (!accepted[i].accepted) continue;
+      if (top < 0 || accepted[i].count > accepted[top].count ||
+          (accepted[i].count == accepted[top].count &&
+           accepted[i].rms_px < accepted[top].rms_px)) {
+        top = static_cast<int>(i);
+      }
+    }
+    if (top < 0) return false;
+    for (size_t i = 0; i < accepted.size(); ++i) {
+      if (static_cast<int>(i) == top ||
+          accepted[i].count < options_.ambiguity_fraction * accepted[top].count) {
+        continue;
+      }
+      // A competing pose: names that conflict, or a pose that does not
+      // reproduce the best one's matches.
+      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) return false;
+      if (MaxResidualPx(objects_[object_index], accepted[i].T_camera_object,
+                        accepted[top].blob_of_target) > 2 * gate_px_) {
+        return false;
+      }
+    }
+    *best = std::move(accepted[top]);
+    return true;
+  }
+
+  // Number of targets of `object` that match a blob under pose T at a
+  // gate, counting nearest blobs only (the focal-length search).
+  int CountAgreeing(const ObjectModel& object, const Rigid3d& T, double gate) {
+    Predict(object, T);
+    int count = 0;
+    const double g2 = gate * gate;
+    for (size_t t = 0; t < predicted_.size(); ++t) {
+      if (visible_[t] != 1) continue;
+      for (size_t b = 0; b < uv_.size(); ++b) {
+        if (usable_[b] && (uv_[b] - predicted_[t]).squaredNorm() <= g2) {
+          ++count;
+          break;
+        }
+      }
+    }
+    return count;
+  }
+
+  // A blob's size against a target's predicted image (major, minor axes);
+  // blurred small images are larger, hence the slack.
+  bool SizeAgrees(const Blob& blob, const Eigen::Vector2d& predicted) const {
+    const double r = options_.max_size_ratio, s = options_.size_slack_px;
+    auto agrees = [&](double measured, double expected) {
+      if (!(measured > 0)) return true;  // the detector gave no size
+      const double q = (measured + s) / (expected + s);
+      return q <= r && q * r >= 1.0;
+    };
+    const double major = blob.major_px > 0 ? blob.major_px : blob.diameter_px;
+    const double minor = blob.minor_px > 0 ? blob.minor_px : blob.diameter_px;
+    return agrees(major, predicted.x()) && agrees(minor, predicted.y());
+  }
+
+  static bool Conflicts(const std::vector<int>& a, const std::vector<int>& b) {
+    for (size_t t = 0; t < a.size(); ++t) {
+      if (a[t] < 0 || b[t] < 0) continue;
+      if (a[t] != b[t]) return true;
+    }
+    for (size_t t = 0; t < a.size(); ++t) {
+      if (a[t] < 0) continue;
+      for (size_t o = 0; o < b.size(); ++o) {
+        if (o != t && b[o] == a[t]) return true;
+      }
+    }
+    return false;
+  }
+
+ private:
+  const std::vector<ObjectModel>& objects_;
+  const CodeBook& book_;
+  const IdentifyOptions& options_;
+  const Camera& camera_;
+  std::array<double, Camera::kNumParams> params_;
+  double gate_px_, max_rms_px_;
+  const std::vector<Eigen::Vector2d>& uv_;
+  const std::vector<char>& usable_;
+  const std::vector<Blob>& blobs_;
+  std::vector<Eigen::Vector2d> xn_;
+  double cos_max_view_ = 0;
+  std::vector<Eigen::Vector2d> predicted_;
+  std::vector<Eigen::Vector2d> size_px_;  // predicted major, minor axis
+  std::vector<char> visible_;
+  std::vector<std::pair<int, double>> candidate_;
+};
+
+// Runs the pose stage for every object; results[o].count == 0 when object o
+// is not named.
+std::vector<PoseResult> NameAllObjects(PoseNamer& namer, size_t num_objects,
+                                       const std::vector<Seed>& seeds) {
+  std::vector<PoseResult> results(num_objects);
+  for (size_t o = 0; o < num_objects; ++o) {
+    PoseResult r;
+    if (namer.NameObject(static_cast<int>(o), seeds, &r)) results[o] = std::move(r);
+  }
+  return results;
+}
+
+}  // namespace
+
+std::vector<std::string> TargetIdentifier::Identify(const Image& image,
+                                                    const std::vector<Blob>& blobs,
+                                                    const Camera* camera,
+                                                    IdentifyStats* stats_out) {
+  const Clock::time_point t_start = Clock::now();
+  IdentifyStats stats;
+  Work& w = *work_;
+  const size_t n = blobs.size();
+  std::vector<std::string> names(n);
+  stats.blobs = static_cast<int>(n);
+  w.usable.assign(n, 0);
+  w.uv.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Blob& b = blobs[i];
+    w.uv[i] = Eigen::Vector2d(b.u, b.v);
+    w.usable[i] = b.reject == RejectReason::kNone && b.quality >= options_.min_blob_quality &&
+                  std::isfinite(b.u) && std::isfinite(b.v);
+    stats.usable_blobs += w.usable[i];
+  }
+
+  // The camera the pose stage works with.
+  Camera model;
+  const bool intrinsics = camera != nullptr;
+  if (intrinsics) {
+    model = *camera;
+  } else {
+    model.width = !image.empty() ? image.width : options_.image_width;
+    model.height = !image.empty() ? image.height : options_.image_height;
+    if (model.width <= 0 || model.height <= 0) {
+      throw UsageError("identify: without intrinsics the image size is needed (an image, or "
+                       "IdentifyOptions::image_width/height)");
+    }
+    model.cx = (model.width - 1) / 2.0;
+    model.cy = (model.height - 1) / 2.0;
+    model.fx = model.fy = 1.4 * model.width;  // replaced by the search below
+  }
+
+  // 1. Tiles.
+  const Clock::time_point t_tiles = Clock::now();
+  w.affine.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (!w.usable[i]) continue;
+    w.affine[i] = intrinsics ? Eigen::Vector2d(model.fx, model.fy).cwiseProduct(
+                                   model.ImageToNormalized(w.uv[i])) +
+                                   Eigen::Vector2d(model.cx, model.cy)
+                             : w.uv[i];
+  }
+  w.dot4.clear();
+  DecodeDot4Tiles(w.affine, blobs, w.usable, dot4_diameter_mm_, options_.dot4, &w.dot4);
+  stats.dot4_candidates = static_cast<int>(w.dot4.size());
+  w.seeds.clear();
+  for (const Dot4Reading& r : w.dot4) {
+    Seed s;
+    s.tile = codebook_.dot4[r.code_id];
+    s.blobs = r.blobs;
+    w.seeds.push_back(s);
+  }
+  const Clock::time_point t_april = Clock::now();
+  stats.tiles_ms = Ms(t_tiles, t_april);
+  if (apriltag_ && options_.decode_apriltags && !image.empty()) {
+    for (const AprilTagReading& r : apriltag_->Decode(image)) {
+      const int tile = codebook_.Find(r.family, r.id);
+      if (tile < 0) continue;
+      ++stats.apriltag_readings;
+      // Each dot: the nearest blob to its prediction, within a gate that
+      // grows with the tag's image size (the dots lie outside the corners
+      // the homography was fitted to).
+      const double side = (r.DotImage(0) - r.DotImage(1)).norm();
+      const double gate = std::max(3.0, 0.12 * side);
+      Seed s;
+      s.tile = tile;
+      bool complete = true;
+      for (int k = 0; k < 4 && complete; ++k) {
+        const Eigen::Vector2d p = r.DotImage(k);
+        double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
+        int best = -1;
+        for (size_t b = 0; b < n; ++b) {
+          if (!w.usable[b]) continue;
+          const double d = (w.uv[b] - p).norm();
+          if (d < d1) {
+            d2 = d1;
+            d1 = d;
+            best = static_cast<int>(b);
+          } else if (d < d2) {
+            d2 = d;
+          }
+        }
+        complete = best >= 0 && d1 <= gate && d2 > 2 * gate;
+        s.blobs[k] = best;
+      }
+      if (complete) w.seeds.push_back(s);
+    }
+  }
+  const Clock::time_point t_pose = Clock::now();
+  stats.apriltag_ms = Ms(t_april, t_pose);
+  stats.seeds = static_cast<int>(w.seeds.size());
+
+  // 2. Poses.
+  std::vector<PoseResult> results;
+  if (!w.seeds.empty()) {
+    if (intrinsics) {
+      PoseNamer namer(objects_, codebook_, options_, model, options_.gate_px,
+                      options_.max_rms_px, w.uv, w.usable, blobs);
+      results = NameAllObjects(namer, objects_.size(), w.seeds);
+    } else {
+      // Focal length search: for each f of a geometric grid, the number of
+      // targets that agree with the best seed pose of each object.
+      const double gate = options_.gate_no_intrinsics_px;
+      double best_f = 0;
+      int best_score = 0;
+      const double step = 1.2;
+      for (double f = options_.min_focal_widths * model.width;
+           f <= options_.max_focal_widths * model.width; f *= step) {
+        model.fx = model.fy = f;
+        PoseNamer namer(objects_, codebook_, options_, model, gate,
+                        options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+        std::vector<int> per_object(objects_.size(), 0);
+        for (const Seed& seed : w.seeds) {
+          const int o = codebook_.tiles[seed.tile].object;
+          for (const Rigid3d& T : namer.SeedPoses(seed)) {
+            per_object[o] = std::max(
+                per_object[o], namer.CountAgreeing(objects_[o], T, options_.seed_gate_factor * gate));
+          }
+        }
+        int score = 0;
+        for (int c : per_object) score += c;
+        if (score > best_score) {
+          best_score = score;
+          best_f = f;
+        }
+      }
+      if (best_f > 0) {
+        model.fx = model.fy = best_f;
+        {
+          PoseNamer namer(objects_, codebook_, options_, model, gate,
+                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+          results = NameAllObjects(namer, objects_.size(), w.seeds);
+        }
+        // Golden-section search of f on the reprojection error of the
+        // matches, each object's pose re-solved at every f.
+        auto cost = [&](double f) {
+          Camera c = model;
+          c.fx = c.fy = f;
+          PoseNamer namer(objects_, codebook_, options_, c, gate,
+                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+          double sum = 0;
+          for (size_t o = 0; o < results.size(); ++o) {
+            if (results[o].count == 0) continue;
+            Rigid3d T = results[o].T_camera_object;
+            T.translation *= f / model.fx;  // keeps the image scale
+            if (!namer.Refine(objects_[o], results[o].blob_of_target, &T)) return 1e18;
+            int k = 0;
+            const double rms = namer.RmsPx(objects_[o], T, results[o].blob_of_target, &k);
+            sum += rms * rms * k;
+          }
+          return sum;
+        };
+        bool any = false;
+        for (const PoseResult& r : results) any = any || r.count > 0;
+        if (any) {
+          const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
+          double a = std::log(best_f / step), b = std::log(best_f * step);
+          double c1 = b - phi * (b - a), c2 = a + phi * (b - a);
+          double f1 = cost(std::exp(c1)), f2 = cost(std::exp(c2));
+          for (int it = 0; it < 24; ++it) {
+            if (f1 < f2) {
+              b = c2;
+              c2 = c1;
+              f2 = f1;
+              c1 = b - phi * (b - a);
+              f1 = cost(std::exp(c1));
+            } else {
+              a = c1;
+              c1 = c2;
+              f1 = f2;
+              c2 = a + phi * (b - a);
+              f2 = cost(std::exp(c2));
+            }
+          }
+          model.fx = model.fy = std::exp(0.5 * (a + b));
+          PoseNamer namer(objects_, codebook_, options_, model, gate,
+                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+          results = NameAllObjects(namer, objects_.size(), w.seeds);
+        }
+      }
+    }
+  }
+  stats.focal_px = model.fx;
+
+  // 3. Names; a blob claimed by two objects keeps none.
+  std::vector<int> owner(n, -1);
+  for (size_t o = 0; o < results.size(); ++o) {
+    for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
+      const int b = results[o].blob_of_target[t];
+      if (b < 0) continue;
+      if (owner[b] == -1) {
+        owner[b] = static_cast<int>(o);
+        names[b] = objects_[o].name + "/" + objects_[o].targets[t].name;
+      } else if (owner[b] != static_cast<int>(o)) {
+        owner[b] = -2;
+        names[b].clear();
+        ++stats.conflicts;
+      }
+    }
+  }
+  for (size_t o = 0; o < results.size(); ++o) {
+    if (results[o].count == 0) continue;
+    ObjectSighting s;
+    s.object = static_cast<int>(o);
+    s.T_camera_object = results[o].T_camera_object;
+    s.rms_px = results[o].rms_px;
+    for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
+      const int b = results[o].blob_of_target[t];
+      if (b >= 0 && owner[b] == static_cast<int>(o)) ++s.targets;
+    }
+    stats.sightings.push_back(s);
+  }
+  for (const Seed& seed : w.seeds) {
+    const CodedTile& tile = codebook_.tiles[seed.tile];
+    bool confirmed = results.size() > static_cast<size_t>(tile.object) &&
+                     results[tile.object].count > 0;
+    for (int k = 0; k < 4 && confirmed; ++k) {
+      confirmed = results[tile.object].blob_of_target[tile.targets[k]] == seed.blobs[k];
+    }
+    if (confirmed) {
+      ++stats.tiles_confirmed;
+      for (ObjectSighting& s : stats.sightings) {
+        if (s.object == tile.object) ++s.tiles_confirmed;
+      }
+    } else {
+      ++stats.tiles_dropped;
+    }
+  }
+  for (const std::string& name : names) stats.named += !name.empty();
+  const Clock::time_point t_end = Clock::now();
+  stats.pose_ms = Ms(t_pose, t_end);
+  stats.total_ms = Ms(t_start, t_end);
+  if (stats_out != nullptr) *stats_out = std::move(stats);
+  return names;
+}
+
+std::vector<std::string> IdentifyTargets(const Image& image, const std::vector<Blob>& blobs,
+                                         const std::vector<ObjectModel>& objects,
+                                         const Camera* camera, const IdentifyOptions& options,
+                                         IdentifyStats* stats) {
+  TargetIdentifier identifier(objects, options);
+  return identifier.Identify(image, blobs, camera, stats);
+}
+
+}  // namespace retrotrack

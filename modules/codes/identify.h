@@ -1,0 +1,146 @@
+// Naming targets in one image: which blob is which target of which object.
+//
+// Stages (each in its own file):
+//   1. Tiles. dot4 tiles are read from blob centres alone (dot4_decode.h);
+//      AprilTag tiles by libapriltag on the image, their dots predicted by the
+//      tag's homography and matched to blobs (apriltag_tile.h). A reading
+//      pairs a tile's four targets with four blobs: a seed.
+//   2. Pose. Each seed gives the object's pose in the camera (IPPE on the
+//      four coplanar dots, both solutions tried); the pose predicts every
+//      target of the object that faces the camera, uncoded ones included,
+//      which are matched to blobs with a gate and a separation test (the
+//      nearest blob within the gate, the second one at least a gate farther,
+//      and no other predicted target as near to that blob); PnP on all
+//      matches refines the pose and matching is repeated with the final gate.
+//      A pose is accepted only when targets outside its seed tile confirm it
+//      (min_confirming_targets) at a small rms, and no competing pose of the
+//      object with conflicting names comes close. Names come from the pose
+//      alone: a tile reading that disagrees with it is dropped.
+//   3. Objects. A blob claimed by two objects loses both names.
+// Without intrinsics (camera == nullptr, the calibration stage) the camera
+// is taken as a pinhole with square pixels, the principal point at the image
+// centre and no distortion; its focal length is found by a search over a
+// geometric grid (the focal length that lets the most targets agree with the
+// seeds' poses), then refined by golden-section search on the reprojection
+// error, and gates are wider (gate_no_intrinsics_px) for the lens distortion
+// this camera ignores. Objects need two or more tiles, or a tile and
+// confirming uncoded targets, in view to be named; lone tiles are not named
+// unless name_unconfirmed_tiles is set.
+//
+// Names are "object/target". Usage:
+//   TargetIdentifier identifier(objects, IdentifyOptions(), files);  // validates codes
+//   for each image: names = identifier.Identify(image, blobs, &camera, &stats);
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "modules/codes/apriltag_tile.h"
+#include "modules/codes/codebook.h"
+#include "modules/codes/dot4_decode.h"
+#include "modules/core/camera.h"
+#include "modules/core/object.h"
+#include "modules/core/rigid.h"
+#include "modules/detect/blob.h"
+#include "modules/image/image.h"
+
+namespace retrotrack {
+
+struct IdentifyOptions {
+  Dot4DecodeOptions dot4;
+  AprilTagOptions apriltag;
+  bool decode_apriltags = true;  // when objects carry AprilTag tiles and an image is given
+  double min_blob_quality = 0.0;
+
+  double gate_px = 1.5;                // final match gate, known intrinsics
+  double gate_no_intrinsics_px = 2.5;  // without intrinsics (distortion not modelled)
+  double seed_gate_factor = 3.0;       // first match from a seed's pose: gate times this
+  double rms_gate_factor = 4.0;        // final gate: this times the pose's rms, at most the gate
+  double max_rms_px = 0.6;             // of an accepted pose, known intrinsics
+  double max_rms_no_intrinsics_px = 1.0;
+  int min_confirming_targets = 2;      // matched targets outside the seed tile
+  // Matched targets against those the pose predicts in view (self-occlusion
+  // by the object's body box is predicted, occlusion by other objects not).
+  double min_coverage = 0.5;
+  // A blob's axes against the target's predicted image: ratio of
+  // (size + slack) within [1 / max_size_ratio, max_size_ratio].
+  double max_size_ratio = 1.8;
+  double size_slack_px = 1.5;
+  // A competing pose with conflicting names and this fraction of the best
+  // pose's matches makes the object ambiguous: nothing is named.
+  double ambiguity_fraction = 0.7;
+  double max_view_angle_deg = 85.0;  // discs seen more obliquely are not sought
+  bool name_unconfirmed_tiles = false;
+
+  // Without intrinsics: image size when `image` is empty, and the focal
+  // length search range in image widths.
+  int image_width = 0;
+  int image_height = 0;
+  double min_focal_widths = 0.4;
+  double max_focal_widths = 10.0;
+
+  void Check() const;  // throws UsageError
+};
+
+struct ObjectSighting {
+  int object = 0;  // index into the objects
+  Rigid3d T_camera_object;
+  int targets = 0;  // named
+  double rms_px = 0;
+  int tiles_confirmed = 0;
+};
+
+struct IdentifyStats {
+  int blobs = 0;
+  int usable_blobs = 0;
+  int dot4_candidates = 0;     // quadruples reading as a code of the objects
+  int apriltag_readings = 0;
+  int seeds = 0;               // tile readings with four blobs
+  int tiles_confirmed = 0;     // readings whose four blobs got their names from the pose
+  int tiles_dropped = 0;       // readings the pose disagreed with
+  int conflicts = 0;           // blobs claimed by two objects (unnamed)
+  int named = 0;
+  double focal_px = 0;         // the camera's, or the estimate without intrinsics
+  std::vector<ObjectSighting> sightings;
+  double tiles_ms = 0;         // dot4 grouping and decoding
+  double apriltag_ms = 0;
+  double pose_ms = 0;
+  double total_ms = 0;
+};
+
+class TargetIdentifier {
+ public:
+  // Validates the codes (BuildCodeBook; FormatError naming sources[i] and the
+  // tile) and keeps a copy of the objects.
+  TargetIdentifier(const std::vector<ObjectModel>& objects, const IdentifyOptions& options,
+                   const std::vector<std::string>& sources = {});
+  ~TargetIdentifier();
+
+  // Names aligned with blobs ("object/target" or ""). `image` may be empty
+  // (then no AprilTags are read); `camera` may be nullptr (see above).
+  // Not thread safe: one identifier per thread.
+  std::vector<std::string> Identify(const Image& image, const std::vector<Blob>& blobs,
+                                    const Camera* camera, IdentifyStats* stats = nullptr);
+
+  const CodeBook& codebook() const { return codebook_; }
+  const std::vector<ObjectModel>& objects() const { return objects_; }
+
+ private:
+  struct Work;
+  std::vector<ObjectModel> objects_;
+  IdentifyOptions options_;
+  CodeBook codebook_;
+  std::vector<double> dot4_diameter_mm_;  // by dot4 id, 0 when not used
+  std::unique_ptr<AprilTagDecoder> apriltag_;
+  std::unique_ptr<Work> work_;
+};
+
+// One-shot form of TargetIdentifier::Identify (validates the objects on every
+// call; use the class for a stream of images).
+std::vector<std::string> IdentifyTargets(const Image& image, const std::vector<Blob>& blobs,
+                                         const std::vector<ObjectModel>& objects,
+                                         const Camera* camera, const IdentifyOptions& options,
+                                         IdentifyStats* stats = nullptr);
+
+}  // namespace retrotrack

@@ -1,0 +1,350 @@
+#include "modules/detect/detect.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "modules/core/errors.h"
+#include "modules/sim/render.h"
+#include "modules/sim/target_field.h"
+
+namespace retrotrack {
+namespace {
+
+Camera SmallCamera(int width = 400, int height = 300) {
+  Camera c;
+  c.id = "cam";
+  c.width = width;
+  c.height = height;
+  c.fx = c.fy = 3478.0;
+  c.cx = width / 2.0 + 0.37;
+  c.cy = height / 2.0 - 0.21;
+  c.distortion = {-0.09, 0.1, 1e-4, -1e-4, -0.02};
+  return c;
+}
+
+ObjectModel Discs(const std::vector<Eigen::Vector3d>& where, double diameter_mm,
+                  const Eigen::Vector3d& normal = Eigen::Vector3d(0, 0, -1)) {
+  ObjectModel m;
+  m.name = "obj";
+  for (size_t i = 0; i < where.size(); ++i) {
+    Target t;
+    t.name = "D" + std::to_string(i);
+    t.xyz = where[i];
+    t.diameter_mm = diameter_mm;
+    t.normal = normal.normalized();
+    m.targets.push_back(t);
+  }
+  return m;
+}
+
+RenderOptions Quiet(int bits = 8) {
+  RenderOptions o;
+  o.bits = bits;
+  o.distractors = false;
+  return o;
+}
+
+// Detects and returns the blob nearest to (u, v), or nullptr.
+const Blob* Nearest(const std::vector<Blob>& blobs, double u, double v, double within = 1.0) {
+  const Blob* best = nullptr;
+  double best_d = within;
+  for (const Blob& b : blobs) {
+    const double d = std::hypot(b.u - u, b.v - v);
+    if (d < best_d) {
+      best_d = d;
+      best = &b;
+    }
+  }
+  return best;
+}
+
+TEST(Detect, NoiseFreeCentresAreWithinAHundredthOfAPixel) {
+  const Camera cam = SmallCamera();
+  RenderOptions o = Quiet(16);
+  o.noise = false;
+  o.max_gradient_dn = 0;
+  o.reference_peak_dn = 150;
+  ImageRenderer renderer(o);
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  int checked = 0;
+  for (int k = 0; k < 12; ++k) {
+    const double z = 1800 + 120 * k;
+    const double tilt = 0.08 * k;
+    const ObjectModel m = Discs({Eigen::Vector3d(-60 + 11.3 * k, 7.7 * k - 40, z)}, 5 + 0.4 * k,
+                                Eigen::Vector3d(std::sin(tilt), 0.3 * std::sin(tilt), -1));
+    Image image;
+    std::vector<TruthImagePoint> truth;
+    renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, k, &image, &truth);
+    ASSERT_EQ(truth.size(), 1u);
+    DetectBlobs(image, DetectOptions(), &ws, &blobs);
+    ASSERT_EQ(blobs.size(), 1u) << "k=" << k;
+    // Against the disc's intensity centroid (the truth's projection plus the
+    // eccentricity the renderer states).
+    EXPECT_NEAR(blobs[0].u, truth[0].u + truth[0].centroid_du, 0.01) << "k=" << k;
+    EXPECT_NEAR(blobs[0].v, truth[0].v + truth[0].centroid_dv, 0.01) << "k=" << k;
+    EXPECT_NEAR(blobs[0].diameter_px, truth[0].diameter_px, 0.35 * truth[0].diameter_px);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 12);
+}
+
+TEST(Detect, NoisyFieldMeetsTheAccuracyFigure) {
+  Camera cam = SmallCamera(1200, 900);
+  TargetFieldOptions fo;
+  fo.targets = 60;
+  fo.neighbour_fraction = 0;
+  fo.seed = 3;
+  const ObjectModel field = MakeTargetField(cam, fo);
+  RenderOptions o = Quiet(8);
+  o.read_noise_dn = 1.5;
+  o.psf_sigma_px = 0.7;
+  ImageRenderer renderer(o);
+  Image image;
+  std::vector<TruthImagePoint> truth;
+  renderer.Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 11, &image, &truth);
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  DetectBlobs(image, DetectOptions(), &ws, &blobs);
+  double sum2 = 0, sigma2 = 0;
+  int found = 0;
+  for (const TruthImagePoint& t : truth) {
+    const Blob* b = Nearest(blobs, t.u, t.v);
+    if (!b) continue;
+    ++found;
+    sum2 += std::pow(b->u - t.u, 2) + std::pow(b->v - t.v, 2);
+    sigma2 += 2 * b->sigma_px * b->sigma_px;
+  }
+  ASSERT_GT(truth.size(), 50u);
+  EXPECT_EQ(found, static_cast<int>(truth.size()));
+  const double rms = std::sqrt(sum2 / found);
+  EXPECT_LT(rms, 0.025);  // the figure, radial
+  // The stated sigma (read noise only: no gain given) is of the right size.
+  const double stated = std::sqrt(sigma2 / found);
+  EXPECT_GT(stated, 0.3 * rms);
+  EXPECT_LT(stated, 1.5 * rms);
+  // Every blob is a target: no distractors were drawn.
+  EXPECT_EQ(blobs.size(), truth.size());
+}
+
+TEST(Detect, SaturatedTargetIsFoundAndFlagged) {
+  const Camera cam = SmallCamera();
+  RenderOptions o = Quiet();
+  o.reference_peak_dn = 900;
+  ImageRenderer renderer(o);
+  const ObjectModel m = Discs({Eigen::Vector3d(3, -2, 2000)}, 8);
+  Image image;
+  std::vector<TruthImagePoint> truth;
+  renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, 5, &image, &truth);
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  DetectBlobs(image, DetectOptions(), &ws, &blobs);
+  ASSERT_EQ(blobs.size(), 1u);
+  EXPECT_TRUE(blobs[0].saturated);
+  EXPECT_EQ(blobs[0].peak, 255);
+  EXPECT_LT(std::hypot(blobs[0].u - truth[0].u, blobs[0].v - truth[0].v), 0.03);
+}
+
+TEST(Detect, BlobCutByTheBorderIsRejected) {
+  Camera cam = SmallCamera();
+  const ObjectModel m = Discs({Eigen::Vector3d(0, 0, 2000)}, 8);
+  ImageRenderer renderer(Quiet());
+  Image image;
+  std::vector<TruthImagePoint> truth;
+  // Principal point moved so the disc's image sits on the left edge.
+  cam.cx = 1.0;
+  renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, 5, &image, &truth);
+  DetectOptions options;
+  options.keep_rejected = true;
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  DetectStats stats;
+  DetectBlobs(image, options, &ws, &blobs, &stats);
+  // Noise specks come back too (as too small); exactly one blob is the cut
+  // target.
+  int border = 0;
+  for (const Blob& b : blobs) {
+    border += b.reject == RejectReason::kBorder;
+    EXPECT_NE(b.reject, RejectReason::kNone);
+  }
+  EXPECT_EQ(border, 1);
+  EXPECT_EQ(stats.accepted, 0);
+}
+
+TEST(Detect, MergedPairIsRejectedAndCloseNeighboursAreNot) {
+  const Camera cam = SmallCamera();
+  ImageRenderer renderer(Quiet());
+  const double z = 2000, d = 10;  // 10 mm discs: 17 px images
+  DetectOptions options;
+  options.keep_rejected = true;
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  Image image;
+  std::vector<TruthImagePoint> truth;
+  // Centres 1.15 diameters apart: their blurred images touch.
+  const ObjectModel merged = Discs({Eigen::Vector3d(-5.75, 0, z), Eigen::Vector3d(5.75, 0, z)}, d);
+  renderer.Render(cam, Rigid3d(), {{&merged, Rigid3d()}}, 0, 6, &image, &truth);
+  DetectBlobs(image, options, &ws, &blobs);
+  ASSERT_EQ(blobs.size(), 1u);
+  EXPECT_EQ(blobs[0].reject, RejectReason::kMerged);
+  // 1.6 diameters apart: two separate, accepted targets.
+  const ObjectModel pair = Discs({Eigen::Vector3d(-8, 0, z), Eigen::Vector3d(8, 0, z)}, d);
+  renderer.Render(cam, Rigid3d(), {{&pair, Rigid3d()}}, 0, 6, &image, &truth);
+  DetectBlobs(image, options, &ws, &blobs);
+  ASSERT_EQ(blobs.size(), 2u);
+  for (const Blob& b : blobs) EXPECT_EQ(b.reject, RejectReason::kNone);
+}
+
+TEST(Detect, ObliqueSingleDiscIsNotMistakenForAMergedPair) {
+  const Camera cam = SmallCamera();
+  ImageRenderer renderer(Quiet());
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  for (double tilt_deg : {50.0, 60.0, 70.0}) {
+    const double t = tilt_deg * M_PI / 180;
+    const ObjectModel m =
+        Discs({Eigen::Vector3d(2, 1, 1800)}, 10, Eigen::Vector3d(std::sin(t), 0, -std::cos(t)));
+    Image image;
+    std::vector<TruthImagePoint> truth;
+    renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, 9, &image, &truth);
+    DetectBlobs(image, DetectOptions(), &ws, &blobs);
+    ASSERT_EQ(blobs.size(), 1u) << tilt_deg;
+    EXPECT_LT(std::hypot(blobs[0].u - truth[0].u, blobs[0].v - truth[0].v), 0.05);
+  }
+}
+
+TEST(Detect, HotPixelAndStreakAreRejectedWithTheirReason) {
+  Image image;
+  image.Allocate(300, 200, 8);
+  std::fill(image.data8.begin(), image.data8.end(), 6);
+  image.data8[100 * 300 + 150] = 230;  // hot pixel
+  // A streak: a 2 px wide, 80 px long line.
+  for (int x = 20; x < 100; ++x) {
+    image.data8[40 * 300 + x] = 120;
+    image.data8[41 * 300 + x] = 120;
+  }
+  DetectOptions options;
+  options.keep_rejected = true;
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  DetectBlobs(image, options, &ws, &blobs);
+  ASSERT_EQ(blobs.size(), 2u);
+  int hot = 0, streak = 0;
+  for (const Blob& b : blobs) {
+    hot += b.reject == RejectReason::kHotPixel;
+    streak += b.reject == RejectReason::kElongated;
+  }
+  EXPECT_EQ(hot, 1);
+  EXPECT_EQ(streak, 1);
+  options.keep_rejected = false;
+  DetectBlobs(image, options, &ws, &blobs);
+  EXPECT_TRUE(blobs.empty());
+}
+
+TEST(Detect, EmptyAndConstantImagesGiveNothing) {
+  DetectWorkspace ws;
+  std::vector<Blob> blobs = {Blob()};
+  Image empty;
+  DetectBlobs(empty, DetectOptions(), &ws, &blobs);
+  EXPECT_TRUE(blobs.empty());
+  for (int bits : {8, 16}) {
+    Image constant;
+    constant.Allocate(257, 131, bits);  // not a multiple of the cell or vector size
+    if (bits == 8) {
+      std::fill(constant.data8.begin(), constant.data8.end(), 200);
+    } else {
+      std::fill(constant.data16.begin(), constant.data16.end(), 40000);
+    }
+    DetectBlobs(constant, DetectOptions(), &ws, &blobs);
+    EXPECT_TRUE(blobs.empty()) << bits;
+  }
+}
+
+TEST(Detect, SixteenBitImagesGiveTheSameCentres) {
+  const Camera cam = SmallCamera(640, 480);
+  TargetFieldOptions fo;
+  fo.targets = 20;
+  fo.border_px = 20;
+  const ObjectModel field = MakeTargetField(cam, fo);
+  RenderOptions o8 = Quiet(8), o16 = Quiet(16);
+  Image i8, i16;
+  std::vector<TruthImagePoint> truth;
+  ImageRenderer(o8).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 4, &i8, &truth);
+  truth.clear();
+  ImageRenderer(o16).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 4, &i16, &truth);
+  DetectWorkspace ws;
+  std::vector<Blob> b8, b16;
+  DetectBlobs(i8, DetectOptions(), &ws, &b8);
+  DetectBlobs(i16, DetectOptions(), &ws, &b16);
+  ASSERT_EQ(b16.size(), truth.size());
+  ASSERT_EQ(b8.size(), b16.size());
+  double sum2 = 0;
+  for (const TruthImagePoint& t : truth) {
+    const Blob* b = Nearest(b16, t.u, t.v);
+    ASSERT_NE(b, nullptr);
+    sum2 += std::pow(b->u - t.u, 2) + std::pow(b->v - t.v, 2);
+  }
+  EXPECT_LT(std::sqrt(sum2 / truth.size()), 0.03);
+}
+
+TEST(Detect, ModelFitAgreesWithTheCentroid) {
+  const Camera cam = SmallCamera(800, 600);
+  TargetFieldOptions fo;
+  fo.targets = 25;
+  fo.neighbour_fraction = 0;
+  const ObjectModel field = MakeTargetField(cam, fo);
+  Image image;
+  std::vector<TruthImagePoint> truth;
+  ImageRenderer(Quiet()).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 8, &image, &truth);
+  DetectOptions fit;
+  fit.fit_model = true;
+  DetectWorkspace ws;
+  std::vector<Blob> blobs;
+  DetectBlobs(image, fit, &ws, &blobs);
+  ASSERT_EQ(blobs.size(), truth.size());
+  double sum2 = 0;
+  for (const TruthImagePoint& t : truth) {
+    const Blob* b = Nearest(blobs, t.u, t.v);
+    ASSERT_NE(b, nullptr);
+    sum2 += std::pow(b->u - t.u, 2) + std::pow(b->v - t.v, 2);
+  }
+  EXPECT_LT(std::sqrt(sum2 / truth.size()), 0.025);
+}
+
+TEST(ReadImage, TruncatedPngIsReportedWithItsName) {
+  const std::string dir = ::testing::TempDir() + "/detect_truncated";
+  std::filesystem::create_directories(dir);
+  Image image;
+  image.Allocate(64, 48, 8);
+  for (size_t i = 0; i < image.data8.size(); ++i) image.data8[i] = static_cast<uint8_t>(i * 7);
+  const std::string good = dir + "/good.png", bad = dir + "/bad.png";
+  WriteImage(good, image);
+  {
+    std::ifstream in(good, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream out(bad, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
+  }
+  Image back;
+  ReadImage(good, &back);
+  EXPECT_EQ(back.data8, image.data8);
+  try {
+    ReadImage(bad, &back);
+    FAIL() << "no error for a truncated PNG";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.png"), std::string::npos) << e.what();
+  }
+  try {
+    ReadImage(dir + "/missing.png", &back);
+    FAIL() << "no error for a missing file";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.png"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace retrotrack
