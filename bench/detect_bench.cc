@@ -42,7 +42,6 @@ struct Errors {
   int isolated_total = 0, isolated_found = 0;
   int matched = 0, truth = 0;
   int false_streak_hot = 0, false_glint = 0, false_other = 0;
-  bool debug = false;
 
   double Rms(const std::vector<double>& e) const {
     double s = 0;
@@ -96,8 +95,6 @@ void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Eigen::V
       if (isolated) {
         ++errors->isolated_found;
         errors->isolated.push_back(best_d);
-        if (getenv("RT_DEBUG") && errors->debug && best_d > 0.06)
-          std::fprintf(stderr, "outlier %.3f at %.1f %.1f d=%.1f peak=%.0f view=%.0f\n", best_d, truth[i].u, truth[i].v, truth[i].diameter_px, truth[i].peak_dn, truth[i].view_angle_deg);
       }
     }
   }
@@ -200,7 +197,6 @@ int RunDetectBench(const DetectBenchOptions& options) {
 
   // ---- accuracy ----
   Errors ours, cc, sbd;
-  ours.debug = true;
   std::vector<double> crb_isolated;  // bound of isolated targets
   int n_targets = 0;
   for (int i = 0; i < options.accuracy_images; ++i) {

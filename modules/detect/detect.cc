@@ -4,8 +4,6 @@
 #include <cmath>
 #include <cstring>
 #include <string>
-#include <chrono>
-#include <cstdio>
 
 #include <Eigen/Dense>
 
@@ -24,9 +22,11 @@ constexpr int kSampleStep = 8;       // lattice of background samples in a cell 
 constexpr int kSampleStepX = 16;     // (columns)
 constexpr int kWindowMargin = 3;     // px around a component for its centre
 constexpr int kCentroidIterations = 5;
-// Centroid window: moment ellipse + inner margin, then a cosine taper.
-double kWindowInnerPx = 0.25;
-double kWindowTaperPx = 1.5;
+// Centroid window: the moment ellipse grown by kWindowInnerPx, then a smooth
+// taper of kWindowTaperPx. Chosen on renders with truth (bench detect): a
+// wider window adds background noise, a tighter one cuts the blurred edge.
+constexpr double kWindowInnerPx = 0.25;
+constexpr double kWindowTaperPx = 1.5;
 
 struct Run {
   int y, x0, x1;  // inclusive
@@ -912,16 +912,13 @@ void DetectTyped(const Pixel* pixels, const Image& image, const DetectOptions& o
   const int width = image.width, height = image.height;
   const int max_value = image.MaxValue();
   const double scale = image.bits == 8 ? 1.0 : 256.0;
-  auto T0 = std::chrono::steady_clock::now();
   EstimateBackground(pixels, width, height, ws, 0.3 * scale);
-  auto T1 = std::chrono::steady_clock::now();
   for (size_t i = 0; i < ws->cell_threshold.size(); ++i) {
     ws->cell_threshold[i] = static_cast<float>(
         ws->cell_background[i] +
         std::max(options.threshold_sigma * ws->cell_noise[i], options.min_contrast_dn * scale));
   }
   ScanImage(pixels, width, height, ws, max_value);
-  auto T2 = std::chrono::steady_clock::now();
   BuildComponents(ws);
 
   // Components by cell of their top-left corner, to find neighbours.
@@ -947,8 +944,6 @@ void DetectTyped(const Pixel* pixels, const Image& image, const DetectOptions& o
       blobs->push_back(blob);
     }
   }
-  auto T3 = std::chrono::steady_clock::now();
-  if (getenv("RT_TIME")) fprintf(stderr, "bg %.3f scan %.3f rest %.3f runs %zu\n", std::chrono::duration<double,std::milli>(T1-T0).count(), std::chrono::duration<double,std::milli>(T2-T1).count(), std::chrono::duration<double,std::milli>(T3-T2).count(), ws->runs.size());
   if (!ws->cell_background.empty()) {
     std::vector<float>& tmp = ws->scratch;
     tmp = ws->cell_background;
@@ -966,9 +961,6 @@ void DetectTyped(const Pixel* pixels, const Image& image, const DetectOptions& o
 void DetectBlobs(const Image& image, const DetectOptions& options, DetectWorkspace* workspace,
                  std::vector<Blob>* blobs, DetectStats* stats) {
   blobs->clear();
-  if (getenv("RT_IN")) kWindowInnerPx = atof(getenv("RT_IN"));
-  if (getenv("RT_TAPER")) kWindowTaperPx = atof(getenv("RT_TAPER"));
-  if (getenv("RT_FIT")) const_cast<DetectOptions&>(options).fit_model = true;
   if (image.empty()) {
     if (stats) *stats = DetectStats();
     return;
