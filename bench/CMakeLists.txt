@@ -4,7 +4,9 @@ retrotrack_add_library(retrotrack_bench
     detect_bench.cc
     render_bench.cc
     opencv_peers.cc
+    codes_bench.cc
   DEPS
+    retrotrack_codes
     retrotrack_detect
     retrotrack_sim
     opencv_core

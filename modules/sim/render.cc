@@ -359,6 +359,39 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
     }
   }
 
+  // Noise-free peaks, background included, before distractors and noise.
+  // A target whose image rises less than min_visible_contrast_dn above the
+  // background (film at its entrance-angle limit, far and dim) is drawn but
+  // not listed: it is not visible in the image.
+  {
+    const double scale = options_.bits == 8 ? 1.0 : 256.0;
+    std::vector<bool> keep(points->size(), true);
+    bool any_dropped = false;
+    for (const Drawn& d : drawn) {
+      double peak = 0;
+      for (int y = std::max(d.y0, 0); y <= std::min(d.y1, height_ - 1); ++y) {
+        for (int x = std::max(d.x0, 0); x <= std::min(d.x1, width_ - 1); ++x) {
+          peak = std::max(peak, static_cast<double>(signal_[static_cast<size_t>(y) * width_ + x]));
+        }
+      }
+      TruthImagePoint& p = (*points)[d.point_index];
+      const double background = options_.pedestal_dn + gradient_x_ * p.u / width_ +
+                                gradient_y_ * p.v / height_;
+      p.peak_dn = std::min((peak + background) * scale, options_.bits == 8 ? 255.0 : 65535.0);
+      if (peak < options_.min_visible_contrast_dn) {
+        keep[d.point_index] = false;
+        any_dropped = true;
+      }
+    }
+    if (any_dropped) {
+      size_t out = 0;
+      for (size_t i = 0; i < points->size(); ++i) {
+        if (keep[i]) (*points)[out++] = (*points)[i];
+      }
+      points->resize(out);
+    }
+  }
+
   if (options_.distractors && options_.noise) {
     std::poisson_distribution<int> n_glints(options_.glints_per_image);
     std::poisson_distribution<int> n_streaks(options_.streaks_per_image);
@@ -399,22 +432,6 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
       distractors_.push_back({Distractor::kHotPixel, double(x), double(y), double(x), double(y), 0});
       AddRect(x, y, x, y);
     }
-  }
-
-  // Noise-free peaks, background included, before composing clears the signal.
-  for (const Drawn& d : drawn) {
-    double peak = 0;
-    for (int y = std::max(d.y0, 0); y <= std::min(d.y1, height_ - 1); ++y) {
-      for (int x = std::max(d.x0, 0); x <= std::min(d.x1, width_ - 1); ++x) {
-        peak = std::max(peak, static_cast<double>(signal_[static_cast<size_t>(y) * width_ + x]));
-      }
-    }
-    const TruthImagePoint& p = (*points)[d.point_index];
-    const double background = options_.pedestal_dn + gradient_x_ * p.u / width_ +
-                              gradient_y_ * p.v / height_;
-    const double scale = options_.bits == 8 ? 1.0 : 256.0;
-    (*points)[d.point_index].peak_dn =
-        std::min((peak + background) * scale, options_.bits == 8 ? 255.0 : 65535.0);
   }
 
   Compose(rng, image);

@@ -38,6 +38,9 @@ struct RenderOptions {
   double reference_peak_dn = 190.0;
   double reference_distance_mm = 2600.0;
   double max_view_angle_deg = 85.0;  // retro film returns nothing beyond
+  // Targets whose noise-free image rises less than this above the background
+  // (8-bit DN) are drawn but not listed in the truth: not visible.
+  double min_visible_contrast_dn = 10.0;
   bool noise = true;
   bool distractors = true;
   double glints_per_image = 3.0;   // Poisson means

@@ -3,3 +3,5 @@ retrotrack_add_test(codes_identify_test SRCS identify_test.cc DEPS retrotrack_co
 retrotrack_add_test(codes_codebook_test SRCS codebook_test.cc DEPS retrotrack_codes)
 
 retrotrack_add_test(codes_targets_command_test SRCS targets_command_test.cc DEPS retrotrack_commands)
+add_executable(dev_bench_codes dev_bench_main.cc)  # TEMPORARY
+target_link_libraries(dev_bench_codes PRIVATE retrotrack_commands)

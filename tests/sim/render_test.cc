@@ -42,6 +42,7 @@ RenderOptions NoiseFree() {
   o.max_gradient_dn = 0;
   // Dim enough that no case saturates (a clipped target has another centroid).
   o.reference_peak_dn = 2.0;
+  o.min_visible_contrast_dn = 0.0;
   return o;
 }
 

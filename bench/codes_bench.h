@@ -1,0 +1,68 @@
+// `retrotrack bench codes`: target naming on rendered images. The simulated
+// cell's cameras look at the cube and the artefact at random poses in the
+// working volume (ImageRenderer, glints and noise on), DetectBlobs finds the
+// blobs and TargetIdentifier names them, with the true intrinsics and
+// without (camera == nullptr). Every truth-visible target (truth image
+// points of the image) is scored: detected (an accepted blob is its image),
+// named correctly, and every named blob that is not the image of the target
+// it is named after is a wrong name. Also used by tests/codes.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace retrotrack {
+
+struct CodesBenchOptions {
+  int scenes = 500;  // each seen by every camera of the cell
+  int cameras = 4;
+  uint64_t seed = 1;
+  int threads = 0;  // 0: all cores
+  bool without_intrinsics = true;  // also name with camera == nullptr
+  bool json = false;
+  int print_wrong = 10;   // examples of wrong names printed
+  int print_missed = 0;   // examples of detected but unnamed targets printed
+  int dump_scene = -1;    // >= 0: print truth, blobs and names of this scene
+};
+
+// Outcome of one naming mode over all views.
+struct NamingTally {
+  long long images = 0;
+  long long visible = 0;   // truth image points
+  long long detected = 0;  // of those, with an accepted blob of their own
+  long long named = 0;     // named correctly (their blob carries their name)
+  long long wrong = 0;     // named blobs that are not the image of that target
+  long long biased = 0;    // named correctly but the blob centre is off (merged images)
+  // Detected but unnamed, by cause: the object got no name in the image, or
+  // it did and this target was not matched.
+  long long missed_object_unnamed = 0;
+  long long missed_target = 0;
+  long long by_angle_visible[9] = {};
+  long long by_angle_detected[9] = {};
+  long long by_angle_named[9] = {};
+  double naming_ms = 0;  // summed over images
+  std::vector<std::string> wrong_examples;
+  std::vector<std::string> missed_examples;
+
+  void Merge(const NamingTally& other, size_t max_examples);
+  double RateVisible() const { return visible > 0 ? double(named) / visible : 0.0; }
+  double RateDetected() const { return detected > 0 ? double(named) / detected : 0.0; }
+};
+
+struct CodesBenchResult {
+  long long images = 0;
+  double render_ms = 0;  // summed over images
+  double detect_ms = 0;  // DetectBlobs, summed over images
+  NamingTally with_intrinsics;
+  NamingTally without_intrinsics;
+};
+
+// Renders, detects and names options.scenes x options.cameras views.
+CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options);
+
+// Prints the tables (and a JSON last line with options.json); returns the
+// exit code (1 when any name is wrong).
+int RunCodesBench(const CodesBenchOptions& options);
+
+}  // namespace retrotrack
