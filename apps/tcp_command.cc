@@ -10,6 +10,7 @@
 
 #include "apps/command.h"
 #include "modules/core/errors.h"
+#include "modules/tcp/tracking_noise.h"
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
 #include "modules/core/tcp_report.h"
@@ -64,6 +65,8 @@ struct TcpCommandOptions {
   double alpha = 0.01;
   int bootstrap = 200;
   uint64_t seed = 1;
+  std::string noise;            // "MM,DEG": add tracking noise (simulation)
+  double noise_outliers = 0.0;  // fraction of tool poses off by 1.5 mm
 };
 
 int Run(const TcpCommandOptions& o) {
@@ -103,7 +106,29 @@ int Run(const TcpCommandOptions& o) {
   if (o.radius_mm) options.radius_mm = *o.radius_mm;
   options.Check(!o.reference.empty());
 
-  const std::vector<PoseRecord> log = ReadPoseLog(o.poses_path);
+  std::vector<PoseRecord> log = ReadPoseLog(o.poses_path);
+  if (!o.noise.empty() || o.noise_outliers > 0) {
+    // What-if: the log as an optical tracker with this noise would have
+    // recorded it (for simulated true poses, or to test a recording's margin).
+    TrackingNoiseOptions noise;
+    noise.sigma_mm = 0;
+    noise.sigma_deg = 0;
+    if (!o.noise.empty()) {
+      const std::vector<std::string> parts = SplitComma(o.noise);
+      try {
+        if (parts.size() != 2) throw std::invalid_argument("count");
+        noise.sigma_mm = std::stod(parts[0]);
+        noise.sigma_deg = std::stod(parts[1]);
+      } catch (const std::exception&) {
+        throw UsageError("--noise: expected MM,DEG, got '" + o.noise + "'");
+      }
+    }
+    noise.outlier_fraction = o.noise_outliers;
+    noise.outlier_object = o.tool;
+    noise.seed = o.seed;
+    noise.Check();
+    AddTrackingNoise(&log, noise);
+  }
   const ContactFrameSet data =
       ExtractContactFrames(log, o.poses_path, o.tool, o.reference, sphere_centre);
   const TcpReport report = CalibrateTcp(data, options);
@@ -149,7 +174,11 @@ int RunTcp(int argc, char** argv) {
   app.add_flag("--quiet", o.quiet, "no summary on stdout");
   app.add_option("--alpha", o.alpha, "family-wise alpha of the outlier tests (0.01)");
   app.add_option("--bootstrap", o.bootstrap, "bootstrap resamples (200; 0: none)");
-  app.add_option("--seed", o.seed, "seed of RANSAC and bootstrap (1)");
+  app.add_option("--seed", o.seed, "seed of RANSAC, bootstrap and --noise (1)");
+  app.add_option("--noise", o.noise,
+                 "simulation: add tracking noise MM,DEG (1-sigma per axis) to the log first");
+  app.add_option("--noise-outliers", o.noise_outliers,
+                 "simulation: fraction of tool poses moved by 1.5 mm (with --noise)");
   return RunCommand(app, argc, argv, [&] { return Run(o); });
 }
 

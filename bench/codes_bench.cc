@@ -136,9 +136,9 @@ void DumpImage(const std::string& where, const std::vector<TruthImagePoint>& tru
                 t.u + t.centroid_du, t.v + t.centroid_dv, t.diameter_px, t.view_angle_deg);
   }
   for (size_t b = 0; b < blobs.size(); ++b) {
-    std::printf("  blob %3zu %8.2f %8.2f %5.1fx%4.1f d %5.1f q %.2f peak %3.0f %s\n", b,
+    std::printf("  blob %3zu %8.2f %8.2f %5.1fx%4.1f d %5.1f q %.2f peak %3.0f bg %4.1f %s\n", b,
                 blobs[b].u, blobs[b].v, blobs[b].major_px, blobs[b].minor_px,
-                blobs[b].diameter_px, blobs[b].quality, blobs[b].peak, names[b].c_str());
+                blobs[b].diameter_px, blobs[b].quality, blobs[b].peak, blobs[b].background, names[b].c_str());
   }
 }
 
@@ -156,6 +156,10 @@ void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_ima
   std::printf("  naming %.3f ms per image = %.1f%% of detection (%.3f ms)\n", name_ms,
               detect_ms_per_image > 0 ? 100.0 * name_ms / detect_ms_per_image : 0.0,
               detect_ms_per_image);
+  if (t.images > 0) {
+    std::printf("  of which tiles %.3f ms, poses %.3f ms; %.1f tile readings per image\n",
+                t.tiles_ms / t.images, t.pose_ms / t.images, double(t.seeds) / t.images);
+  }
   std::printf("  view angle | visible | detected | named/visible | named/detected\n");
   for (int b = 0; b < 9; ++b) {
     if (t.by_angle_visible[b] == 0) continue;
@@ -209,6 +213,9 @@ void NamingTally::Merge(const NamingTally& o, size_t max_examples) {
     by_angle_named[b] += o.by_angle_named[b];
   }
   naming_ms += o.naming_ms;
+  tiles_ms += o.tiles_ms;
+  pose_ms += o.pose_ms;
+  seeds += o.seeds;
   for (const std::string& s : o.wrong_examples) {
     if (wrong_examples.size() < max_examples) wrong_examples.push_back(s);
   }
@@ -263,10 +270,14 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
         for (int mode = 0; mode < (options.without_intrinsics ? 2 : 1); ++mode) {
           NamingTally& tally = mode == 0 ? local.with_intrinsics : local.without_intrinsics;
           const Clock::time_point a = Clock::now();
+          IdentifyStats stats;
           const std::vector<std::string> names =
               (mode == 0 ? with : without)
-                  .Identify(image, blobs, mode == 0 ? &node.camera : nullptr);
+                  .Identify(image, blobs, mode == 0 ? &node.camera : nullptr, &stats);
           tally.naming_ms += Ms(a, Clock::now());
+          tally.tiles_ms += stats.tiles_ms + stats.apriltag_ms;
+          tally.pose_ms += stats.pose_ms;
+          tally.seeds += stats.seeds;
           if (s == options.dump_scene) {
             std::lock_guard<std::mutex> lock(mutex);
             DumpImage(where + (mode == 0 ? " with" : " without"), truth, blobs, names);

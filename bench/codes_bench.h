@@ -42,6 +42,9 @@ struct NamingTally {
   long long by_angle_detected[9] = {};
   long long by_angle_named[9] = {};
   double naming_ms = 0;  // summed over images
+  double tiles_ms = 0;   // of which tile reading (IdentifyStats)
+  double pose_ms = 0;    // and the pose stage
+  long long seeds = 0;
   std::vector<std::string> wrong_examples;
   std::vector<std::string> missed_examples;
 

@@ -515,11 +515,16 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
   stats.blobs = static_cast<int>(n);
   w.usable.assign(n, 0);
   w.uv.resize(n);
+  bool sixteen_bit = !image.empty() && image.bits == 16;
+  for (size_t i = 0; i < n && image.empty(); ++i) sixteen_bit = sixteen_bit || blobs[i].peak > 255;
+  const double min_contrast = options_.min_contrast_dn * (sixteen_bit ? 256.0 : 1.0);
   for (size_t i = 0; i < n; ++i) {
     const Blob& b = blobs[i];
     w.uv[i] = Eigen::Vector2d(b.u, b.v);
+    // A detector that gives no peak (0) is not held to the contrast.
+    const bool bright = !(b.peak > 0) || b.peak - b.background >= min_contrast;
     w.usable[i] = b.reject == RejectReason::kNone && b.quality >= options_.min_blob_quality &&
-                  std::isfinite(b.u) && std::isfinite(b.v);
+                  bright && std::isfinite(b.u) && std::isfinite(b.v);
     stats.usable_blobs += w.usable[i];
   }
 

@@ -52,6 +52,11 @@ struct IdentifyOptions {
   AprilTagOptions apriltag;
   bool decode_apriltags = true;  // when objects carry AprilTag tiles and an image is given
   double min_blob_quality = 0.0;
+  // Blobs whose peak rises less than this above their background (8-bit DN;
+  // times 256 for 16-bit images) are not named: film near its entrance-angle
+  // limit, too faint to be told from noise and glints, and not counted as
+  // visible by the truth of the simulator either.
+  double min_contrast_dn = 12.0;
 
   double gate_px = 1.5;                // final match gate, known intrinsics
   double gate_no_intrinsics_px = 2.5;  // without intrinsics (distortion not modelled)
