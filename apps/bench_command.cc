@@ -31,6 +31,7 @@ int RunBench(int argc, char** argv) {
     app.add_option("--repeats", o.repeats)->capture_default_str();
     app.add_option("--seed", o.seed)->capture_default_str();
     app.add_flag("--json", o.json, "last line: one JSON object");
+    app.add_flag("--verbose", o.verbose, "list the isolated targets retrotrack missed");
     return RunCommand(app, argc - 1, argv + 1, [&] { return RunDetectBench(o); });
   }
   if (which == "render") {

@@ -47,10 +47,12 @@ std::vector<Rigid3d> RandomScenePoses(std::mt19937_64& rng) {
   return poses;
 }
 
+constexpr double kImageGatePx = 1.0;
+
 int AngleBin(double deg) { return std::clamp(static_cast<int>(deg / 10.0), 0, 8); }
 
 // Scores the names of one image against its truth points.
-void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& blobs,
+void Score(const std::vector<ObjectModel>& objects, const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& blobs,
            const std::vector<std::string>& names, const std::string& where, size_t max_examples,
            size_t max_missed, NamingTally* tally) {
   ++tally->images;
@@ -65,7 +67,10 @@ void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& b
       const double du = blobs[b].u - (truth[t].u + truth[t].centroid_du);
       const double dv = blobs[b].v - (truth[t].v + truth[t].centroid_dv);
       const double d = std::sqrt(du * du + dv * dv);
-      const double gate = std::max(1.5, 0.5 * truth[t].diameter_px);
+      // A blob is a target's image when its centre is that of the
+      // target's noise-free image to within kImageGatePx: merged images of
+      // two dots (centres between them) are not the image of either.
+      const double gate = kImageGatePx;
       if (d <= gate && d < best) {
         best = d;
         truth_of_blob[b] = static_cast<int>(t);
@@ -85,6 +90,20 @@ void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& b
       named_objects.push_back(object);
     }
   }
+  // Objects with a tile whose four dots all have their own blob.
+  std::vector<std::string> readable;
+  for (const ObjectModel& object : objects) {
+    for (const Tile& tile : object.tiles) {
+      int found = 0;
+      for (const std::string& target : tile.targets) {
+        const std::string full = object.name + "/" + target;
+        for (size_t t = 0; t < truth.size(); ++t) {
+          if (truth[t].target == full && blob_of_truth[t] >= 0) ++found;
+        }
+      }
+      if (found == 4) readable.push_back(object.name);
+    }
+  }
   for (size_t t = 0; t < truth.size(); ++t) {
     const int bin = AngleBin(truth[t].view_angle_deg);
     ++tally->visible;
@@ -96,20 +115,27 @@ void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& b
     if (names[b] == truth[t].target) {
       ++tally->named;
       ++tally->by_angle_named[bin];
-      if (dist_of_blob[b] > 1.0) ++tally->biased;
+      if (dist_of_blob[b] > 0.5) ++tally->biased;
       continue;
     }
     const std::string object = truth[t].target.substr(0, truth[t].target.find('/'));
     const bool object_named = std::find(named_objects.begin(), named_objects.end(), object) !=
                               named_objects.end();
     ++(object_named ? tally->missed_target : tally->missed_object_unnamed);
+    if (!object_named &&
+        std::find(readable.begin(), readable.end(), object) == readable.end()) {
+      ++tally->missed_no_tile;
+    }
     if (tally->missed_examples.size() < max_missed) {
       char line[256];
       std::snprintf(line, sizeof(line),
                     "%s: %s at (%.1f, %.1f) view %.0f deg, blob %.1fx%.1f px (pred %.1f)%s", where.c_str(),
                     truth[t].target.c_str(), truth[t].u, truth[t].v, truth[t].view_angle_deg,
                     blobs[b].major_px, blobs[b].minor_px, truth[t].diameter_px,
-                    object_named ? "" : ", object unnamed");
+                    object_named ? ""
+                    : std::find(readable.begin(), readable.end(), object) == readable.end()
+                        ? ", object unnamed, no tile readable"
+                        : ", object unnamed");
       tally->missed_examples.push_back(line);
     }
   }
@@ -150,9 +176,10 @@ void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_ima
   std::printf("  named / visible  %.2f%%\n", 100.0 * t.RateVisible());
   std::printf("  named / detected %.2f%%\n", 100.0 * t.RateDetected());
   std::printf("  wrong names      %lld\n", t.wrong);
-  std::printf("  detected, unnamed: %lld with the object unnamed, %lld of named objects; %lld "
-              "named blobs off centre by > 1 px\n",
-              t.missed_object_unnamed, t.missed_target, t.biased);
+  std::printf("  detected, unnamed: %lld with the object unnamed (%lld of them with no tile whose "
+              "four dots were detected), %lld of named objects; %lld named blobs off centre by > "
+              "0.5 px\n",
+              t.missed_object_unnamed, t.missed_no_tile, t.missed_target, t.biased);
   std::printf("  naming %.3f ms per image = %.1f%% of detection (%.3f ms)\n", name_ms,
               detect_ms_per_image > 0 ? 100.0 * name_ms / detect_ms_per_image : 0.0,
               detect_ms_per_image);
@@ -206,6 +233,7 @@ void NamingTally::Merge(const NamingTally& o, size_t max_examples) {
   wrong += o.wrong;
   biased += o.biased;
   missed_object_unnamed += o.missed_object_unnamed;
+  missed_no_tile += o.missed_no_tile;
   missed_target += o.missed_target;
   for (int b = 0; b < 9; ++b) {
     by_angle_visible[b] += o.by_angle_visible[b];
@@ -281,8 +309,13 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
           if (s == options.dump_scene) {
             std::lock_guard<std::mutex> lock(mutex);
             DumpImage(where + (mode == 0 ? " with" : " without"), truth, blobs, names);
+            std::printf("  stats: usable %d, dot4 candidates %d, seeds %d, tiles confirmed %d, "
+                        "dropped %d, conflicts %d, focal %.1f, named %d, sightings %zu\n",
+                        stats.usable_blobs, stats.dot4_candidates, stats.seeds,
+                        stats.tiles_confirmed, stats.tiles_dropped, stats.conflicts,
+                        stats.focal_px, stats.named, stats.sightings.size());
           }
-          Score(truth, blobs, names, where, options.print_wrong, options.print_missed, &tally);
+          Score(objects, truth, blobs, names, where, options.print_wrong, options.print_missed, &tally);
         }
       }
     }

@@ -37,6 +37,7 @@ struct NamingTally {
   // Detected but unnamed, by cause: the object got no name in the image, or
   // it did and this target was not matched.
   long long missed_object_unnamed = 0;
+  long long missed_no_tile = 0;  // of those: no tile of the object had its four dots detected
   long long missed_target = 0;
   long long by_angle_visible[9] = {};
   long long by_angle_detected[9] = {};

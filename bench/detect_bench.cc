@@ -42,6 +42,7 @@ struct Errors {
   int isolated_total = 0, isolated_found = 0;
   int matched = 0, truth = 0;
   int false_streak_hot = 0, false_glint = 0, false_other = 0;
+  bool verbose = false;  // print missed isolated targets
 
   double Rms(const std::vector<double>& e) const {
     double s = 0;
@@ -89,6 +90,12 @@ void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Eigen::V
     ++errors->truth;
     if (isolated) ++errors->isolated_total;
     if (best >= 0 && best_d < std::max(1.5, 0.5 * truth[i].diameter_px)) used[best] = true;
+    if (errors->verbose && isolated && !(best >= 0 && best_d <= std::min(1.0, truth[i].diameter_px / 4))) {
+      std::printf("  missed isolated target at (%.2f, %.2f): diameter %.1f px, peak %.0f, view %.0f "
+                  "deg, nearest detection %.2f px\n",
+                  truth[i].u, truth[i].v, truth[i].diameter_px, truth[i].peak_dn,
+                  truth[i].view_angle_deg, best_d);
+    }
     if (best >= 0 && best_d <= std::min(1.0, truth[i].diameter_px / 4)) {
       ++errors->matched;
       errors->all.push_back(best_d);
@@ -197,6 +204,7 @@ int RunDetectBench(const DetectBenchOptions& options) {
 
   // ---- accuracy ----
   Errors ours, cc, sbd;
+  ours.verbose = options.verbose;
   std::vector<double> crb_isolated;  // bound of isolated targets
   int n_targets = 0;
   for (int i = 0; i < options.accuracy_images; ++i) {

@@ -12,6 +12,7 @@ struct DetectBenchOptions {
   int repeats = 5;           // timing repeats per image (median taken)
   uint64_t seed = 1;
   bool json = false;
+  bool verbose = false;  // list the isolated targets retrotrack missed
 };
 
 // Prints the tables; the last line is one JSON object when options.json.

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 
@@ -19,6 +21,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr double kBodyShrinkMm = 0.3;        // targets on a body's faces are not behind it
 constexpr double kIppeAlternativePx = 0.5;   // see SeedPoses
+constexpr int kFocalHistorySize = 64;        // confident focal estimates kept
 
 bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
                     double shrink) {
@@ -57,6 +60,7 @@ struct PoseResult {
   int count = 0;
   int confirming = 0;  // matched targets outside the seed tile
   int sought = 0;      // targets the pose predicts in view
+  int tiles = 0;       // tile readings of the object whose four blobs the pose names alike
   bool accepted = false;
   double rms_px = 0;
 };
@@ -118,13 +122,14 @@ namespace {
 class PoseNamer {
  public:
   PoseNamer(const std::vector<ObjectModel>& objects, const CodeBook& book,
-            const IdentifyOptions& options, const Camera& camera, double gate_px,
-            double max_rms_px, const std::vector<Eigen::Vector2d>& uv,
+            const IdentifyOptions& options, const Camera& camera, bool intrinsics,
+            double gate_px, double max_rms_px, const std::vector<Eigen::Vector2d>& uv,
             const std::vector<char>& usable, const std::vector<Blob>& blobs)
       : objects_(objects),
         book_(book),
         options_(options),
         camera_(camera),
+        intrinsics_(intrinsics),
         params_(camera.Params()),
         gate_px_(gate_px),
         max_rms_px_(max_rms_px),
@@ -367,8 +372,31 @@ class PoseNamer {
   }
 
   bool Accepted(const PoseResult& r) const {
-    return r.rms_px <= max_rms_px_ && r.count >= options_.min_coverage * r.sought &&
-           (r.confirming >= options_.min_confirming_targets || options_.name_unconfirmed_tiles);
+    if (!(r.rms_px <= max_rms_px_ && r.count >= options_.min_coverage * r.sought)) return false;
+    if (options_.name_unconfirmed_tiles) return true;
+    if (!intrinsics_) {
+      // Without intrinsics the focal length is fitted to the same matches
+      // that confirm the pose, so a wrong pose (a mirror or rotation of a
+      // symmetric constellation) can fit a few targets; it must be confirmed
+      // by a second tile reading or by many targets.
+      return (r.tiles >= 2 && r.confirming >= options_.min_confirming_targets) ||
+             r.confirming >= options_.min_confirming_no_intrinsics;
+    }
+    return r.confirming >= options_.min_confirming_targets;
+  }
+
+  // Tile readings of the object whose four blobs the matches name alike.
+  int TilesAgreeing(int object_index, const std::vector<Seed>& seeds,
+                    const std::vector<int>& blob_of_target) const {
+    int agreeing = 0;
+    for (const Seed& seed : seeds) {
+      const CodedTile& tile = book_.tiles[seed.tile];
+      if (tile.object != object_index) continue;
+      bool same = true;
+      for (int k = 0; k < 4 && same; ++k) same = blob_of_target[tile.targets[k]] == seed.blobs[k];
+      agreeing += same;
+    }
+    return agreeing;
   }
 
   // Best accepted pose of an object from its seeds; false when there is none
@@ -391,7 +419,12 @@ class PoseNamer {
       for (const Rigid3d& T0 : SeedPoses(seed)) {
         PoseResult r;
         const bool ok = Evaluate(seed, T0, &r);
+        if (std::getenv("RT_DEBUG")) {
+          std::printf("DBG object %d seed tile %d: ok %d count %d confirming %d sought %d rms %.3f\n",
+                      object_index, seed.tile, ok, r.count, r.confirming, r.sought, r.rms_px);
+        }
         if (ok && r.rms_px <= max_rms_px_) {
+          r.tiles = TilesAgreeing(object_index, seeds, r.blob_of_target);
           r.accepted = Accepted(r);
           accepted.push_back(std::move(r));
         }
@@ -476,6 +509,7 @@ class PoseNamer {
   const CodeBook& book_;
   const IdentifyOptions& options_;
   const Camera& camera_;
+  bool intrinsics_;
   std::array<double, Camera::kNumParams> params_;
   double gate_px_, max_rms_px_;
   const std::vector<Eigen::Vector2d>& uv_;
@@ -609,20 +643,32 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
   std::vector<PoseResult> results;
   if (!w.seeds.empty()) {
     if (intrinsics) {
-      PoseNamer namer(objects_, codebook_, options_, model, options_.gate_px,
+      PoseNamer namer(objects_, codebook_, options_, model, true, options_.gate_px,
                       options_.max_rms_px, w.uv, w.usable, blobs);
       results = NameAllObjects(namer, objects_.size(), w.seeds);
     } else {
       // Focal length search: for each f of a geometric grid, the number of
       // targets that agree with the best seed pose of each object.
       const double gate = options_.gate_no_intrinsics_px;
+      // A focal length established by earlier images of this identifier
+      // (the median of confident estimates) replaces the grid search and
+      // lets poses be accepted as with intrinsics; the golden-section search
+      // below then only follows the lens of this camera within a few percent.
+      const bool established =
+          static_cast<int>(focal_history_.size()) >= options_.min_focal_history;
       double best_f = 0;
+      double step = 1.2;
+      if (established) {
+        std::vector<double> sorted = focal_history_;
+        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+        best_f = sorted[sorted.size() / 2];
+        step = 1.0 + options_.focal_tolerance;
+      }
       int best_score = 0;
-      const double step = 1.2;
       for (double f = options_.min_focal_widths * model.width;
-           f <= options_.max_focal_widths * model.width; f *= step) {
+           !established && f <= options_.max_focal_widths * model.width; f *= step) {
         model.fx = model.fy = f;
-        PoseNamer namer(objects_, codebook_, options_, model, gate,
+        PoseNamer namer(objects_, codebook_, options_, model, false, gate,
                         options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
         std::vector<int> per_object(objects_.size(), 0);
         for (const Seed& seed : w.seeds) {
@@ -642,7 +688,7 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
       if (best_f > 0) {
         model.fx = model.fy = best_f;
         {
-          PoseNamer namer(objects_, codebook_, options_, model, gate,
+          PoseNamer namer(objects_, codebook_, options_, model, established, gate,
                           options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
           results = NameAllObjects(namer, objects_.size(), w.seeds);
         }
@@ -651,7 +697,7 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
         auto cost = [&](double f) {
           Camera c = model;
           c.fx = c.fy = f;
-          PoseNamer namer(objects_, codebook_, options_, c, gate,
+          PoseNamer namer(objects_, codebook_, options_, c, established, gate,
                           options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
           double sum = 0;
           for (size_t o = 0; o < results.size(); ++o) {
@@ -688,9 +734,22 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
             }
           }
           model.fx = model.fy = std::exp(0.5 * (a + b));
-          PoseNamer namer(objects_, codebook_, options_, model, gate,
+          PoseNamer namer(objects_, codebook_, options_, model, established, gate,
                           options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
           results = NameAllObjects(namer, objects_.size(), w.seeds);
+        }
+        // Confident images (an object confirmed by two tile readings, or
+        // accepted under the strict rule before the focal length was
+        // established) feed the focal length history.
+        bool confident = false;
+        for (const PoseResult& r : results) {
+          confident = confident || (r.count > 0 && (!established || r.tiles >= 2));
+        }
+        if (confident) {
+          if (static_cast<int>(focal_history_.size()) >= kFocalHistorySize) {
+            focal_history_.erase(focal_history_.begin());
+          }
+          focal_history_.push_back(model.fx);
         }
       }
     }

@@ -56,7 +56,7 @@ struct IdentifyOptions {
   // times 256 for 16-bit images) are not named: film near its entrance-angle
   // limit, too faint to be told from noise and glints, and not counted as
   // visible by the truth of the simulator either.
-  double min_contrast_dn = 12.0;
+  double min_contrast_dn = 16.0;
 
   double gate_px = 1.5;                // final match gate, known intrinsics
   double gate_no_intrinsics_px = 2.5;  // without intrinsics (distortion not modelled)
@@ -65,6 +65,9 @@ struct IdentifyOptions {
   double max_rms_px = 0.6;             // of an accepted pose, known intrinsics
   double max_rms_no_intrinsics_px = 1.0;
   int min_confirming_targets = 2;      // matched targets outside the seed tile
+  // Without intrinsics: a pose needs a second agreeing tile reading and
+  // min_confirming_targets, or this many confirming targets.
+  int min_confirming_no_intrinsics = 8;
   // Matched targets against those the pose predicts in view (self-occlusion
   // by the object's body box is predicted, occlusion by other objects not).
   double min_coverage = 0.5;
@@ -84,6 +87,10 @@ struct IdentifyOptions {
   int image_height = 0;
   double min_focal_widths = 0.4;
   double max_focal_widths = 10.0;
+  // Confident focal estimates of earlier images (see Identify) that
+  // establish the focal length, and how far one image may depart from it.
+  int min_focal_history = 3;
+  double focal_tolerance = 0.05;
 
   void Check() const;  // throws UsageError
 };
@@ -139,6 +146,7 @@ class TargetIdentifier {
   std::vector<double> dot4_diameter_mm_;  // by dot4 id, 0 when not used
   std::unique_ptr<AprilTagDecoder> apriltag_;
   std::unique_ptr<Work> work_;
+  std::vector<double> focal_history_;  // without intrinsics, see Identify
 };
 
 // One-shot form of TargetIdentifier::Identify (validates the objects on every
