@@ -21,6 +21,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr double kBodyShrinkMm = 0.3;        // targets on a body's faces are not behind it
 constexpr double kIppeAlternativePx = 0.5;   // see SeedPoses
+constexpr double kIppeFailurePx = 1.0;       // see SeedPoses
 constexpr int kFocalHistorySize = 64;        // confident focal estimates kept
 
 bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
@@ -162,6 +163,27 @@ class PoseNamer {
                           cv::SOLVEPNP_IPPE, cv::noArray(), cv::noArray(), errors);
     } catch (const cv::Exception&) {
       return poses;  // degenerate reading (near-collinear dots)
+    }
+    // OpenCV 4.6's IPPE can return poses that miss all four dots by tens of
+    // pixels for a tile seen obliquely (its object-plane canonicalisation);
+    // the iterative solver then gives the pose, and the reading stands or falls by it.
+    if (!errors.empty() && errors[0] * camera_.fx > kIppeFailurePx) {
+      cv::Mat rvec, tvec;
+      // In pixel-sized units: the iterative solver (homography start, then
+      // Levenberg-Marquardt) has tolerances in those.
+      const double f = camera_.fx;
+      std::vector<cv::Point2d> x_px;
+      for (const cv::Point2d& p : x) x_px.emplace_back(f * p.x, f * p.y);
+      const cv::Matx33d K(f, 0, 0, 0, f, 0, 0, 0, 1);
+      try {
+        if (cv::solvePnP(X, x_px, K, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_ITERATIVE)) {
+          rvecs.assign(1, rvec);
+          tvecs.assign(1, tvec);
+          errors.clear();
+        }
+      } catch (const cv::Exception&) {
+        return poses;  // degenerate reading
+      }
     }
     // The second IPPE solution is a real alternative only when it explains
     // the four dots about as well (errors are normalized; 1/fx is a pixel).
@@ -346,7 +368,15 @@ class PoseNamer {
     const double gates[3] = {options_.seed_gate_factor * gate_px_, 2.0 * gate_px_, gate_px_};
     for (double gate : gates) {
       Predict(object, T);
-      if (MatchPredictions(gate, gate, &match) < 4) return false;
+      const int c = MatchPredictions(gate, gate, &match);
+      if (std::getenv("RT_DEBUG")) {
+        std::printf("DBG   gate %.2f: %d matches;", gate, c);
+        for (int k = 0; k < 4; ++k) {
+          std::printf(" dot%d pred (%.1f %.1f) blob (%.1f %.1f) vis %d;", k, predicted_[tile.targets[k]].x(), predicted_[tile.targets[k]].y(), uv_[seed.blobs[k]].x(), uv_[seed.blobs[k]].y(), visible_[tile.targets[k]]);
+        }
+        std::printf("\n");
+      }
+      if (c < 4) return false;
       if (!Refine(object, match, &T)) return false;
     }
     // Final matching at a gate the pose's own residuals justify.
@@ -440,7 +470,10 @@ class PoseNamer {
         top = static_cast<int>(i);
       }
     }
-    if (top < 0) return false;
+    if (top < 0) {
+      if (std::getenv("RT_DEBUG")) std::printf("DBG none accepted\n");
+      return false;
+    }
     for (size_t i = 0; i < accepted.size(); ++i) {
       if (static_cast<int>(i) == top ||
           accepted[i].count < options_.ambiguity_fraction * accepted[top].count) {
@@ -448,9 +481,13 @@ class PoseNamer {
       }
       // A competing pose: names that conflict, or a pose that does not
       // reproduce the best one's matches.
-      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) return false;
+      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) {
+        if (std::getenv("RT_DEBUG")) std::printf("DBG ambiguous: conflict\n");
+        return false;
+      }
       if (MaxResidualPx(objects_[object_index], accepted[i].T_camera_object,
                         accepted[top].blob_of_target) > 2 * gate_px_) {
+        if (std::getenv("RT_DEBUG")) std::printf("DBG ambiguous: residual\n");
         return false;
       }
     }

@@ -215,4 +215,23 @@ void WriteObjectFile(const std::string& path, const ObjectModel& object) {
   WriteJsonFile(path, ObjectToJson(object));
 }
 
+bool BodyBox::Blocks(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                     double shrink_mm) const {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = p1 - p0;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = box_min[k] + shrink_mm, hi = box_max[k] - shrink_mm;
+    if (std::abs(d[k]) < 1e-12) {
+      if (p0[k] < lo || p0[k] > hi) return false;
+      continue;
+    }
+    double a = (lo - p0[k]) / d[k], b = (hi - p0[k]) / d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return t1 > 1e-9 && t0 < 1 - 1e-9;
+}
+
 }  // namespace retrotrack

@@ -47,6 +47,10 @@ Eigen::Vector3d EulerXyzDegFromRotation(const Eigen::Matrix3d& R);
 // Rotation angle between two rotations, in degrees.
 double RotationAngleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
+// Two unit vectors completing the unit vector n to a right-handed
+// orthonormal basis (e1, e2, n).
+void OrthonormalBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2);
+
 // A quaternion with non-negative scalar part (q and -q are the same rotation;
 // files and logs write this one).
 Eigen::Quaterniond CanonicalQuaternion(const Eigen::Quaterniond& q);

@@ -12,14 +12,6 @@ namespace {
 
 constexpr double kRadPerDeg = M_PI / 180.0;
 
-// Two unit vectors completing n to a right-handed orthonormal basis.
-void PerpendicularBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
-  const Eigen::Vector3d helper =
-      std::abs(n.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
-  *e1 = helper.cross(n).normalized();
-  *e2 = n.cross(*e1);
-}
-
 // A rotation by a small random angle (1-sigma per axis, degrees).
 Eigen::Quaterniond SmallRotation(std::mt19937_64& rng, double sigma_deg) {
   std::normal_distribution<double> gauss(0.0, sigma_deg * kRadPerDeg);
@@ -138,7 +130,7 @@ std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference, const ObjectMo
       if (d == unreachable) continue;
       const Eigen::Vector3d n = R_world_ref * directions[d];
       Eigen::Vector3d e1, e2;
-      PerpendicularBasis(n, &e1, &e2);
+      OrthonormalBasis(n, &e1, &e2);
       const double tilt =
           (options.min_tilt_deg + (options.max_tilt_deg - options.min_tilt_deg) * uni(rng)) *
           kRadPerDeg;

@@ -112,34 +112,6 @@ struct FastRng {
   }
 };
 
-// Does the segment p0 -> p1 (object frame) pass through the box, shrunk by
-// `shrink` mm? Slab test over t in (0, 1).
-bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
-                    double shrink) {
-  double t0 = 0.0, t1 = 1.0;
-  const Eigen::Vector3d d = p1 - p0;
-  for (int k = 0; k < 3; ++k) {
-    const double lo = box.box_min[k] + shrink, hi = box.box_max[k] - shrink;
-    if (std::abs(d[k]) < 1e-12) {
-      if (p0[k] < lo || p0[k] > hi) return false;
-      continue;
-    }
-    double a = (lo - p0[k]) / d[k], b = (hi - p0[k]) / d[k];
-    if (a > b) std::swap(a, b);
-    t0 = std::max(t0, a);
-    t1 = std::min(t1, b);
-    if (t0 > t1) return false;
-  }
-  return t1 > 1e-9 && t0 < 1 - 1e-9;
-}
-
-void PerpendicularBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
-  const Eigen::Vector3d helper =
-      std::abs(n.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
-  *e1 = helper.cross(n).normalized();
-  *e2 = n.cross(*e1);
-}
-
 }  // namespace
 
 void RenderOptions::Check() const {
@@ -255,8 +227,8 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
         const Rigid3d T_other_world = other.T_world_object.Inverse();
         // Aim at the point of the target nearest the camera, so a sphere on a
         // bar is hidden only when its centre line of sight is blocked.
-        if (SegmentHitsBox(T_other_world * centre_world, T_other_world * X_world,
-                           *other.model->body, 0.3)) {
+        if (other.model->body->Blocks(T_other_world * centre_world, T_other_world * X_world,
+                                      0.3)) {
           hidden = true;
           break;
         }
@@ -272,12 +244,12 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
       double rim_radius;
       if (target.shape == TargetShape::kDisc) {
         const Eigen::Vector3d n = T_camera_object.rotation * target.normal;
-        PerpendicularBasis(n, &e1, &e2);
+        OrthonormalBasis(n, &e1, &e2);
         rim_centre = X;
         rim_radius = radius_mm;
       } else {
         const Eigen::Vector3d w = X / distance;
-        PerpendicularBasis(w, &e1, &e2);
+        OrthonormalBasis(w, &e1, &e2);
         rim_centre = X - (radius_mm * radius_mm / distance) * w;
         rim_radius = radius_mm * std::sqrt(1 - radius_mm * radius_mm / (distance * distance));
       }
