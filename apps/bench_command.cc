@@ -4,27 +4,31 @@
 
 #include "apps/command.h"
 #include "apps/commands.h"
+#include "apps/tcp_command.h"
 #include "bench/detect_bench.h"
 #include "bench/render_bench.h"
-#include "apps/tcp_command.h"
 
 namespace retrotrack {
 
 int RunBench(int argc, char** argv) {
-  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
-    std::fprintf(argc < 2 ? stderr : stdout,
-                 "usage: retrotrack bench <detect|render|tcp> [--json] [options]\n"
-                 "  detect  detector accuracy (against truth and the Cramér-Rao bound) and speed,\n"
-                 "          side by side with OpenCV threshold+connectedComponents and\n"
-                 "          SimpleBlobDetector and a memory-bandwidth floor\n"
-                 "  render  images rendered per second per core by the simulator\n"
-                 "  tcp     Monte Carlo of the TCP methods against noise, cone and frames\n");
+  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 ||
+      std::strcmp(argv[1], "-h") == 0) {
+    std::fprintf(
+        argc < 2 ? stderr : stdout,
+        "usage: retrotrack bench <detect|render|tcp> [--json] [options]\n"
+        "  detect  detector accuracy (against truth and the Cramér-Rao bound) and "
+        "speed,\n"
+        "          side by side with OpenCV threshold+connectedComponents and\n"
+        "          SimpleBlobDetector and a memory-bandwidth floor\n"
+        "  render  images rendered per second per core by the simulator\n"
+        "  tcp     Monte Carlo of the TCP methods against noise, cone and frames\n");
     return argc < 2 ? kExitUsage : kExitOk;
   }
   const std::string which = argv[1];
   if (which == "tcp") return RunBenchTcp(argc - 1, argv + 1);
   if (which == "detect") {
-    CLI::App app("Detector accuracy and speed against OpenCV", "retrotrack bench detect");
+    CLI::App app("Detector accuracy and speed against OpenCV",
+                 "retrotrack bench detect");
     DetectBenchOptions o;
     app.add_option("--accuracy-images", o.accuracy_images)->capture_default_str();
     app.add_option("--speed-images", o.speed_images)->capture_default_str();

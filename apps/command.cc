@@ -37,8 +37,8 @@ void ProgressPrinter::Update(int done, int total, double elapsed_s) {
   last_print_s_ = elapsed_s;
   const double rate = elapsed_s > 0 ? done / elapsed_s : 0;
   const double left = rate > 0 ? (total - done) / rate : 0;
-  std::fprintf(stderr, "\r%s: %d/%d frames, %.1f frames/s, %.0f s left   ", name_.c_str(),
-               done, total, rate, left);
+  std::fprintf(stderr, "\r%s: %d/%d frames, %.1f frames/s, %.0f s left   ",
+               name_.c_str(), done, total, rate, left);
   if (last) std::fprintf(stderr, "\n");
   std::fflush(stderr);
 }

@@ -22,7 +22,8 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
 // a few times per second, and a final line. Silent when quiet.
 class ProgressPrinter {
  public:
-  ProgressPrinter(std::string name, bool quiet) : name_(std::move(name)), quiet_(quiet) {}
+  ProgressPrinter(std::string name, bool quiet)
+      : name_(std::move(name)), quiet_(quiet) {}
   void Update(int done, int total, double elapsed_s);
 
  private:

@@ -44,27 +44,34 @@ struct ImageResult {
 }  // namespace
 
 int RunDetect(int argc, char** argv) {
-  CLI::App app("Detect retro-reflective targets in every image of a dataset and name them",
-               "retrotrack detect");
+  CLI::App app(
+      "Detect retro-reflective targets in every image of a dataset and name them",
+      "retrotrack detect");
   std::string dataset_path, out_path, network_path, rejected_path;
   std::vector<std::string> object_files;
   int threads = 0;
   bool quiet = false;
   DetectOptions options;
-  app.add_option("DATASET", dataset_path, "dataset folder (or its dataset.json)")->required();
+  app.add_option("DATASET", dataset_path, "dataset folder (or its dataset.json)")
+      ->required();
   app.add_option("--out", out_path, "detections log to write (CSV)")->required();
-  app.add_option("--object", object_files, "object files whose coded tiles name the targets");
-  app.add_option("--network", network_path,
-                 "camera network: intrinsics for naming (without it a pinhole is estimated)");
+  app.add_option("--object", object_files,
+                 "object files whose coded tiles name the targets");
+  app.add_option(
+      "--network", network_path,
+      "camera network: intrinsics for naming (without it a pinhole is estimated)");
   app.add_option("--rejected", rejected_path,
                  "also write rejected blobs with the reason (CSV, for debugging)");
-  app.add_option("--threads", threads, "worker threads (0: all cores)")->capture_default_str();
-  app.add_option("--threshold-sigma", options.threshold_sigma, "threshold above background")
+  app.add_option("--threads", threads, "worker threads (0: all cores)")
+      ->capture_default_str();
+  app.add_option("--threshold-sigma", options.threshold_sigma,
+                 "threshold above background")
       ->capture_default_str();
   app.add_option("--gain", options.gain_e_per_dn,
                  "conversion gain e-/DN for the centre's sigma (0: read noise only)")
       ->capture_default_str();
-  app.add_flag("--fit", options.fit_model, "refine centres by a blurred-ellipse fit (slower)");
+  app.add_flag("--fit", options.fit_model,
+               "refine centres by a blurred-ellipse fit (slower)");
   app.add_flag("--quiet", quiet, "no progress on stderr");
 
   return RunCommand(app, argc, argv, [&]() {
@@ -80,18 +87,21 @@ int RunDetect(int argc, char** argv) {
       for (const NetworkCamera& c : network.cameras) cameras_by_id[c.camera.id] = &c;
       for (const std::string& id : dataset.cameras) {
         if (!cameras_by_id.count(id)) {
-          throw InputError(network_path + ": camera '" + id + "' of the dataset is missing");
+          throw InputError(network_path + ": camera '" + id +
+                           "' of the dataset is missing");
         }
       }
     }
     const int n_cameras = static_cast<int>(dataset.cameras.size());
-    int n_threads = threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
+    int n_threads =
+        threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
     n_threads = std::clamp(n_threads, 1, std::max(1, n_cameras));
     std::vector<std::unique_ptr<DetectWorker>> workers;
     for (int t = 0; t < n_threads; ++t) {
       auto w = std::make_unique<DetectWorker>();
       if (!objects.empty()) {
-        w->identifier = std::make_unique<TargetIdentifier>(objects, IdentifyOptions(), object_files);
+        w->identifier = std::make_unique<TargetIdentifier>(objects, IdentifyOptions(),
+                                                           object_files);
       }
       workers.push_back(std::move(w));
     }
@@ -100,8 +110,9 @@ int RunDetect(int argc, char** argv) {
     std::unique_ptr<CsvWriter> rejected;
     if (!rejected_path.empty()) {
       rejected = std::make_unique<CsvWriter>(
-          rejected_path, std::vector<std::string>{"camera", "frame", "u", "v", "reason", "area_px",
-                                                  "major_px", "minor_px", "peak"});
+          rejected_path,
+          std::vector<std::string>{"camera", "frame", "u", "v", "reason", "area_px",
+                                   "major_px", "minor_px", "peak"});
     }
     // The first image of a camera fixes its size when no network gives it.
     std::vector<int> expected_width(n_cameras, 0), expected_height(n_cameras, 0);
@@ -136,12 +147,12 @@ int RunDetect(int argc, char** argv) {
           }
           r.width = w.image.width;
           r.height = w.image.height;
-          if (expected_width[c] > 0 &&
-              (w.image.width != expected_width[c] || w.image.height != expected_height[c])) {
+          if (expected_width[c] > 0 && (w.image.width != expected_width[c] ||
+                                        w.image.height != expected_height[c])) {
             r.error = path + ": image is " + std::to_string(w.image.width) + "x" +
-                      std::to_string(w.image.height) + ", camera " + dataset.cameras[c] +
-                      " is " + std::to_string(expected_width[c]) + "x" +
-                      std::to_string(expected_height[c]);
+                      std::to_string(w.image.height) + ", camera " +
+                      dataset.cameras[c] + " is " + std::to_string(expected_width[c]) +
+                      "x" + std::to_string(expected_height[c]);
             continue;
           }
           DetectBlobs(w.image, options, &w.workspace, &r.blobs);
@@ -156,7 +167,8 @@ int RunDetect(int argc, char** argv) {
               }
             }
             auto it = cameras_by_id.find(dataset.cameras[c]);
-            const Camera* camera = it != cameras_by_id.end() ? &it->second->camera : nullptr;
+            const Camera* camera =
+                it != cameras_by_id.end() ? &it->second->camera : nullptr;
             const std::vector<std::string> names =
                 w.identifier->Identify(w.image, accepted, camera);
             r.names.assign(r.blobs.size(), "");
@@ -190,10 +202,11 @@ int RunDetect(int argc, char** argv) {
         for (size_t i = 0; i < r.blobs.size(); ++i) {
           const Blob& b = r.blobs[i];
           if (b.reject != RejectReason::kNone) {
-            rejected->WriteRow({dataset.cameras[c], std::to_string(frame), FormatFixed(b.u, 4),
-                                FormatFixed(b.v, 4), RejectReasonName(b.reject),
-                                std::to_string(b.area_px), FormatFixed(b.major_px, 2),
-                                FormatFixed(b.minor_px, 2), FormatFixed(b.peak, 0)});
+            rejected->WriteRow({dataset.cameras[c], std::to_string(frame),
+                                FormatFixed(b.u, 4), FormatFixed(b.v, 4),
+                                RejectReasonName(b.reject), std::to_string(b.area_px),
+                                FormatFixed(b.major_px, 2), FormatFixed(b.minor_px, 2),
+                                FormatFixed(b.peak, 0)});
             continue;
           }
           Detection d;
@@ -214,20 +227,24 @@ int RunDetect(int argc, char** argv) {
           if (!d.name.empty()) ++n_named;
         }
       }
-      progress.Update(static_cast<int>(fi + 1), static_cast<int>(dataset.frames.size()),
-                      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-                          .count());
+      progress.Update(
+          static_cast<int>(fi + 1), static_cast<int>(dataset.frames.size()),
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+              .count());
     }
     writer.Close();
     if (rejected) rejected->Close();
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::printf("wrote %s: %lld images (%lld missing, %lld unreadable), %lld targets, %lld named, "
-                "%.1f s (%.1f images/s)\n",
-                out_path.c_str(), n_images, n_missing, n_failed, n_blobs, n_named, seconds,
-                seconds > 0 ? n_images / seconds : 0.0);
+    std::printf(
+        "wrote %s: %lld images (%lld missing, %lld unreadable), %lld targets, %lld "
+        "named, "
+        "%.1f s (%.1f images/s)\n",
+        out_path.c_str(), n_images, n_missing, n_failed, n_blobs, n_named, seconds,
+        seconds > 0 ? n_images / seconds : 0.0);
     if (n_failed > 0) {
-      std::fprintf(stderr, "retrotrack detect: %lld image(s) could not be read; see above\n",
+      std::fprintf(stderr,
+                   "retrotrack detect: %lld image(s) could not be read; see above\n",
                    n_failed);
       return kExitFailure;
     }

@@ -33,11 +33,12 @@ const std::vector<Subcommand>& Subcommands() {
 }
 
 void PrintUsage(std::FILE* out) {
-  std::fprintf(out,
-               "retrotrack %s: photogrammetry of retro-reflective targets\n\n"
-               "usage: retrotrack <command> [options]   (retrotrack <command> --help)\n\n"
-               "commands:\n",
-               RETROTRACK_VERSION);
+  std::fprintf(
+      out,
+      "retrotrack %s: photogrammetry of retro-reflective targets\n\n"
+      "usage: retrotrack <command> [options]   (retrotrack <command> --help)\n\n"
+      "commands:\n",
+      RETROTRACK_VERSION);
   for (const auto& c : Subcommands()) std::fprintf(out, "  %-10s %s\n", c.name, c.help);
 }
 

@@ -22,11 +22,14 @@ int RunSimulate(int argc, char** argv) {
   app.add_option("--frames-per-direction", options.frames_per_direction,
                  "tcp: frames per probing direction (45 in the paper)")
       ->capture_default_str();
-  app.add_option("--positions", options.positions, "tcp: cube positions")->capture_default_str();
+  app.add_option("--positions", options.positions, "tcp: cube positions")
+      ->capture_default_str();
   app.add_option("--repeats", options.repeats, "tcp: repeats of the probing sequence")
       ->capture_default_str();
-  app.add_option("--cameras", options.cameras, "number of camera nodes")->capture_default_str();
-  app.add_option("--frames", options.frames, "calibration: frames")->capture_default_str();
+  app.add_option("--cameras", options.cameras, "number of camera nodes")
+      ->capture_default_str();
+  app.add_option("--frames", options.frames, "calibration: frames")
+      ->capture_default_str();
   app.add_option("--bits", options.bits, "8 or 16 bits per pixel")
       ->check(CLI::IsMember({8, 16}))
       ->capture_default_str();
@@ -35,11 +38,14 @@ int RunSimulate(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--threads", options.threads, "worker threads (0: all cores)")
       ->capture_default_str();
-  app.add_option("--cube", options.cube_file, "cube object file (default: built-in calib/cube.json)");
+  app.add_option("--cube", options.cube_file,
+                 "cube object file (default: built-in calib/cube.json)");
   app.add_option("--artefact", options.artefact_file,
                  "tool object file (default: built-in calib/artefact.json)");
-  app.add_option("--psf", options.render.psf_sigma_px, "PSF 1-sigma in px")->capture_default_str();
-  app.add_option("--read-noise", options.render.read_noise_dn, "read noise 1-sigma, 8-bit DN")
+  app.add_option("--psf", options.render.psf_sigma_px, "PSF 1-sigma in px")
+      ->capture_default_str();
+  app.add_option("--read-noise", options.render.read_noise_dn,
+                 "read noise 1-sigma, 8-bit DN")
       ->capture_default_str();
   app.add_flag("--noise-free", noise_free, "no noise and no distractors");
   app.add_flag("--quiet", quiet, "no progress on stderr");
@@ -54,10 +60,11 @@ int RunSimulate(int argc, char** argv) {
         Simulate(out_dir, options, [&](int done, int total, double elapsed) {
           progress.Update(done, total, elapsed);
         });
-    std::printf("wrote %s: %d frames, %d images, %lld target images, %.1f s (%.1f images/s "
-                "rendered per core)\n",
-                out_dir.c_str(), s.frames, s.images, s.image_points, s.seconds,
-                s.render_seconds > 0 ? s.images / s.render_seconds : 0.0);
+    std::printf(
+        "wrote %s: %d frames, %d images, %lld target images, %.1f s (%.1f images/s "
+        "rendered per core)\n",
+        out_dir.c_str(), s.frames, s.images, s.image_points, s.seconds,
+        s.render_seconds > 0 ? s.images / s.render_seconds : 0.0);
     return kExitOk;
   });
 }

@@ -10,12 +10,12 @@
 
 #include "apps/command.h"
 #include "modules/core/errors.h"
-#include "modules/tcp/tracking_noise.h"
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
 #include "modules/core/tcp_report.h"
 #include "modules/tcp/contact_frames.h"
 #include "modules/tcp/tcp_calibration.h"
+#include "modules/tcp/tracking_noise.h"
 
 namespace retrotrack {
 
@@ -175,8 +175,9 @@ int RunTcp(int argc, char** argv) {
   app.add_option("--alpha", o.alpha, "family-wise alpha of the outlier tests (0.01)");
   app.add_option("--bootstrap", o.bootstrap, "bootstrap resamples (200; 0: none)");
   app.add_option("--seed", o.seed, "seed of RANSAC, bootstrap and --noise (1)");
-  app.add_option("--noise", o.noise,
-                 "simulation: add tracking noise MM,DEG (1-sigma per axis) to the log first");
+  app.add_option(
+      "--noise", o.noise,
+      "simulation: add tracking noise MM,DEG (1-sigma per axis) to the log first");
   app.add_option("--noise-outliers", o.noise_outliers,
                  "simulation: fraction of tool poses moved by 1.5 mm (with --noise)");
   return RunCommand(app, argc, argv, [&] { return Run(o); });

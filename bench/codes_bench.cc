@@ -299,7 +299,6 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
           NamingTally& tally = mode == 0 ? local.with_intrinsics : local.without_intrinsics;
           const Clock::time_point a = Clock::now();
           IdentifyStats stats;
-          if (s == options.dump_scene) std::printf("DBG image %s\n", where.c_str());
           const std::vector<std::string> names =
               (mode == 0 ? with : without)
                   .Identify(image, blobs, mode == 0 ? &node.camera : nullptr, &stats);

@@ -23,10 +23,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 cv::Mat AsMat(const Image& image) {
-  return image.bits == 8
-             ? cv::Mat(image.height, image.width, CV_8U, const_cast<uint8_t*>(image.data8.data()))
-             : cv::Mat(image.height, image.width, CV_16U,
-                       const_cast<uint16_t*>(image.data16.data()));
+  return image.bits == 8 ? cv::Mat(image.height, image.width, CV_8U,
+                                   const_cast<uint8_t*>(image.data8.data()))
+                         : cv::Mat(image.height, image.width, CV_16U,
+                                   const_cast<uint16_t*>(image.data16.data()));
 }
 
 Camera BenchCamera() {
@@ -59,7 +59,9 @@ struct Errors {
 double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
                          const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
-  const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0;
+  const double t = ab.squaredNorm() > 0
+                       ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
+                       : 0;
   return (a + t * ab - p).norm();
 }
 
@@ -67,7 +69,8 @@ double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
 // detection within min(1 px, d / 4); isolated targets have no other target
 // within 2.5 mean diameters + 4 px. Unmatched detections are classified by
 // the nearest distractor.
-void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Eigen::Vector2d>& found,
+void Score(const std::vector<TruthImagePoint>& truth,
+           const std::vector<Eigen::Vector2d>& found,
            const std::vector<Distractor>& distractors, Errors* errors) {
   std::vector<bool> used(found.size(), false);
   for (size_t i = 0; i < truth.size(); ++i) {
@@ -76,7 +79,8 @@ void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Eigen::V
     for (size_t j = 0; j < truth.size(); ++j) {
       if (j == i) continue;
       const double gap = (Eigen::Vector2d(truth[j].u, truth[j].v) - t).norm();
-      if (gap < 2.5 * 0.5 * (truth[i].diameter_px + truth[j].diameter_px) + 4) isolated = false;
+      if (gap < 2.5 * 0.5 * (truth[i].diameter_px + truth[j].diameter_px) + 4)
+        isolated = false;
     }
     int best = -1;
     double best_d = 1e9;
@@ -89,12 +93,16 @@ void Score(const std::vector<TruthImagePoint>& truth, const std::vector<Eigen::V
     }
     ++errors->truth;
     if (isolated) ++errors->isolated_total;
-    if (best >= 0 && best_d < std::max(1.5, 0.5 * truth[i].diameter_px)) used[best] = true;
-    if (errors->verbose && isolated && !(best >= 0 && best_d <= std::min(1.0, truth[i].diameter_px / 4))) {
-      std::printf("  missed isolated target at (%.2f, %.2f): diameter %.1f px, peak %.0f, view %.0f "
-                  "deg, nearest detection %.2f px\n",
-                  truth[i].u, truth[i].v, truth[i].diameter_px, truth[i].peak_dn,
-                  truth[i].view_angle_deg, best_d);
+    if (best >= 0 && best_d < std::max(1.5, 0.5 * truth[i].diameter_px))
+      used[best] = true;
+    if (errors->verbose && isolated &&
+        !(best >= 0 && best_d <= std::min(1.0, truth[i].diameter_px / 4))) {
+      std::printf(
+          "  missed isolated target at (%.2f, %.2f): diameter %.1f px, peak %.0f, view "
+          "%.0f "
+          "deg, nearest detection %.2f px\n",
+          truth[i].u, truth[i].v, truth[i].diameter_px, truth[i].peak_dn,
+          truth[i].view_angle_deg, best_d);
     }
     if (best >= 0 && best_d <= std::min(1.0, truth[i].diameter_px / 4)) {
       ++errors->matched;
@@ -154,7 +162,8 @@ std::vector<double> CramerRao(const Camera& camera, const ObjectModel& field,
   }
   std::vector<double> bound(truth.size(), 0);
   for (size_t i = 0; i < truth.size(); ++i) {
-    const int r = static_cast<int>(std::ceil(0.5 * truth[i].diameter_px + 4 * o.psf_sigma_px + 2));
+    const int r = static_cast<int>(
+        std::ceil(0.5 * truth[i].diameter_px + 4 * o.psf_sigma_px + 2));
     const int x0 = std::max(0, static_cast<int>(truth[i].u) - r);
     const int x1 = std::min(camera.width - 1, static_cast<int>(truth[i].u) + r);
     const int y0 = std::max(0, static_cast<int>(truth[i].v) - r);
@@ -168,8 +177,10 @@ std::vector<double> CramerRao(const Camera& camera, const ObjectModel& field,
         const double var =
             o.read_noise_dn * o.read_noise_dn + signal / o.electrons_per_dn + 1.0 / 12;
         if (mu >= 254.5) continue;  // saturated pixels carry no information
-        const double du = (shifted[0].data16[p] - shifted[1].data16[p]) / 256.0 / (2 * delta);
-        const double dv = (shifted[2].data16[p] - shifted[3].data16[p]) / 256.0 / (2 * delta);
+        const double du =
+            (shifted[0].data16[p] - shifted[1].data16[p]) / 256.0 / (2 * delta);
+        const double dv =
+            (shifted[2].data16[p] - shifted[3].data16[p]) / 256.0 / (2 * delta);
         fu += du * du / var;
         fv += dv * dv / var;
       }
@@ -238,7 +249,8 @@ int RunDetectBench(const DetectBenchOptions& options) {
       for (size_t j = 0; j < truth.size(); ++j) {
         if (j == t) continue;
         const double gap = std::hypot(truth[j].u - truth[t].u, truth[j].v - truth[t].v);
-        if (gap < 2.5 * 0.5 * (truth[t].diameter_px + truth[j].diameter_px) + 4) isolated = false;
+        if (gap < 2.5 * 0.5 * (truth[t].diameter_px + truth[j].diameter_px) + 4)
+          isolated = false;
       }
       if (isolated && bound[t] > 0) crb_isolated.push_back(bound[t]);
     }
@@ -247,23 +259,28 @@ int RunDetectBench(const DetectBenchOptions& options) {
   for (double b : crb_isolated) crb_rms += b * b;
   crb_rms = crb_isolated.empty() ? 0 : std::sqrt(crb_rms / crb_isolated.size());
 
-  std::printf("accuracy: %d renders of 2448x2048, %d targets (5-15 px, 1/5 in near pairs), read "
-              "noise 1-2 DN, PSF 0.5-1 px, glints, streaks and hot pixels in every image\n",
-              options.accuracy_images, n_targets);
-  std::printf("  %-28s %9s %10s %10s %10s %8s %8s\n", "method", "isolated", "rms_px", "p99_px",
-              "p99_all", "fp_shape", "fp_glint");
+  std::printf(
+      "accuracy: %d renders of 2448x2048, %d targets (5-15 px, 1/5 in near pairs), "
+      "read "
+      "noise 1-2 DN, PSF 0.5-1 px, glints, streaks and hot pixels in every image\n",
+      options.accuracy_images, n_targets);
+  std::printf("  %-28s %9s %10s %10s %10s %8s %8s\n", "method", "isolated", "rms_px",
+              "p99_px", "p99_all", "fp_shape", "fp_glint");
   auto row = [&](const char* name, const Errors& e) {
     std::printf("  %-28s %8.2f%% %10.4f %10.4f %10.4f %8d %8d\n", name,
-                100.0 * e.isolated_found / std::max(1, e.isolated_total), e.Rms(e.isolated),
-                e.Percentile(e.isolated, 0.99), e.Percentile(e.all, 0.99),
-                e.false_streak_hot + e.false_other, e.false_glint);
+                100.0 * e.isolated_found / std::max(1, e.isolated_total),
+                e.Rms(e.isolated), e.Percentile(e.isolated, 0.99),
+                e.Percentile(e.all, 0.99), e.false_streak_hot + e.false_other,
+                e.false_glint);
   };
   row("retrotrack", ours);
   row("opencv threshold+cc+centroid", cc);
   row("opencv SimpleBlobDetector", sbd);
-  std::printf("  Cramér-Rao bound (radial rms over isolated targets): %.4f px; retrotrack / bound "
-              "= %.2f\n",
-              crb_rms, crb_rms > 0 ? ours.Rms(ours.isolated) / crb_rms : 0.0);
+  std::printf(
+      "  Cramér-Rao bound (radial rms over isolated targets): %.4f px; retrotrack / "
+      "bound "
+      "= %.2f\n",
+      crb_rms, crb_rms > 0 ? ours.Rms(ours.isolated) / crb_rms : 0.0);
 
   // ---- speed ----
   std::vector<Image> images8(options.speed_images), images16(options.speed_images);
@@ -278,17 +295,26 @@ int RunDetectBench(const DetectBenchOptions& options) {
     r8.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, 99 + i, &images8[i], &truth);
     ro.bits = 16;
     ImageRenderer r16(ro);
-    r16.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, 99 + i, &images16[i], &truth);
+    r16.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, 99 + i, &images16[i],
+               &truth);
   }
   double t_ours = 0, t_ours16 = 0, t_cc = 0, t_sbd = 0, t_floor = 0, t_floor16 = 0;
   for (int i = 0; i < options.speed_images; ++i) {
-    t_ours += MedianMs(options.repeats, [&] { DetectBlobs(images8[i], detect_options, &workspace, &blobs); });
-    t_ours16 += MedianMs(options.repeats, [&] { DetectBlobs(images16[i], detect_options, &workspace, &blobs); });
-    t_cc += MedianMs(options.repeats, [&] { OpenCVThresholdCentroids(AsMat(images8[i])); });
-    t_sbd += MedianMs(std::max(1, options.repeats / 2), [&] { OpenCVSimpleBlobs(AsMat(images8[i])); });
+    t_ours += MedianMs(options.repeats, [&] {
+      DetectBlobs(images8[i], detect_options, &workspace, &blobs);
+    });
+    t_ours16 += MedianMs(options.repeats, [&] {
+      DetectBlobs(images16[i], detect_options, &workspace, &blobs);
+    });
+    t_cc +=
+        MedianMs(options.repeats, [&] { OpenCVThresholdCentroids(AsMat(images8[i])); });
+    t_sbd += MedianMs(std::max(1, options.repeats / 2),
+                      [&] { OpenCVSimpleBlobs(AsMat(images8[i])); });
     double mn, mx;
-    t_floor += MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images8[i]), &mn, &mx); });
-    t_floor16 += MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images16[i]), &mn, &mx); });
+    t_floor +=
+        MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images8[i]), &mn, &mx); });
+    t_floor16 +=
+        MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images16[i]), &mn, &mx); });
   }
   const double n = options.speed_images;
   t_ours /= n;
@@ -298,9 +324,10 @@ int RunDetectBench(const DetectBenchOptions& options) {
   t_floor /= n;
   t_floor16 /= n;
   const double mpix = camera.width * camera.height / 1e6;
-  std::printf("\nspeed: one thread, %d renders of %.1f Mpix with about 50 targets and glints, "
-              "median of %d runs\n",
-              options.speed_images, mpix, options.repeats);
+  std::printf(
+      "\nspeed: one thread, %d renders of %.1f Mpix with about 50 targets and glints, "
+      "median of %d runs\n",
+      options.speed_images, mpix, options.repeats);
   std::printf("  %-34s %10s %10s %10s\n", "method", "ms/frame", "Mpix/s", "ratio");
   auto srow = [&](const char* name, double ms, double ref) {
     std::printf("  %-34s %10.3f %10.0f %10.2f\n", name, ms, mpix / ms * 1000, ms / ref);
@@ -321,16 +348,19 @@ int RunDetectBench(const DetectBenchOptions& options) {
     j["vs_opencv_sbd"] = t_sbd / t_ours;
     j["vs_floor"] = t_ours / t_floor;
     j["ms_per_frame"] = t_ours;
-    j["isolated_found"] = static_cast<double>(ours.isolated_found) / std::max(1, ours.isolated_total);
+    j["isolated_found"] =
+        static_cast<double>(ours.isolated_found) / std::max(1, ours.isolated_total);
     j["rms_px"] = ours.Rms(ours.isolated);
     j["opencv_cc_rms_px"] = cc.Rms(cc.isolated);
     j["opencv_sbd_rms_px"] = sbd.Rms(sbd.isolated);
-    j["rms_vs_opencv_cc"] = ours.Rms(ours.isolated) / std::max(1e-12, cc.Rms(cc.isolated));
+    j["rms_vs_opencv_cc"] =
+        ours.Rms(ours.isolated) / std::max(1e-12, cc.Rms(cc.isolated));
     j["crb_px"] = crb_rms;
     j["rms_vs_crb"] = crb_rms > 0 ? ours.Rms(ours.isolated) / crb_rms : 0.0;
     j["p99_all_px"] = ours.Percentile(ours.all, 0.99);
     j["false_positive_rate"] =
-        static_cast<double>(ours.false_streak_hot + ours.false_other) / std::max(1, ours.truth);
+        static_cast<double>(ours.false_streak_hot + ours.false_other) /
+        std::max(1, ours.truth);
     std::printf("%s\n", j.dump().c_str());
   }
   return 0;

@@ -16,8 +16,9 @@ void BackgroundAndNoise(const cv::Mat& image, double* median, double* sigma) {
   const int n = static_cast<int>(image.total());
   s.reserve(n / 7 + 1);
   for (int i = 0; i < n; i += 7) {
-    s.push_back(image.depth() == CV_8U ? image.data[i]
-                                       : reinterpret_cast<const uint16_t*>(image.data)[i]);
+    s.push_back(image.depth() == CV_8U
+                    ? image.data[i]
+                    : reinterpret_cast<const uint16_t*>(image.data)[i]);
   }
   std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
   *median = s[s.size() / 2];
@@ -37,20 +38,23 @@ std::vector<Eigen::Vector2d> OpenCVThresholdCentroids(const cv::Mat& image) {
   cv::threshold(image, binary, level, 255, cv::THRESH_BINARY);
   if (binary.depth() != CV_8U) binary.convertTo(binary, CV_8U);
   cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
+  const int n =
+      cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
   std::vector<Eigen::Vector2d> out;
   for (int i = 1; i < n; ++i) {
     const int x0 = std::max(0, stats.at<int>(i, cv::CC_STAT_LEFT) - 2);
     const int y0 = std::max(0, stats.at<int>(i, cv::CC_STAT_TOP) - 2);
-    const int x1 = std::min(image.cols - 1, stats.at<int>(i, cv::CC_STAT_LEFT) +
-                                                stats.at<int>(i, cv::CC_STAT_WIDTH) + 1);
-    const int y1 = std::min(image.rows - 1, stats.at<int>(i, cv::CC_STAT_TOP) +
-                                                stats.at<int>(i, cv::CC_STAT_HEIGHT) + 1);
+    const int x1 =
+        std::min(image.cols - 1, stats.at<int>(i, cv::CC_STAT_LEFT) +
+                                     stats.at<int>(i, cv::CC_STAT_WIDTH) + 1);
+    const int y1 =
+        std::min(image.rows - 1, stats.at<int>(i, cv::CC_STAT_TOP) +
+                                     stats.at<int>(i, cv::CC_STAT_HEIGHT) + 1);
     double sw = 0, su = 0, sv = 0;
     for (int y = y0; y <= y1; ++y) {
       for (int x = x0; x <= x1; ++x) {
-        const double value = image.depth() == CV_8U ? image.at<uint8_t>(y, x)
-                                                    : image.at<uint16_t>(y, x);
+        const double value =
+            image.depth() == CV_8U ? image.at<uint8_t>(y, x) : image.at<uint16_t>(y, x);
         const double w = std::max(0.0, value - median);
         sw += w;
         su += w * x;
@@ -80,7 +84,8 @@ std::vector<Eigen::Vector2d> OpenCVSimpleBlobs(const cv::Mat& image) {
   detector = cv::SimpleBlobDetector::create(p);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat input = image;
-  if (image.depth() != CV_8U) image.convertTo(input, CV_8U, 1.0 / 256);  // SBD wants 8 bits
+  if (image.depth() != CV_8U)
+    image.convertTo(input, CV_8U, 1.0 / 256);  // SBD wants 8 bits
   detector->detect(input, keypoints);
   std::vector<Eigen::Vector2d> out;
   for (const auto& k : keypoints) out.emplace_back(k.pt.x, k.pt.y);

@@ -25,8 +25,8 @@ int RunRenderBench(const RenderBenchOptions& options) {
   Image image;
   std::vector<TruthImagePoint> points;
   // Warm-up: tables and buffers.
-  renderer.Render(network.cameras[0].camera, network.cameras[0].T_camera_world, {}, 0, 1, &image,
-                  &points);
+  renderer.Render(network.cameras[0].camera, network.cameras[0].T_camera_world, {}, 0,
+                  1, &image, &points);
   const auto t0 = std::chrono::steady_clock::now();
   long long targets = 0;
   for (int i = 0; i < options.images; ++i) {
@@ -34,17 +34,20 @@ int RunRenderBench(const RenderBenchOptions& options) {
     const NetworkCamera& c = network.cameras[i % network.cameras.size()];
     points.clear();
     renderer.Render(c.camera, c.T_camera_world,
-                    {{&cube, f.T_world_object.at("cube")}, {&tool, f.T_world_object.at("artefact")}},
+                    {{&cube, f.T_world_object.at("cube")},
+                     {&tool, f.T_world_object.at("artefact")}},
                     f.info.frame, i, &image, &points);
     targets += static_cast<long long>(points.size());
   }
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double rate = options.images / s;
-  std::printf("render: %d images of %dx%d, %d-bit, %.1f targets each: %.1f ms per image, %.1f "
-              "images/s on one core\n",
-              options.images, network.cameras[0].camera.width, network.cameras[0].camera.height,
-              options.bits, static_cast<double>(targets) / options.images, 1000 * s / options.images,
-              rate);
+  std::printf(
+      "render: %d images of %dx%d, %d-bit, %.1f targets each: %.1f ms per image, %.1f "
+      "images/s on one core\n",
+      options.images, network.cameras[0].camera.width, network.cameras[0].camera.height,
+      options.bits, static_cast<double>(targets) / options.images,
+      1000 * s / options.images, rate);
   if (options.json) {
     nlohmann::json j;
     j["images_per_s_per_core"] = rate;

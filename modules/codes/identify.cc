@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <limits>
 
@@ -22,6 +20,7 @@ using Clock = std::chrono::steady_clock;
 constexpr double kBodyShrinkMm = 0.3;        // targets on a body's faces are not behind it
 constexpr double kIppeAlternativePx = 0.5;   // see SeedPoses
 constexpr double kIppeFailurePx = 1.0;       // see SeedPoses
+constexpr double kMergeMarginPx = 1.0;       // images closer than this merge (PSF)
 constexpr int kFocalHistorySize = 64;        // confident focal estimates kept
 
 bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
@@ -206,6 +205,7 @@ class PoseNamer {
     const size_t n = object.targets.size();
     predicted_.resize(n);
     size_px_.resize(n);
+    minor_dir_.resize(n);
     visible_.assign(n, 0);
     const Eigen::Matrix3d R = T.RotationMatrix();
     const Eigen::Vector3d eye_object = -(R.transpose() * T.translation);
@@ -229,6 +229,12 @@ class PoseNamer {
       if (camera_.width > 0 && !camera_.IsInImage(predicted_[t], -gate_px_)) continue;
       const double major = camera_.fx * target.diameter_mm / X.z();
       size_px_[t] = Eigen::Vector2d(major, major * c);
+      // A disc's image is foreshortened along the image of its normal.
+      const Eigen::Vector3d n = R * target.normal;
+      const Eigen::Vector2d tilt(n.x() - n.z() * X.x() / X.z(), n.y() - n.z() * X.y() / X.z());
+      minor_dir_[t] = target.shape == TargetShape::kDisc && tilt.norm() > 1e-9
+                          ? Eigen::Vector2d(tilt / tilt.norm())
+                          : Eigen::Vector2d::Zero();
       visible_[t] = state;
     }
   }
@@ -267,11 +273,18 @@ class PoseNamer {
     for (size_t t = 0; t < n; ++t) {
       const int b = candidate_[t].first;
       if (b < 0) continue;
-      // No other predicted target as near to this blob.
+      // No other predicted target as near to this blob, and none whose
+      // image touches this one's (merged images have a centre between the
+      // two: neither target's).
       bool alone = true;
       for (size_t o = 0; o < n && alone; ++o) {
         if (o == t || !visible_[o]) continue;
-        alone = (predicted_[o] - uv_[b]).norm() >= candidate_[t].second + separation;
+        const Eigen::Vector2d d = predicted_[o] - predicted_[t];
+        const double gap = d.norm();
+        alone = (predicted_[o] - uv_[b]).norm() >= candidate_[t].second + separation &&
+                (gap > 1e-9 ? gap >= RadiusAlong(t, d / gap) + RadiusAlong(o, d / gap) +
+                                        kMergeMarginPx
+                            : false);
       }
       if (alone) {
         (*blob_of_target)[t] = b;
@@ -368,15 +381,7 @@ class PoseNamer {
     const double gates[3] = {options_.seed_gate_factor * gate_px_, 2.0 * gate_px_, gate_px_};
     for (double gate : gates) {
       Predict(object, T);
-      const int c = MatchPredictions(gate, gate, &match);
-      if (std::getenv("RT_DEBUG")) {
-        std::printf("DBG   gate %.2f: %d matches;", gate, c);
-        for (int k = 0; k < 4; ++k) {
-          std::printf(" dot%d pred (%.1f %.1f) blob (%.1f %.1f) vis %d;", k, predicted_[tile.targets[k]].x(), predicted_[tile.targets[k]].y(), uv_[seed.blobs[k]].x(), uv_[seed.blobs[k]].y(), visible_[tile.targets[k]]);
-        }
-        std::printf("\n");
-      }
-      if (c < 4) return false;
+      if (MatchPredictions(gate, gate, &match) < 4) return false;
       if (!Refine(object, match, &T)) return false;
     }
     // Final matching at a gate the pose's own residuals justify.
@@ -449,10 +454,6 @@ class PoseNamer {
       for (const Rigid3d& T0 : SeedPoses(seed)) {
         PoseResult r;
         const bool ok = Evaluate(seed, T0, &r);
-        if (std::getenv("RT_DEBUG")) {
-          std::printf("DBG object %d seed tile %d: ok %d count %d confirming %d sought %d rms %.3f\n",
-                      object_index, seed.tile, ok, r.count, r.confirming, r.sought, r.rms_px);
-        }
         if (ok && r.rms_px <= max_rms_px_) {
           r.tiles = TilesAgreeing(object_index, seeds, r.blob_of_target);
           r.accepted = Accepted(r);
@@ -470,10 +471,7 @@ class PoseNamer {
         top = static_cast<int>(i);
       }
     }
-    if (top < 0) {
-      if (std::getenv("RT_DEBUG")) std::printf("DBG none accepted\n");
-      return false;
-    }
+    if (top < 0) return false;
     for (size_t i = 0; i < accepted.size(); ++i) {
       if (static_cast<int>(i) == top ||
           accepted[i].count < options_.ambiguity_fraction * accepted[top].count) {
@@ -481,13 +479,9 @@ class PoseNamer {
       }
       // A competing pose: names that conflict, or a pose that does not
       // reproduce the best one's matches.
-      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) {
-        if (std::getenv("RT_DEBUG")) std::printf("DBG ambiguous: conflict\n");
-        return false;
-      }
+      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) return false;
       if (MaxResidualPx(objects_[object_index], accepted[i].T_camera_object,
                         accepted[top].blob_of_target) > 2 * gate_px_) {
-        if (std::getenv("RT_DEBUG")) std::printf("DBG ambiguous: residual\n");
         return false;
       }
     }
@@ -511,6 +505,14 @@ class PoseNamer {
       }
     }
     return count;
+  }
+
+  // Half-extent of target t's predicted image along the unit direction u.
+  double RadiusAlong(size_t t, const Eigen::Vector2d& u) const {
+    const double a = 0.5 * size_px_[t].x(), b = std::max(0.5 * size_px_[t].y(), 1e-3);
+    if (minor_dir_[t].isZero()) return a;
+    const double c = u.dot(minor_dir_[t]);
+    return 1.0 / std::sqrt(c * c / (b * b) + (1.0 - c * c) / (a * a));
   }
 
   // A blob's size against a target's predicted image (major, minor axes);
@@ -556,6 +558,7 @@ class PoseNamer {
   double cos_max_view_ = 0;
   std::vector<Eigen::Vector2d> predicted_;
   std::vector<Eigen::Vector2d> size_px_;  // predicted major, minor axis
+  std::vector<Eigen::Vector2d> minor_dir_;  // image direction of a disc's minor axis
   std::vector<char> visible_;
   std::vector<std::pair<int, double>> candidate_;
 };

@@ -7,7 +7,14 @@
 namespace retrotrack {
 
 std::array<double, Camera::kNumParams> Camera::Params() const {
-  return {fx, fy, cx, cy, distortion[0], distortion[1], distortion[2], distortion[3],
+  return {fx,
+          fy,
+          cx,
+          cy,
+          distortion[0],
+          distortion[1],
+          distortion[2],
+          distortion[3],
           distortion[4]};
 }
 

@@ -45,7 +45,8 @@ struct BodyBox {
   // Does the open segment p0 -> p1 (object frame) pass through the box
   // shrunk by `shrink_mm` on every side? (Slab test; shrinking keeps points
   // on the faces, such as the object's own targets, outside.)
-  bool Blocks(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double shrink_mm) const;
+  bool Blocks(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+              double shrink_mm) const;
 };
 
 struct ObjectModel {

@@ -69,7 +69,8 @@ double RotationAngleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b
   return a.angularDistance(b) * kDegPerRad;
 }
 
-void OrthonormalBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
+void OrthonormalBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1,
+                      Eigen::Vector3d* e2) {
   const Eigen::Vector3d helper =
       std::abs(n.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
   *e1 = helper.cross(n).normalized();

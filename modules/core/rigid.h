@@ -34,7 +34,8 @@ struct Rigid3d {
   }
   // T_a_c = T_a_b * T_b_c.
   Rigid3d operator*(const Rigid3d& other) const {
-    return Rigid3d(rotation * other.rotation, rotation * other.translation + translation);
+    return Rigid3d(rotation * other.rotation,
+                   rotation * other.translation + translation);
   }
 };
 
@@ -49,7 +50,8 @@ double RotationAngleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b
 
 // Two unit vectors completing the unit vector n to a right-handed
 // orthonormal basis (e1, e2, n).
-void OrthonormalBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2);
+void OrthonormalBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1,
+                      Eigen::Vector3d* e2);
 
 // A quaternion with non-negative scalar part (q and -q are the same rotation;
 // files and logs write this one).

@@ -11,32 +11,32 @@ namespace retrotrack {
 // debugging output.
 enum class RejectReason : uint8_t {
   kNone = 0,
-  kTooSmall,      // fewer pixels than a target's image can have
-  kTooLarge,      // more pixels than any target's image
-  kHotPixel,      // a single bright pixel with dark neighbours
-  kBorder,        // touches the image border: its centre would be biased
-  kElongated,     // streak: second moments far from a disc's
-  kLowFill,       // area far below that of its ellipse: ragged, not a disc
-  kMerged,        // two or more targets merged (several peaks, saddle between)
-  kLowContrast,   // peak too close to the noise floor
+  kTooSmall,     // fewer pixels than a target's image can have
+  kTooLarge,     // more pixels than any target's image
+  kHotPixel,     // a single bright pixel with dark neighbours
+  kBorder,       // touches the image border: its centre would be biased
+  kElongated,    // streak: second moments far from a disc's
+  kLowFill,      // area far below that of its ellipse: ragged, not a disc
+  kMerged,       // two or more targets merged (several peaks, saddle between)
+  kLowContrast,  // peak too close to the noise floor
 };
 
 const char* RejectReasonName(RejectReason reason);
 
 struct Blob {
-  double u = 0, v = 0;       // centre, pixels (spec section 1)
-  double sigma_px = 0;       // 1-sigma of the centre from the noise model
-  double diameter_px = 0;    // 2 sqrt(area / pi) of the thresholded region
-  double major_px = 0;       // full axes of the second-moment ellipse (4 sqrt(eig))
+  double u = 0, v = 0;     // centre, pixels (spec section 1)
+  double sigma_px = 0;     // 1-sigma of the centre from the noise model
+  double diameter_px = 0;  // 2 sqrt(area / pi) of the thresholded region
+  double major_px = 0;     // full axes of the second-moment ellipse (4 sqrt(eig))
   double minor_px = 0;
-  double angle_deg = 0;      // of the major axis, from +u towards +v
-  double peak = 0;           // highest pixel value (raw DN)
-  double flux = 0;           // background-subtracted sum, DN
-  double background = 0;     // local background, DN
-  double noise = 0;          // local noise 1-sigma, DN
-  int area_px = 0;           // pixels above threshold
-  bool saturated = false;    // pixels at the maximum value
-  double quality = 0;        // 0..1: roundness, fill, contrast combined
+  double angle_deg = 0;    // of the major axis, from +u towards +v
+  double peak = 0;         // highest pixel value (raw DN)
+  double flux = 0;         // background-subtracted sum, DN
+  double background = 0;   // local background, DN
+  double noise = 0;        // local noise 1-sigma, DN
+  int area_px = 0;         // pixels above threshold
+  bool saturated = false;  // pixels at the maximum value
+  double quality = 0;      // 0..1: roundness, fill, contrast combined
   RejectReason reject = RejectReason::kNone;
 };
 

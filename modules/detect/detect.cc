@@ -17,10 +17,10 @@ namespace retrotrack {
 
 namespace {
 
-constexpr int kCellSize = 64;        // background cells, multiple of 16
-constexpr int kSampleStep = 8;       // lattice of background samples in a cell (rows)
-constexpr int kSampleStepX = 16;     // (columns)
-constexpr int kWindowMargin = 3;     // px around a component for its centre
+constexpr int kCellSize = 64;     // background cells, multiple of 16
+constexpr int kSampleStep = 8;    // lattice of background samples in a cell (rows)
+constexpr int kSampleStepX = 16;  // (columns)
+constexpr int kWindowMargin = 3;  // px around a component for its centre
 constexpr int kCentroidIterations = 5;
 // Centroid window: the moment ellipse grown by kWindowInnerPx, then a smooth
 // taper of kWindowTaperPx. Chosen on renders with truth (bench detect): a
@@ -63,15 +63,24 @@ DetectWorkspace::~DetectWorkspace() { delete impl_; }
 
 const char* RejectReasonName(RejectReason reason) {
   switch (reason) {
-    case RejectReason::kNone: return "ok";
-    case RejectReason::kTooSmall: return "too_small";
-    case RejectReason::kTooLarge: return "too_large";
-    case RejectReason::kHotPixel: return "hot_pixel";
-    case RejectReason::kBorder: return "border";
-    case RejectReason::kElongated: return "elongated";
-    case RejectReason::kLowFill: return "low_fill";
-    case RejectReason::kMerged: return "merged";
-    case RejectReason::kLowContrast: return "low_contrast";
+    case RejectReason::kNone:
+      return "ok";
+    case RejectReason::kTooSmall:
+      return "too_small";
+    case RejectReason::kTooLarge:
+      return "too_large";
+    case RejectReason::kHotPixel:
+      return "hot_pixel";
+    case RejectReason::kBorder:
+      return "border";
+    case RejectReason::kElongated:
+      return "elongated";
+    case RejectReason::kLowFill:
+      return "low_fill";
+    case RejectReason::kMerged:
+      return "merged";
+    case RejectReason::kLowContrast:
+      return "low_contrast";
   }
   return "unknown";
 }
@@ -81,7 +90,8 @@ void DetectOptions::Check() const {
   if (min_area_px < 1 || max_area_px < min_area_px) {
     throw UsageError("detect: need 1 <= min_area_px <= max_area_px");
   }
-  if (!(min_aspect >= 0 && min_aspect < 1)) throw UsageError("detect: min_aspect in [0, 1)");
+  if (!(min_aspect >= 0 && min_aspect < 1))
+    throw UsageError("detect: min_aspect in [0, 1)");
 }
 
 namespace {
@@ -107,12 +117,24 @@ inline float Median9(float* p) {
   auto sort2 = [](float& a, float& b) {
     if (a > b) std::swap(a, b);
   };
-  sort2(p[1], p[2]); sort2(p[4], p[5]); sort2(p[7], p[8]);
-  sort2(p[0], p[1]); sort2(p[3], p[4]); sort2(p[6], p[7]);
-  sort2(p[1], p[2]); sort2(p[4], p[5]); sort2(p[7], p[8]);
-  sort2(p[0], p[3]); sort2(p[5], p[8]); sort2(p[4], p[7]);
-  sort2(p[3], p[6]); sort2(p[1], p[4]); sort2(p[2], p[5]);
-  sort2(p[4], p[7]); sort2(p[4], p[2]); sort2(p[6], p[4]);
+  sort2(p[1], p[2]);
+  sort2(p[4], p[5]);
+  sort2(p[7], p[8]);
+  sort2(p[0], p[1]);
+  sort2(p[3], p[4]);
+  sort2(p[6], p[7]);
+  sort2(p[1], p[2]);
+  sort2(p[4], p[5]);
+  sort2(p[7], p[8]);
+  sort2(p[0], p[3]);
+  sort2(p[5], p[8]);
+  sort2(p[4], p[7]);
+  sort2(p[3], p[6]);
+  sort2(p[1], p[4]);
+  sort2(p[2], p[5]);
+  sort2(p[4], p[7]);
+  sort2(p[4], p[2]);
+  sort2(p[6], p[4]);
   sort2(p[4], p[2]);
   return p[4];
 }
@@ -157,7 +179,8 @@ void LevelAndSpread(std::vector<int>& s, float* level, float* spread) {
   }
   const double cmean = csum / std::max(1, m);
   *level = static_cast<float>(median + cmean);
-  *spread = static_cast<float>(std::sqrt(std::max(0.0, csum2 / std::max(1, m) - cmean * cmean)));
+  *spread = static_cast<float>(
+      std::sqrt(std::max(0.0, csum2 / std::max(1, m) - cmean * cmean)));
 }
 
 template <typename Pixel>
@@ -183,7 +206,8 @@ void EstimateBackground(const Pixel* pixels, int width, int height,
     for (int y = cy * kCellSize + kSampleStep / 2; y < y_end; y += kSampleStep) {
       const Pixel* row = pixels + static_cast<size_t>(y) * width;
       // Staggered lattice: odd sample rows are shifted by half a step.
-      for (int x = (y / kSampleStep % 2) * (kSampleStepX / 2); x < width; x += kSampleStepX) {
+      for (int x = (y / kSampleStep % 2) * (kSampleStepX / 2); x < width;
+           x += kSampleStepX) {
         const int cx = x / kCellSize;
         int& n = ws->cell_count[cx];
         ws->cell_samples[static_cast<size_t>(cx) * kMaxSamples + n++] = row[x];
@@ -197,7 +221,8 @@ void EstimateBackground(const Pixel* pixels, int width, int height,
         ws->cell_noise[idx] = -1;
         continue;
       }
-      const int* first = ws->cell_samples.data() + static_cast<size_t>(cx) * kMaxSamples;
+      const int* first =
+          ws->cell_samples.data() + static_cast<size_t>(cx) * kMaxSamples;
       s.assign(first, first + n);
       LevelAndSpread(s, &ws->cell_background[idx], &ws->cell_noise[idx]);
     }
@@ -279,11 +304,11 @@ void ScanImage(const Pixel* pixels, int width, int height, DetectWorkspace::Impl
           const __m128i* p = reinterpret_cast<const __m128i*>(row + x);
           const __m128i v0 = _mm_loadu_si128(p), v1 = _mm_loadu_si128(p + 1),
                         v2 = _mm_loadu_si128(p + 2), v3 = _mm_loadu_si128(p + 3);
-          const __m128i any = _mm_or_si128(
-              _mm_or_si128(_mm_cmpeq_epi8(_mm_max_epu8(v0, tv), v0),
-                           _mm_cmpeq_epi8(_mm_max_epu8(v1, tv), v1)),
-              _mm_or_si128(_mm_cmpeq_epi8(_mm_max_epu8(v2, tv), v2),
-                           _mm_cmpeq_epi8(_mm_max_epu8(v3, tv), v3)));
+          const __m128i any =
+              _mm_or_si128(_mm_or_si128(_mm_cmpeq_epi8(_mm_max_epu8(v0, tv), v0),
+                                        _mm_cmpeq_epi8(_mm_max_epu8(v1, tv), v1)),
+                           _mm_or_si128(_mm_cmpeq_epi8(_mm_max_epu8(v2, tv), v2),
+                                        _mm_cmpeq_epi8(_mm_max_epu8(v3, tv), v3)));
           if (_mm_movemask_epi8(any) == 0) continue;
         }
         for (; x + 16 <= x_end; x += 16) {
@@ -308,7 +333,8 @@ void ScanImage(const Pixel* pixels, int width, int height, DetectWorkspace::Impl
           const __m128i* p = reinterpret_cast<const __m128i*>(row + x);
           __m128i any = _mm_setzero_si128();
           for (int k = 0; k < kCellSize / 8; ++k) {
-            any = _mm_or_si128(any, _mm_cmpgt_epi16(_mm_xor_si128(_mm_loadu_si128(p + k), bias), tv));
+            any = _mm_or_si128(
+                any, _mm_cmpgt_epi16(_mm_xor_si128(_mm_loadu_si128(p + k), bias), tv));
           }
           if (_mm_movemask_epi8(any) == 0) continue;
         }
@@ -432,9 +458,9 @@ const EdgeTables& Edges() {
 }
 
 struct EllipseFit {
-  double u, v;          // centre
+  double u, v;  // centre
   double sigma_u, sigma_v;
-  double edge_sigma;    // blur of the edge, px
+  double edge_sigma;  // blur of the edge, px
   double amplitude;
   bool ok = false;
 };
@@ -449,10 +475,11 @@ struct EllipseFit {
 // the centre is at the edge, which a centroid weights no more than the flat
 // top or the background; the fit weights it by the model's slope.
 template <typename Pixel>
-EllipseFit FitBlurredEllipse(const Pixel* pixels, int width, int wx0, int wy0, int wx1, int wy1,
-                             const uint8_t* mask, bool any_other, int max_value, double u0,
-                             double v0, double semi1, double semi2, double angle, double plane_a,
-                             double plane_b, double plane_c, double xc, double yc, double noise) {
+EllipseFit FitBlurredEllipse(const Pixel* pixels, int width, int wx0, int wy0, int wx1,
+                             int wy1, const uint8_t* mask, bool any_other,
+                             int max_value, double u0, double v0, double semi1,
+                             double semi2, double angle, double plane_a, double plane_b,
+                             double plane_c, double xc, double yc, double noise) {
   const EdgeTables& edges = Edges();
   EllipseFit fit;
   const int ww = wx1 - wx0 + 1;
@@ -481,15 +508,18 @@ EllipseFit FitBlurredEllipse(const Pixel* pixels, int width, int wx0, int wy0, i
       for (int y = wy0; y <= wy1; ++y) {
         const Pixel* row = pixels + static_cast<size_t>(y) * width;
         for (int x = wx0; x <= wx1; ++x) {
-          if (any_other && mask[static_cast<size_t>(y - wy0) * ww + (x - wx0)]) continue;
+          if (any_other && mask[static_cast<size_t>(y - wy0) * ww + (x - wx0)])
+            continue;
           if (row[x] >= max_value) continue;
           const double dx = x - u, dy = y - v;
           const double p = ca * dx + sa * dy, q = -sa * dx + ca * dy;
           const double rho2 = p * p * ia2 + q * q * ib2;
-          const double gn = 2 * std::sqrt(p * p * ia2 * ia2 + q * q * ib2 * ib2) + 1e-12;
+          const double gn =
+              2 * std::sqrt(p * p * ia2 * ia2 + q * q * ib2 * ib2) + 1e-12;
           double c, d;
           edges.Eval((1 - rho2) / gn / sigma_e, &c, &d);
-          const double obs = row[x] - (plane_a + plane_b * (x - xc) + plane_c * (y - yc));
+          const double obs =
+              row[x] - (plane_a + plane_b * (x - xc) + plane_c * (y - yc));
           s11 += c * c;
           s12 += c;
           s22 += 1;
@@ -577,11 +607,12 @@ EllipseFit FitBlurredEllipse(const Pixel* pixels, int width, int wx0, int wy0, i
 
 template <typename Pixel>
 void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
-                      const DetectOptions& options, DetectWorkspace::Impl* ws, int index,
-                      Blob* blob) {
+                      const DetectOptions& options, DetectWorkspace::Impl* ws,
+                      int index, Blob* blob) {
   const Component& comp = ws->components[index];
-  const int cell = (std::min(height - 1, (comp.y0 + comp.y1) / 2) / kCellSize) * ws->cells_x +
-                   std::min(width - 1, (comp.x0 + comp.x1) / 2) / kCellSize;
+  const int cell =
+      (std::min(height - 1, (comp.y0 + comp.y1) / 2) / kCellSize) * ws->cells_x +
+      std::min(width - 1, (comp.x0 + comp.x1) / 2) / kCellSize;
   const double cell_background = ws->cell_background[cell];
   const double noise = ws->cell_noise[cell];
   blob->background = cell_background;
@@ -619,7 +650,7 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
     }
     const double lift = n > 0 ? neighbours / n - cell_background : 0;
     blob->reject = lift < 0.12 * (peak - cell_background) ? RejectReason::kHotPixel
-                                                           : RejectReason::kTooSmall;
+                                                          : RejectReason::kTooSmall;
     return;
   }
   if (comp.area < options.min_area_px) {
@@ -649,14 +680,18 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
   mask.assign(static_cast<size_t>(ww) * wh, 0);
   bool any_other = false;
   {
-    const int gx0 = std::max(0, wx0 / kCellSize - 1), gx1 = std::min(ws->cells_x - 1, wx1 / kCellSize + 1);
-    const int gy0 = std::max(0, wy0 / kCellSize - 1), gy1 = std::min(ws->cells_y - 1, wy1 / kCellSize + 1);
+    const int gx0 = std::max(0, wx0 / kCellSize - 1),
+              gx1 = std::min(ws->cells_x - 1, wx1 / kCellSize + 1);
+    const int gy0 = std::max(0, wy0 / kCellSize - 1),
+              gy1 = std::min(ws->cells_y - 1, wy1 / kCellSize + 1);
     for (int gy = gy0; gy <= gy1; ++gy) {
       for (int gx = gx0; gx <= gx1; ++gx) {
-        for (int c = ws->grid_head[gy * ws->cells_x + gx]; c >= 0; c = ws->grid_next[c]) {
+        for (int c = ws->grid_head[gy * ws->cells_x + gx]; c >= 0;
+             c = ws->grid_next[c]) {
           if (c == index) continue;
           const Component& o = ws->components[c];
-          if (o.x1 + 1 < wx0 || o.x0 - 1 > wx1 || o.y1 + 1 < wy0 || o.y0 - 1 > wy1) continue;
+          if (o.x1 + 1 < wx0 || o.x0 - 1 > wx1 || o.y1 + 1 < wy0 || o.y0 - 1 > wy1)
+            continue;
           for (int k = 0; k < o.n_runs; ++k) {
             const Run& r = ws->runs[ws->run_order[o.first_run + k]];
             for (int y = r.y - 1; y <= r.y + 1; ++y) {
@@ -740,7 +775,8 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
   // the first pass, the second-moment ellipse grown by kWindowInnerPx with a
   // cosine taper of kWindowTaperPx: pixels outside the blurred disc add noise
   // to the centroid and no information.
-  const double half_extent = 0.5 * std::max(comp.x1 - comp.x0 + 1, comp.y1 - comp.y0 + 1);
+  const double half_extent =
+      0.5 * std::max(comp.x1 - comp.x0 + 1, comp.y1 - comp.y0 + 1);
   double q11 = 1.0 / ((half_extent + 1) * (half_extent + 1)), q22 = q11, q12 = 0;
   double taper = 2.0 / (half_extent + 1);  // in units of the window "radius"
   double m00 = 0, mu20 = 0, mu02 = 0, mu11 = 0, var_u = 0, var_v = 0;
@@ -763,8 +799,10 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
       const double disc_x = q12 * q12 * dy * dy - q11 * (q22 * dy * dy - rho_out2);
       if (disc_x <= 0) continue;
       const double root = std::sqrt(disc_x);
-      const int xa = std::max(wx0, static_cast<int>(std::ceil(u + (-q12 * dy - root) / q11)));
-      const int xb = std::min(wx1, static_cast<int>(std::floor(u + (-q12 * dy + root) / q11)));
+      const int xa =
+          std::max(wx0, static_cast<int>(std::ceil(u + (-q12 * dy - root) / q11)));
+      const int xb =
+          std::min(wx1, static_cast<int>(std::floor(u + (-q12 * dy + root) / q11)));
       for (int x = xa; x <= xb; ++x) {
         if (any_other && mrow[x - wx0]) continue;
         const double dx = x - u;
@@ -806,9 +844,12 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
     // Window from the moments: semi-axes 2 sqrt(eigenvalue) (the radius of a
     // uniform disc) plus the inner margin.
     const double tr = mu20 + mu02;
-    const double disc = std::sqrt(std::max(0.0, 0.25 * (mu20 - mu02) * (mu20 - mu02) + mu11 * mu11));
-    const double l1 = std::max(0.25, 0.5 * tr + disc), l2 = std::max(0.25, 0.5 * tr - disc);
-    const double a1 = 2 * std::sqrt(l1) + kWindowInnerPx, a2 = 2 * std::sqrt(l2) + kWindowInnerPx;
+    const double disc =
+        std::sqrt(std::max(0.0, 0.25 * (mu20 - mu02) * (mu20 - mu02) + mu11 * mu11));
+    const double l1 = std::max(0.25, 0.5 * tr + disc),
+                 l2 = std::max(0.25, 0.5 * tr - disc);
+    const double a1 = 2 * std::sqrt(l1) + kWindowInnerPx,
+                 a2 = 2 * std::sqrt(l2) + kWindowInnerPx;
     const double phi = 0.5 * std::atan2(2 * mu11, mu20 - mu02);
     const double c = std::cos(phi), s = std::sin(phi);
     // Q = R diag(1/a1^2, 1/a2^2) R^T.
@@ -826,8 +867,10 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
   // Ellipse from the second moments: full axes 4 sqrt(eigenvalue), which is
   // the diameter for a uniform disc.
   const double tr = mu20 + mu02;
-  const double det_term = std::sqrt(std::max(0.0, 0.25 * (mu20 - mu02) * (mu20 - mu02) + mu11 * mu11));
-  const double l1 = std::max(0.0, 0.5 * tr + det_term), l2 = std::max(0.0, 0.5 * tr - det_term);
+  const double det_term =
+      std::sqrt(std::max(0.0, 0.25 * (mu20 - mu02) * (mu20 - mu02) + mu11 * mu11));
+  const double l1 = std::max(0.0, 0.5 * tr + det_term),
+               l2 = std::max(0.0, 0.5 * tr - det_term);
   blob->major_px = 4 * std::sqrt(l1);
   blob->minor_px = 4 * std::sqrt(l2);
   blob->angle_deg = 0.5 * std::atan2(2 * mu11, mu20 - mu02) * 180 / M_PI;
@@ -836,7 +879,8 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
   const double aspect = blob->major_px > 0 ? blob->minor_px / blob->major_px : 0;
   const double ellipse_area = M_PI / 4 * blob->major_px * blob->minor_px;
   const double fill = ellipse_area > 0 ? comp.area / ellipse_area : 0;
-  if (!(contrast > 2 * options.threshold_sigma * noise) && comp.area < 3 * options.min_area_px) {
+  if (!(contrast > 2 * options.threshold_sigma * noise) &&
+      comp.area < 3 * options.min_area_px) {
     blob->reject = RejectReason::kLowContrast;
   } else if (aspect < options.min_aspect) {
     blob->reject = RejectReason::kElongated;
@@ -863,7 +907,8 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
         const int bin = static_cast<int>(std::floor(t));
         if (bin < 0 || bin + 1 >= static_cast<int>(profile.size())) continue;
         const double f = t - bin;
-        const double value = row[x] - (plane_a + plane_b * (x - xc) + plane_c * (y - yc));
+        const double value =
+            row[x] - (plane_a + plane_b * (x - xc) + plane_c * (y - yc));
         profile[bin] += (1 - f) * value;
         profile[bin + 1] += f * value;
       }
@@ -891,32 +936,36 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
   }
   if (blob->reject == RejectReason::kNone && options.fit_model) {
     const double semi1 = 2 * std::sqrt(l1), semi2 = 2 * std::sqrt(l2);
-    const EllipseFit fit = FitBlurredEllipse(
-        pixels, width, wx0, wy0, wx1, wy1, mask.data(), any_other, max_value, u, v, semi1,
-        semi2, blob->angle_deg * M_PI / 180, plane_a, plane_b, plane_c, xc, yc, noise);
+    const EllipseFit fit =
+        FitBlurredEllipse(pixels, width, wx0, wy0, wx1, wy1, mask.data(), any_other,
+                          max_value, u, v, semi1, semi2, blob->angle_deg * M_PI / 180,
+                          plane_a, plane_b, plane_c, xc, yc, noise);
     if (fit.ok) {
       blob->u = fit.u;
       blob->v = fit.v;
-      blob->sigma_px = std::sqrt(0.5 * (fit.sigma_u * fit.sigma_u + fit.sigma_v * fit.sigma_v));
+      blob->sigma_px =
+          std::sqrt(0.5 * (fit.sigma_u * fit.sigma_u + fit.sigma_v * fit.sigma_v));
     }
   }
   const double snr = contrast / std::max(noise, 1e-6);
-  blob->quality = std::clamp(std::sqrt(std::min(1.0, aspect / 0.6)) * std::min(1.0, fill / 0.8) *
-                                 (1 - std::exp(-snr / 25.0)),
-                             0.0, 1.0);
+  blob->quality =
+      std::clamp(std::sqrt(std::min(1.0, aspect / 0.6)) * std::min(1.0, fill / 0.8) *
+                     (1 - std::exp(-snr / 25.0)),
+                 0.0, 1.0);
 }
 
 template <typename Pixel>
 void DetectTyped(const Pixel* pixels, const Image& image, const DetectOptions& options,
-                 DetectWorkspace::Impl* ws, std::vector<Blob>* blobs, DetectStats* stats) {
+                 DetectWorkspace::Impl* ws, std::vector<Blob>* blobs,
+                 DetectStats* stats) {
   const int width = image.width, height = image.height;
   const int max_value = image.MaxValue();
   const double scale = image.bits == 8 ? 1.0 : 256.0;
   EstimateBackground(pixels, width, height, ws, 0.3 * scale);
   for (size_t i = 0; i < ws->cell_threshold.size(); ++i) {
     ws->cell_threshold[i] = static_cast<float>(
-        ws->cell_background[i] +
-        std::max(options.threshold_sigma * ws->cell_noise[i], options.min_contrast_dn * scale));
+        ws->cell_background[i] + std::max(options.threshold_sigma * ws->cell_noise[i],
+                                          options.min_contrast_dn * scale));
   }
   ScanImage(pixels, width, height, ws, max_value);
   BuildComponents(ws);
@@ -935,7 +984,8 @@ void DetectTyped(const Pixel* pixels, const Image& image, const DetectOptions& o
   local.components = static_cast<int>(ws->components.size());
   for (size_t c = 0; c < ws->components.size(); ++c) {
     Blob blob;
-    MeasureComponent(pixels, width, height, max_value, options, ws, static_cast<int>(c), &blob);
+    MeasureComponent(pixels, width, height, max_value, options, ws, static_cast<int>(c),
+                     &blob);
     local.rejected[static_cast<int>(blob.reject)] += blob.reject != RejectReason::kNone;
     if (blob.reject == RejectReason::kNone) {
       ++local.accepted;
@@ -958,8 +1008,9 @@ void DetectTyped(const Pixel* pixels, const Image& image, const DetectOptions& o
 
 }  // namespace
 
-void DetectBlobs(const Image& image, const DetectOptions& options, DetectWorkspace* workspace,
-                 std::vector<Blob>* blobs, DetectStats* stats) {
+void DetectBlobs(const Image& image, const DetectOptions& options,
+                 DetectWorkspace* workspace, std::vector<Blob>* blobs,
+                 DetectStats* stats) {
   blobs->clear();
   if (image.empty()) {
     if (stats) *stats = DetectStats();

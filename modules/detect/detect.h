@@ -39,9 +39,9 @@ struct DetectOptions {
   double min_fill = 0.55;        // thresholded area / ellipse area below this: ragged
   double merged_dip = 0.75;      // saddle below this fraction of the lower peak: merged
   int border_px = 1;             // blobs this close to the border are cut
-  double gain_e_per_dn = 0.0;    // conversion gain for shot noise in sigma_px; 0: unknown
-  bool fit_model = false;         // refine centres by a blurred-ellipse fit (see README)
-  bool keep_rejected = false;    // return rejected blobs too (debug output)
+  double gain_e_per_dn = 0.0;  // conversion gain for shot noise in sigma_px; 0: unknown
+  bool fit_model = false;      // refine centres by a blurred-ellipse fit (see README)
+  bool keep_rejected = false;  // return rejected blobs too (debug output)
 
   void Check() const;  // throws UsageError
 };
@@ -72,7 +72,8 @@ class DetectWorkspace {
 // Detects blobs in an 8- or 16-bit image. `blobs` is cleared and filled with
 // the accepted blobs (and the rejected ones when keep_rejected is set), in
 // scan order.
-void DetectBlobs(const Image& image, const DetectOptions& options, DetectWorkspace* workspace,
-                 std::vector<Blob>* blobs, DetectStats* stats = nullptr);
+void DetectBlobs(const Image& image, const DetectOptions& options,
+                 DetectWorkspace* workspace, std::vector<Blob>* blobs,
+                 DetectStats* stats = nullptr);
 
 }  // namespace retrotrack

@@ -65,7 +65,8 @@ void WriteImage(const std::string& path, const Image& image,
                 const ImageWriteOptions& options) {
   auto out = OIIO::ImageOutput::create(path);
   if (!out) throw IoError(path + ": cannot create image writer: " + OIIO::geterror());
-  const OIIO::TypeDesc type = image.bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16;
+  const OIIO::TypeDesc type =
+      image.bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16;
   OIIO::ImageSpec spec(image.width, image.height, 1, type);
   spec.attribute("png:compressionLevel", options.png_compression);
   const std::string ext = path.size() > 4 ? path.substr(path.rfind('.') + 1) : "";

@@ -42,12 +42,13 @@ Network MakeCell(const CellOptions& options) {
     // aimed exactly at the centre.
     const Eigen::Vector3d centre =
         options.volume_centre_mm +
-        Eigen::Vector3d(options.ring_radius_mm * std::cos(azimuth) + 40 * uni(rng),
-                        options.ring_radius_mm * std::sin(azimuth) + 40 * uni(rng),
-                        options.camera_height_mm - options.volume_centre_mm.z() +
-                            40 * uni(rng));
+        Eigen::Vector3d(
+            options.ring_radius_mm * std::cos(azimuth) + 40 * uni(rng),
+            options.ring_radius_mm * std::sin(azimuth) + 40 * uni(rng),
+            options.camera_height_mm - options.volume_centre_mm.z() + 40 * uni(rng));
     const Eigen::Vector3d aim =
-        options.volume_centre_mm + Eigen::Vector3d(60 * uni(rng), 60 * uni(rng), 40 * uni(rng));
+        options.volume_centre_mm +
+        Eigen::Vector3d(60 * uni(rng), 60 * uni(rng), 40 * uni(rng));
 
     NetworkCamera node;
     Camera& cam = node.camera;

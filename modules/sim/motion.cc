@@ -42,11 +42,13 @@ const Feature& RequireFeature(const ObjectModel& object, const std::string& name
 }  // namespace
 
 void TcpMotionOptions::Check() const {
-  if (frames_per_direction < 1) throw UsageError("--frames-per-direction: must be >= 1");
+  if (frames_per_direction < 1)
+    throw UsageError("--frames-per-direction: must be >= 1");
   if (positions < 1 || positions > 8) throw UsageError("--positions: expected 1 to 8");
   if (repeats < 1) throw UsageError("--repeats: must be >= 1");
   if (!(min_tilt_deg >= 0 && max_tilt_deg >= min_tilt_deg && max_tilt_deg < 60)) {
-    throw UsageError("tcp motion: tilt range must satisfy 0 <= min <= max < 60 degrees");
+    throw UsageError(
+        "tcp motion: tilt range must satisfy 0 <= min <= max < 60 degrees");
   }
 }
 
@@ -66,7 +68,8 @@ std::vector<Eigen::Vector3d> ProbingDirections() {
   return dirs;
 }
 
-std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference, const ObjectModel& tool,
+std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference,
+                                    const ObjectModel& tool,
                                     const TcpMotionOptions& options) {
   options.Check();
   const Feature& sphere = RequireFeature(reference, "sphere", true);
@@ -100,14 +103,16 @@ std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference, const ObjectMo
     const double yaw_deg = 25.0 - 55.0 * p + 10 * uni(rng);
     // A tripod is never quite level.
     const Eigen::Quaterniond R_world_ref =
-        Eigen::Quaterniond(Eigen::AngleAxisd(yaw_deg * kRadPerDeg, Eigen::Vector3d::UnitZ())) *
+        Eigen::Quaterniond(
+            Eigen::AngleAxisd(yaw_deg * kRadPerDeg, Eigen::Vector3d::UnitZ())) *
         SmallRotation(rng, 1.0);
     const Rigid3d T_world_ref(R_world_ref, origin);
     const Eigen::Vector3d sphere_world = T_world_ref * sphere.xyz;
 
     // The side direction pointing most directly away from the robot base is
     // out of reach.
-    const Eigen::Vector3d away = Eigen::Vector3d(sphere_world.x(), sphere_world.y(), 0).normalized();
+    const Eigen::Vector3d away =
+        Eigen::Vector3d(sphere_world.x(), sphere_world.y(), 0).normalized();
     int unreachable = 1;
     double best = -2;
     for (int d = 1; d < 9; ++d) {
@@ -131,13 +136,13 @@ std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference, const ObjectMo
       const Eigen::Vector3d n = R_world_ref * directions[d];
       Eigen::Vector3d e1, e2;
       OrthonormalBasis(n, &e1, &e2);
-      const double tilt =
-          (options.min_tilt_deg + (options.max_tilt_deg - options.min_tilt_deg) * uni(rng)) *
-          kRadPerDeg;
+      const double tilt = (options.min_tilt_deg +
+                           (options.max_tilt_deg - options.min_tilt_deg) * uni(rng)) *
+                          kRadPerDeg;
       const double azimuth = 2 * M_PI * uni(rng);
       const Eigen::Vector3d spike_world =
-          (std::cos(tilt) * (-n) + std::sin(tilt) * (std::cos(azimuth) * e1 +
-                                                     std::sin(azimuth) * e2))
+          (std::cos(tilt) * (-n) +
+           std::sin(tilt) * (std::cos(azimuth) * e1 + std::sin(azimuth) * e2))
               .normalized();
       const double roll = (-60.0 + 120.0 * uni(rng)) * kRadPerDeg;
       const Eigen::Quaterniond R_world_tool =
@@ -152,13 +157,16 @@ std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference, const ObjectMo
         // tool's orientation differs slightly and the tip lands on a slightly
         // different point of the sphere.
         const Eigen::Quaterniond R_repeat =
-            SmallRotation(rng, options.repeatability_mm / 150.0 / kRadPerDeg) * a.R_world_tool;
+            SmallRotation(rng, options.repeatability_mm / 150.0 / kRadPerDeg) *
+            a.R_world_tool;
         const Eigen::Vector3d n_repeat =
-            (a.normal_world + GaussVector(rng, options.repeatability_mm / radius_mm)).normalized();
+            (a.normal_world + GaussVector(rng, options.repeatability_mm / radius_mm))
+                .normalized();
         for (int f = 0; f < options.frames_per_direction; ++f) {
           std::normal_distribution<double> jitter(0.0, options.contact_jitter_mm);
           const Eigen::Vector3d n_frame =
-              (n_repeat + GaussVector(rng, options.contact_jitter_mm / radius_mm)).normalized();
+              (n_repeat + GaussVector(rng, options.contact_jitter_mm / radius_mm))
+                  .normalized();
           const Eigen::Vector3d contact_world =
               sphere_world + (radius_mm + jitter(rng)) * n_frame;
           const Eigen::Quaterniond R_frame =
@@ -198,13 +206,14 @@ std::vector<SimFrame> MakeCalibrationMotion(const ObjectModel& object,
     // Tilt the top face up to max_tilt in a random direction, any yaw: every
     // side face is seen by some camera and the whole image area is covered
     // over the sequence.
-    const double tilt = std::acos(1 - (1 - std::cos(options.max_tilt_deg * kRadPerDeg)) *
-                                          (0.5 + 0.5 * uni(rng)));
+    const double tilt = std::acos(
+        1 - (1 - std::cos(options.max_tilt_deg * kRadPerDeg)) * (0.5 + 0.5 * uni(rng)));
     const double tilt_azimuth = M_PI * uni(rng);
     const double yaw = M_PI * uni(rng);
     const Eigen::Vector3d tilt_axis(std::cos(tilt_azimuth), std::sin(tilt_azimuth), 0);
-    const Eigen::Quaterniond R = Eigen::Quaterniond(Eigen::AngleAxisd(tilt, tilt_axis)) *
-                                 Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+    const Eigen::Quaterniond R =
+        Eigen::Quaterniond(Eigen::AngleAxisd(tilt, tilt_axis)) *
+        Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
     SimFrame sf;
     sf.info.frame = i;
     sf.info.time = i / options.frame_rate_hz;

@@ -41,17 +41,18 @@ struct TcpMotionOptions {
   // in this range (degrees), with a random azimuth and roll.
   double min_tilt_deg = 15.0;
   double max_tilt_deg = 40.0;
-  double vibration_mm = 0.001;         // robot standing still, 1-sigma
-  double vibration_deg = 0.00005;      //
-  double contact_jitter_mm = 0.002;    // contact point variation per frame
-  double repeatability_mm = 0.015;     // robot repeatability between repeats
+  double vibration_mm = 0.001;       // robot standing still, 1-sigma
+  double vibration_deg = 0.00005;    //
+  double contact_jitter_mm = 0.002;  // contact point variation per frame
+  double repeatability_mm = 0.015;   // robot repeatability between repeats
 
   void Check() const;  // throws UsageError
 };
 
 // `tool` must have the feature `tcp`, `reference` the feature `sphere` with a
 // radius. Object names come from the object models.
-std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference, const ObjectModel& tool,
+std::vector<SimFrame> MakeTcpMotion(const ObjectModel& reference,
+                                    const ObjectModel& tool,
                                     const TcpMotionOptions& options);
 
 struct CalibrationMotionOptions {

@@ -213,8 +213,8 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
         if (view_angle_deg >= options_.max_view_angle_deg) continue;
         // Retro-reflective film: brightness falls with the entrance angle,
         // and to nothing at the film's limit.
-        const double taper = std::clamp((options_.max_view_angle_deg - view_angle_deg) / 15.0,
-                                        0.0, 1.0);
+        const double taper =
+            std::clamp((options_.max_view_angle_deg - view_angle_deg) / 15.0, 0.0, 1.0);
         angular_gain = std::sqrt(cos_view) * taper;
       } else if (distance <= radius_mm * 1.01) {
         continue;
@@ -227,8 +227,8 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
         const Rigid3d T_other_world = other.T_world_object.Inverse();
         // Aim at the point of the target nearest the camera, so a sphere on a
         // bar is hidden only when its centre line of sight is blocked.
-        if (other.model->body->Blocks(T_other_world * centre_world, T_other_world * X_world,
-                                      0.3)) {
+        if (other.model->body->Blocks(T_other_world * centre_world,
+                                      T_other_world * X_world, 0.3)) {
           hidden = true;
           break;
         }
@@ -251,13 +251,15 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
         const Eigen::Vector3d w = X / distance;
         OrthonormalBasis(w, &e1, &e2);
         rim_centre = X - (radius_mm * radius_mm / distance) * w;
-        rim_radius = radius_mm * std::sqrt(1 - radius_mm * radius_mm / (distance * distance));
+        rim_radius =
+            radius_mm * std::sqrt(1 - radius_mm * radius_mm / (distance * distance));
       }
       const double approx_radius_px = f_px * radius_mm / X.z();
-      const int n_rim = std::clamp(static_cast<int>(std::ceil(4 * M_PI * approx_radius_px /
-                                                                std::min(sigma, 1.0))),
-                                   48, 2048) &
-                        ~1;
+      const int n_rim =
+          std::clamp(static_cast<int>(
+                         std::ceil(4 * M_PI * approx_radius_px / std::min(sigma, 1.0))),
+                     48, 2048) &
+          ~1;
       rim.resize(n_rim);
       bool rim_ok = true;
       double umin = uv.x(), umax = uv.x(), vmin = uv.y(), vmax = uv.y();
@@ -343,13 +345,15 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
       double peak = 0;
       for (int y = std::max(d.y0, 0); y <= std::min(d.y1, height_ - 1); ++y) {
         for (int x = std::max(d.x0, 0); x <= std::min(d.x1, width_ - 1); ++x) {
-          peak = std::max(peak, static_cast<double>(signal_[static_cast<size_t>(y) * width_ + x]));
+          peak = std::max(
+              peak, static_cast<double>(signal_[static_cast<size_t>(y) * width_ + x]));
         }
       }
       TruthImagePoint& p = (*points)[d.point_index];
       const double background = options_.pedestal_dn + gradient_x_ * p.u / width_ +
                                 gradient_y_ * p.v / height_;
-      p.peak_dn = std::min((peak + background) * scale, options_.bits == 8 ? 255.0 : 65535.0);
+      p.peak_dn =
+          std::min((peak + background) * scale, options_.bits == 8 ? 255.0 : 65535.0);
       if (peak < options_.min_visible_contrast_dn) {
         keep[d.point_index] = false;
         any_dropped = true;
@@ -393,15 +397,18 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
       const double u1 = u + n * du, v1 = v + n * dv;
       distractors_.push_back({Distractor::kStreak, u, v, u1, v1, s});
       const int r = static_cast<int>(4 * s + 2);
-      AddRect(static_cast<int>(std::min(u, u1)) - r, static_cast<int>(std::min(v, v1)) - r,
-              static_cast<int>(std::max(u, u1)) + r, static_cast<int>(std::max(v, v1)) + r);
+      AddRect(
+          static_cast<int>(std::min(u, u1)) - r, static_cast<int>(std::min(v, v1)) - r,
+          static_cast<int>(std::max(u, u1)) + r, static_cast<int>(std::max(v, v1)) + r);
     }
     // Hot pixels: single pixels, no optics.
     for (int g = n_hot(rng); g > 0; --g) {
       const int x = std::min(width_ - 1, static_cast<int>(width_ * uni(rng)));
       const int y = std::min(height_ - 1, static_cast<int>(height_ * uni(rng)));
-      signal_[static_cast<size_t>(y) * width_ + x] += static_cast<float>(80 + 175 * uni(rng));
-      distractors_.push_back({Distractor::kHotPixel, double(x), double(y), double(x), double(y), 0});
+      signal_[static_cast<size_t>(y) * width_ + x] +=
+          static_cast<float>(80 + 175 * uni(rng));
+      distractors_.push_back(
+          {Distractor::kHotPixel, double(x), double(y), double(x), double(y), 0});
       AddRect(x, y, x, y);
     }
   }
@@ -413,7 +420,8 @@ void ImageRenderer::Compose(std::mt19937_64& rng, Image* image) {
   image->Allocate(width_, height_, options_.bits);
   const double scale = options_.bits == 8 ? 1.0 : 256.0;
   const double max_value = options_.bits == 8 ? 255.0 : 65535.0;
-  const float sigma_read = static_cast<float>(options_.noise ? options_.read_noise_dn : 0.0);
+  const float sigma_read =
+      static_cast<float>(options_.noise ? options_.read_noise_dn : 0.0);
   const auto& normal = NormalTable();
   FastRng fast(rng());
   const float gx = static_cast<float>(gradient_x_ / width_);

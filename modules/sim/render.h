@@ -43,7 +43,7 @@ struct RenderOptions {
   double min_visible_contrast_dn = 10.0;
   bool noise = true;
   bool distractors = true;
-  double glints_per_image = 3.0;   // Poisson means
+  double glints_per_image = 3.0;  // Poisson means
   double streaks_per_image = 0.7;
   double hot_pixels_per_image = 15.0;
 

@@ -30,7 +30,8 @@ void SimulateOptions::Check() const {
     throw UsageError("--image-format: expected png or tif");
   }
   if (cameras < 1 || cameras > 64) throw UsageError("--cameras: expected 1 to 64");
-  if (frames_per_direction < 1) throw UsageError("--frames-per-direction: must be >= 1");
+  if (frames_per_direction < 1)
+    throw UsageError("--frames-per-direction: must be >= 1");
   if (positions < 1 || positions > 8) throw UsageError("--positions: expected 1 to 8");
   if (repeats < 1) throw UsageError("--repeats: must be >= 1");
   if (frames < 1) throw UsageError("--frames: must be >= 1");
@@ -44,7 +45,8 @@ ObjectModel DefaultCube() {
 }
 
 ObjectModel DefaultArtefact() {
-  return ObjectFromJson(nlohmann::json::parse(kDefaultArtefactJson), "calib/artefact.json");
+  return ObjectFromJson(nlohmann::json::parse(kDefaultArtefactJson),
+                        "calib/artefact.json");
 }
 
 SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& options,
@@ -58,12 +60,14 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
   const Network network = MakeCell(cell);
 
   std::vector<ObjectModel> models;
-  models.push_back(options.cube_file.empty() ? DefaultCube() : ReadObjectFile(options.cube_file));
+  models.push_back(options.cube_file.empty() ? DefaultCube()
+                                             : ReadObjectFile(options.cube_file));
   std::vector<SimFrame> frames;
   std::optional<TruthTcp> tcp;
   if (options.scenario == "tcp") {
-    models.push_back(options.artefact_file.empty() ? DefaultArtefact()
-                                                   : ReadObjectFile(options.artefact_file));
+    models.push_back(options.artefact_file.empty()
+                         ? DefaultArtefact()
+                         : ReadObjectFile(options.artefact_file));
     TcpMotionOptions motion;
     motion.frames_per_direction = options.frames_per_direction;
     motion.positions = options.positions;
@@ -96,12 +100,14 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
 
   std::map<std::string, ObjectModel> object_map;
   for (const ObjectModel& m : models) object_map[m.name] = m;
-  TruthWriter truth((fs::path(out_dir) / "truth.json").string(), network, object_map, tcp);
+  TruthWriter truth((fs::path(out_dir) / "truth.json").string(), network, object_map,
+                    tcp);
   PoseLogWriter true_poses((fs::path(out_dir) / "poses_truth.csv").string());
 
   const int n_cameras = static_cast<int>(network.cameras.size());
-  int n_threads = options.threads > 0 ? options.threads
-                                      : static_cast<int>(std::thread::hardware_concurrency());
+  int n_threads = options.threads > 0
+                      ? options.threads
+                      : static_cast<int>(std::thread::hardware_concurrency());
   n_threads = std::clamp(n_threads, 1, n_cameras);
 
   RenderOptions render = options.render;
@@ -113,7 +119,8 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
     double render_seconds = 0;
   };
   std::vector<std::unique_ptr<Worker>> workers;
-  for (int t = 0; t < n_threads; ++t) workers.push_back(std::make_unique<Worker>(render));
+  for (int t = 0; t < n_threads; ++t)
+    workers.push_back(std::make_unique<Worker>(render));
 
   SimulateSummary summary;
   std::vector<std::vector<TruthImagePoint>> points(n_cameras);
@@ -132,11 +139,14 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
           points[c].clear();
           const auto t0 = std::chrono::steady_clock::now();
           // One seed per image, independent of the thread that renders it.
-          const uint64_t seed = options.seed * 1000003ull + frame.info.frame * 131ull + c;
-          w.renderer.Render(network.cameras[c].camera, network.cameras[c].T_camera_world,
-                            scene, frame.info.frame, seed, &w.image, &points[c]);
+          const uint64_t seed =
+              options.seed * 1000003ull + frame.info.frame * 131ull + c;
+          w.renderer.Render(network.cameras[c].camera,
+                            network.cameras[c].T_camera_world, scene, frame.info.frame,
+                            seed, &w.image, &points[c]);
           w.render_seconds +=
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                  .count();
           WriteImage(dataset.ImagePath(network.cameras[c].camera.id, frame.info.frame),
                      w.image);
         }
@@ -160,7 +170,8 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
       truth.AddImagePoints(points[c]);
       summary.image_points += static_cast<long long>(points[c].size());
       std::map<std::string, int> in_camera;
-      for (const TruthImagePoint& p : points[c]) ++in_camera[p.target.substr(0, p.target.find('/'))];
+      for (const TruthImagePoint& p : points[c])
+        ++in_camera[p.target.substr(0, p.target.find('/'))];
       for (const auto& [name, n] : in_camera) {
         seen[name].first += n;
         seen[name].second += 1;
@@ -183,7 +194,8 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
     summary.frames += 1;
     if (progress) {
       progress(summary.frames, static_cast<int>(frames.size()),
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+                   .count());
     }
   }
   truth.Close();

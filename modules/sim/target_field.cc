@@ -21,11 +21,12 @@ ObjectModel MakeTargetField(const Camera& camera, const TargetFieldOptions& opti
   std::vector<Placed> placed;
   const double f = 0.5 * (camera.fx + camera.fy);
   int attempts = 0;
-  while (static_cast<int>(field.targets.size()) < options.targets && attempts++ < 100000) {
-    const double d_px =
-        options.min_diameter_px + (options.max_diameter_px - options.min_diameter_px) * uni(rng);
-    const double z =
-        options.min_distance_mm + (options.max_distance_mm - options.min_distance_mm) * uni(rng);
+  while (static_cast<int>(field.targets.size()) < options.targets &&
+         attempts++ < 100000) {
+    const double d_px = options.min_diameter_px +
+                        (options.max_diameter_px - options.min_diameter_px) * uni(rng);
+    const double z = options.min_distance_mm +
+                     (options.max_distance_mm - options.min_distance_mm) * uni(rng);
     Eigen::Vector2d uv;
     const bool neighbour = !placed.empty() && uni(rng) < options.neighbour_fraction;
     if (neighbour) {
@@ -34,11 +35,13 @@ ObjectModel MakeTargetField(const Camera& camera, const TargetFieldOptions& opti
       const double a = 2 * M_PI * uni(rng);
       uv = other.uv + gap * Eigen::Vector2d(std::cos(a), std::sin(a));
     } else {
-      uv = Eigen::Vector2d(options.border_px + (camera.width - 2 * options.border_px) * uni(rng),
-                           options.border_px + (camera.height - 2 * options.border_px) * uni(rng));
+      uv = Eigen::Vector2d(
+          options.border_px + (camera.width - 2 * options.border_px) * uni(rng),
+          options.border_px + (camera.height - 2 * options.border_px) * uni(rng));
     }
     if (uv.x() < options.border_px || uv.y() < options.border_px ||
-        uv.x() > camera.width - options.border_px || uv.y() > camera.height - options.border_px) {
+        uv.x() > camera.width - options.border_px ||
+        uv.y() > camera.height - options.border_px) {
       continue;
     }
     bool ok = true;
@@ -59,7 +62,8 @@ ObjectModel MakeTargetField(const Camera& camera, const TargetFieldOptions& opti
     // Facing the camera, tilted by up to max_tilt about a random axis.
     const Eigen::Vector3d to_camera = -t.xyz.normalized();
     const double tilt = options.max_tilt_deg * M_PI / 180 * std::sqrt(uni(rng));
-    Eigen::Vector3d axis = to_camera.cross(Eigen::Vector3d(uni(rng) - 0.5, uni(rng) - 0.5, 0));
+    Eigen::Vector3d axis =
+        to_camera.cross(Eigen::Vector3d(uni(rng) - 0.5, uni(rng) - 0.5, 0));
     if (axis.norm() < 1e-9) axis = Eigen::Vector3d::UnitX();
     t.normal = Eigen::AngleAxisd(tilt, axis.normalized()) * to_camera;
     field.targets.push_back(t);

@@ -34,8 +34,8 @@ cv::Mat DistCoeffs(const Camera& c) {
 // Points spread over the whole image, corners included, at 1 to 4 m.
 std::vector<Eigen::Vector3d> PointsInView(const Camera& c, int n, uint64_t seed) {
   std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-0.5, c.width - 0.5), v(-0.5, c.height - 0.5),
-      z(1000, 4000);
+  std::uniform_real_distribution<double> u(-0.5, c.width - 0.5),
+      v(-0.5, c.height - 0.5), z(1000, 4000);
   std::vector<Eigen::Vector3d> points;
   for (int i = 0; i < n; ++i) {
     // Normalized coordinates from the undistorted grid, slightly beyond the
@@ -53,8 +53,8 @@ TEST(Camera, ProjectionAgreesWithOpenCV) {
   std::vector<cv::Point3d> cv_points;
   for (const auto& p : points) cv_points.emplace_back(p.x(), p.y(), p.z());
   std::vector<cv::Point2d> cv_uv;
-  cv::projectPoints(cv_points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), CameraMatrix(cam),
-                    DistCoeffs(cam), cv_uv);
+  cv::projectPoints(cv_points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
+                    CameraMatrix(cam), DistCoeffs(cam), cv_uv);
   double max_err = 0;
   for (size_t i = 0; i < points.size(); ++i) {
     Eigen::Vector2d uv;
@@ -96,13 +96,13 @@ TEST(Camera, UndistortionAgreesWithOpenCV) {
   for (int i = 0; i < 2000; ++i) pixels.emplace_back(u(rng), v(rng));
   std::vector<cv::Point2d> cv_xy;
   // OpenCV iterates a fixed point; give it enough iterations to converge.
-  cv::undistortPoints(pixels, cv_xy, CameraMatrix(cam), DistCoeffs(cam), cv::noArray(),
-                      cv::noArray(),
-                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 1000,
-                                       1e-16));
+  cv::undistortPoints(
+      pixels, cv_xy, CameraMatrix(cam), DistCoeffs(cam), cv::noArray(), cv::noArray(),
+      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 1000, 1e-16));
   double max_err_px = 0;
   for (size_t i = 0; i < pixels.size(); ++i) {
-    const Eigen::Vector2d xy = cam.ImageToNormalized(Eigen::Vector2d(pixels[i].x, pixels[i].y));
+    const Eigen::Vector2d xy =
+        cam.ImageToNormalized(Eigen::Vector2d(pixels[i].x, pixels[i].y));
     max_err_px = std::max(max_err_px, std::hypot((xy.x() - cv_xy[i].x) * cam.fx,
                                                  (xy.y() - cv_xy[i].y) * cam.fy));
   }

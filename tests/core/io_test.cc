@@ -1116,8 +1116,10 @@ TEST_F(IoTest, PoseLogReadsTheSpecExample) {
   // The rows of spec section 7, quaternion printed to four decimals.
   const std::string path = WriteText(
       "poses.csv",
-      "frame,time,object,status,x,y,z,rx,ry,rz,qw,qx,qy,qz,targets,cameras,rms_px,tags\n"
-      "0,0.000,cube,ok,812.113,-40.221,901.550,0.512,-1.003,44.870,0.9238,0.0031,-0.0091,"
+      "frame,time,object,status,x,y,z,rx,ry,rz,qw,qx,qy,qz,targets,cameras,rms_px,"
+      "tags\n"
+      "0,0.000,cube,ok,812.113,-40.221,901.550,0.512,-1.003,44.870,0.9238,0.0031,-0."
+      "0091,"
       "0.3826,18,4,0.031,position=1;repeat=1;direction=1\n"
       "0,0.000,artefact,lost,,,,,,,,,,,0,0,,position=1;repeat=1;direction=1\n");
   const auto records = ReadPoseLog(path);

@@ -69,8 +69,8 @@ TEST(Euler, MatchesThePivotRecording) {
   Eigen::Matrix3d R;
   R << 0.2324886024, -0.9449805021, 0.2301324457, -0.9594704509, -0.1840910465,
       0.2133705467, -0.1592656821, -0.2704114914, -0.9494799376;
-  const Eigen::Vector3d e = EulerXyzDegFromRotation(Rigid3d::FromRotationTranslation(
-      R, Eigen::Vector3d::Zero()).RotationMatrix());
+  const Eigen::Vector3d e = EulerXyzDegFromRotation(
+      Rigid3d::FromRotationTranslation(R, Eigen::Vector3d::Zero()).RotationMatrix());
   EXPECT_NEAR(e.x(), -164.1030686325, 1e-6);
   EXPECT_NEAR(e.y(), 9.1642760399, 1e-6);
   EXPECT_NEAR(e.z(), -76.3792263300, 1e-6);

@@ -75,7 +75,8 @@ TEST_F(DetectCommand, BadImagesAreReportedAndTheRestIsWritten) {
   // Corrupt a/000002.png; b/000000.png gets another size, so b's frames
   // disagree (the first image of a camera fixes its size without a network).
   {
-    std::ofstream(ds_.ImagePath("a", 2), std::ios::binary | std::ios::trunc) << "not a png";
+    std::ofstream(ds_.ImagePath("a", 2), std::ios::binary | std::ios::trunc)
+        << "not a png";
   }
   Image small;
   small.Allocate(100, 80, 8);
@@ -91,7 +92,9 @@ TEST_F(DetectCommand, BadImagesAreReportedAndTheRestIsWritten) {
 TEST_F(DetectCommand, UsageErrorsExitTwo) {
   EXPECT_EQ(RunDetectArgs({"detect"}), 2);
   EXPECT_EQ(RunDetectArgs({"detect", dir_}), 2);  // no --out
-  EXPECT_EQ(RunDetectArgs({"detect", dir_ + "/nothing", "--out", dir_ + "/x.csv", "--quiet"}), 1);
+  EXPECT_EQ(
+      RunDetectArgs({"detect", dir_ + "/nothing", "--out", dir_ + "/x.csv", "--quiet"}),
+      1);
 }
 
 }  // namespace

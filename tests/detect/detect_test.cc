@@ -49,7 +49,8 @@ RenderOptions Quiet(int bits = 8) {
 }
 
 // Detects and returns the blob nearest to (u, v), or nullptr.
-const Blob* Nearest(const std::vector<Blob>& blobs, double u, double v, double within = 1.0) {
+const Blob* Nearest(const std::vector<Blob>& blobs, double u, double v,
+                    double within = 1.0) {
   const Blob* best = nullptr;
   double best_d = within;
   for (const Blob& b : blobs) {
@@ -75,8 +76,9 @@ TEST(Detect, NoiseFreeCentresAreWithinAHundredthOfAPixel) {
   for (int k = 0; k < 12; ++k) {
     const double z = 1800 + 120 * k;
     const double tilt = 0.08 * k;
-    const ObjectModel m = Discs({Eigen::Vector3d(-60 + 11.3 * k, 7.7 * k - 40, z)}, 5 + 0.4 * k,
-                                Eigen::Vector3d(std::sin(tilt), 0.3 * std::sin(tilt), -1));
+    const ObjectModel m =
+        Discs({Eigen::Vector3d(-60 + 11.3 * k, 7.7 * k - 40, z)}, 5 + 0.4 * k,
+              Eigen::Vector3d(std::sin(tilt), 0.3 * std::sin(tilt), -1));
     Image image;
     std::vector<TruthImagePoint> truth;
     renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, k, &image, &truth);
@@ -87,7 +89,8 @@ TEST(Detect, NoiseFreeCentresAreWithinAHundredthOfAPixel) {
     // eccentricity the renderer states).
     EXPECT_NEAR(blobs[0].u, truth[0].u + truth[0].centroid_du, 0.01) << "k=" << k;
     EXPECT_NEAR(blobs[0].v, truth[0].v + truth[0].centroid_dv, 0.01) << "k=" << k;
-    EXPECT_NEAR(blobs[0].diameter_px, truth[0].diameter_px, 0.35 * truth[0].diameter_px);
+    EXPECT_NEAR(blobs[0].diameter_px, truth[0].diameter_px,
+                0.35 * truth[0].diameter_px);
     ++checked;
   }
   EXPECT_EQ(checked, 12);
@@ -186,13 +189,15 @@ TEST(Detect, MergedPairIsRejectedAndCloseNeighboursAreNot) {
   Image image;
   std::vector<TruthImagePoint> truth;
   // Centres 1.15 diameters apart: their blurred images touch.
-  const ObjectModel merged = Discs({Eigen::Vector3d(-5.75, 0, z), Eigen::Vector3d(5.75, 0, z)}, d);
+  const ObjectModel merged =
+      Discs({Eigen::Vector3d(-5.75, 0, z), Eigen::Vector3d(5.75, 0, z)}, d);
   renderer.Render(cam, Rigid3d(), {{&merged, Rigid3d()}}, 0, 6, &image, &truth);
   DetectBlobs(image, options, &ws, &blobs);
   ASSERT_EQ(blobs.size(), 1u);
   EXPECT_EQ(blobs[0].reject, RejectReason::kMerged);
   // 1.6 diameters apart: two separate, accepted targets.
-  const ObjectModel pair = Discs({Eigen::Vector3d(-8, 0, z), Eigen::Vector3d(8, 0, z)}, d);
+  const ObjectModel pair =
+      Discs({Eigen::Vector3d(-8, 0, z), Eigen::Vector3d(8, 0, z)}, d);
   renderer.Render(cam, Rigid3d(), {{&pair, Rigid3d()}}, 0, 6, &image, &truth);
   DetectBlobs(image, options, &ws, &blobs);
   ASSERT_EQ(blobs.size(), 2u);
@@ -206,8 +211,8 @@ TEST(Detect, ObliqueSingleDiscIsNotMistakenForAMergedPair) {
   std::vector<Blob> blobs;
   for (double tilt_deg : {50.0, 60.0, 70.0}) {
     const double t = tilt_deg * M_PI / 180;
-    const ObjectModel m =
-        Discs({Eigen::Vector3d(2, 1, 1800)}, 10, Eigen::Vector3d(std::sin(t), 0, -std::cos(t)));
+    const ObjectModel m = Discs({Eigen::Vector3d(2, 1, 1800)}, 10,
+                                Eigen::Vector3d(std::sin(t), 0, -std::cos(t)));
     Image image;
     std::vector<TruthImagePoint> truth;
     renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, 9, &image, &truth);
@@ -299,7 +304,8 @@ TEST(Detect, ModelFitAgreesWithTheCentroid) {
   const ObjectModel field = MakeTargetField(cam, fo);
   Image image;
   std::vector<TruthImagePoint> truth;
-  ImageRenderer(Quiet()).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 8, &image, &truth);
+  ImageRenderer(Quiet()).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 8, &image,
+                                &truth);
   DetectOptions fit;
   fit.fit_model = true;
   DetectWorkspace ws;
@@ -320,12 +326,14 @@ TEST(ReadImage, TruncatedPngIsReportedWithItsName) {
   std::filesystem::create_directories(dir);
   Image image;
   image.Allocate(64, 48, 8);
-  for (size_t i = 0; i < image.data8.size(); ++i) image.data8[i] = static_cast<uint8_t>(i * 7);
+  for (size_t i = 0; i < image.data8.size(); ++i)
+    image.data8[i] = static_cast<uint8_t>(i * 7);
   const std::string good = dir + "/good.png", bad = dir + "/bad.png";
   WriteImage(good, image);
   {
     std::ifstream in(good, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::string bytes((std::istreambuf_iterator<char>(in)),
+                      std::istreambuf_iterator<char>());
     std::ofstream out(bad, std::ios::binary);
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
   }

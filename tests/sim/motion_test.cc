@@ -35,8 +35,8 @@ TEST(TcpMotion, FollowsTheProtocol) {
     EXPECT_GE(IntTag(f.info.tags, "repeat"), 1);
     // The tip touches the sphere: the sphere centre is 3 mm from the TCP in
     // the tool frame, to the few microns of contact variation.
-    const Rigid3d T_tool_cube = f.T_world_object.at("artefact").Inverse() *
-                                f.T_world_object.at("cube");
+    const Rigid3d T_tool_cube =
+        f.T_world_object.at("artefact").Inverse() * f.T_world_object.at("cube");
     const double r = (T_tool_cube * sphere - tcp).norm();
     EXPECT_NEAR(r, 3.0, 0.012);
   }
@@ -58,8 +58,8 @@ TEST(TcpMotion, ContactNormalsSweepAConeInTheToolFrame) {
   std::vector<Eigen::Vector3d> normals;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const SimFrame& f : frames) {
-    const Rigid3d T_tool_cube = f.T_world_object.at("artefact").Inverse() *
-                                f.T_world_object.at("cube");
+    const Rigid3d T_tool_cube =
+        f.T_world_object.at("artefact").Inverse() * f.T_world_object.at("cube");
     normals.push_back((T_tool_cube * sphere - tcp).normalized());
     mean += normals.back();
   }
@@ -76,9 +76,11 @@ TEST(CalibrationMotion, StaysInTheVolume) {
   const auto frames = MakeCalibrationMotion(DefaultCube(), options);
   ASSERT_EQ(frames.size(), 120u);
   for (const SimFrame& f : frames) {
-    const Eigen::Vector3d d = f.T_world_object.at("cube").translation - options.volume_centre_mm;
+    const Eigen::Vector3d d =
+        f.T_world_object.at("cube").translation - options.volume_centre_mm;
     EXPECT_TRUE((d.cwiseAbs().array() <= options.half_extent_mm.array() + 1e-9).all());
-    const Eigen::Vector3d up = f.T_world_object.at("cube").rotation * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up =
+        f.T_world_object.at("cube").rotation * Eigen::Vector3d::UnitZ();
     EXPECT_GE(up.z(), std::cos(options.max_tilt_deg * M_PI / 180) - 1e-9);
   }
 }

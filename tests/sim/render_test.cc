@@ -47,13 +47,15 @@ RenderOptions NoiseFree() {
 }
 
 // Intensity centroid of the background-subtracted image in a window.
-Eigen::Vector2d Centroid(const Image& image, double background, const Eigen::Vector2d& around,
-                         int half_window) {
+Eigen::Vector2d Centroid(const Image& image, double background,
+                         const Eigen::Vector2d& around, int half_window) {
   double sw = 0, su = 0, sv = 0;
   const int x0 = static_cast<int>(around.x()) - half_window;
   const int y0 = static_cast<int>(around.y()) - half_window;
-  for (int y = std::max(0, y0); y <= std::min(image.height - 1, y0 + 2 * half_window); ++y) {
-    for (int x = std::max(0, x0); x <= std::min(image.width - 1, x0 + 2 * half_window); ++x) {
+  for (int y = std::max(0, y0); y <= std::min(image.height - 1, y0 + 2 * half_window);
+       ++y) {
+    for (int x = std::max(0, x0); x <= std::min(image.width - 1, x0 + 2 * half_window);
+         ++x) {
       const double w = image.data16[y * image.width + x] - background;
       sw += w;
       su += w * x;
@@ -80,11 +82,12 @@ TEST_P(NoiseFreeCentroid, IsTheProjectionPlusTheStatedEccentricity) {
   const double tilt = c.tilt_deg * M_PI / 180;
   // Disc facing the camera, tilted about a skew axis; placed off-axis so the
   // eccentricity has both components.
-  const ObjectModel disc =
-      SingleDisc(Eigen::Vector3d(std::sin(tilt) * 0.6, std::sin(tilt) * 0.8, -std::cos(tilt)));
+  const ObjectModel disc = SingleDisc(
+      Eigen::Vector3d(std::sin(tilt) * 0.6, std::sin(tilt) * 0.8, -std::cos(tilt)));
   for (int k = 0; k < 5; ++k) {
     const Eigen::Vector3d where(2.1 + 3.3 * k, -5.7 + 2.2 * k, c.distance_mm);
-    std::vector<SceneObject> scene = {{&disc, Rigid3d(Eigen::Quaterniond::Identity(), where)}};
+    std::vector<SceneObject> scene = {
+        {&disc, Rigid3d(Eigen::Quaterniond::Identity(), where)}};
     Image image;
     std::vector<TruthImagePoint> points;
     renderer.Render(cam, Rigid3d(), scene, 0, 1, &image, &points);
@@ -101,7 +104,8 @@ TEST_P(NoiseFreeCentroid, IsTheProjectionPlusTheStatedEccentricity) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Render, NoiseFreeCentroid,
-                         ::testing::Values(CentroidCase{0, 2600, 0.7}, CentroidCase{45, 1500, 0.5},
+                         ::testing::Values(CentroidCase{0, 2600, 0.7},
+                                           CentroidCase{45, 1500, 0.5},
                                            CentroidCase{70, 1200, 0.7},
                                            CentroidCase{60, 3200, 1.0},
                                            CentroidCase{30, 900, 0.5}));
@@ -110,16 +114,18 @@ TEST(Render, EccentricityOfAnObliqueNearDiscIsStated) {
   const Camera cam = SmallCamera();
   ImageRenderer renderer(NoiseFree());
   // 20 mm disc at 400 mm, 60 degrees: the ellipse centre moves measurably.
-  const ObjectModel disc = SingleDisc(Eigen::Vector3d(std::sin(1.05), 0, -std::cos(1.05)), 20);
-  std::vector<SceneObject> scene = {{&disc, Rigid3d(Eigen::Quaterniond::Identity(),
-                                                    Eigen::Vector3d(3, 2, 400))}};
+  const ObjectModel disc =
+      SingleDisc(Eigen::Vector3d(std::sin(1.05), 0, -std::cos(1.05)), 20);
+  std::vector<SceneObject> scene = {
+      {&disc, Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(3, 2, 400))}};
   Image image;
   std::vector<TruthImagePoint> points;
   renderer.Render(cam, Rigid3d(), scene, 0, 1, &image, &points);
   ASSERT_EQ(points.size(), 1u);
   // Perspective: the nearer half of the disc is larger in the image.
   EXPECT_GT(std::abs(points[0].centroid_du), 0.05);
-  const Eigen::Vector2d centroid = Centroid(image, 6.0 * 256, {points[0].u, points[0].v}, 60);
+  const Eigen::Vector2d centroid =
+      Centroid(image, 6.0 * 256, {points[0].u, points[0].v}, 60);
   EXPECT_NEAR(centroid.x(), points[0].u + points[0].centroid_du, 0.005);
 }
 
@@ -133,8 +139,9 @@ TEST(Render, DiscFacingAwayOrHiddenIsNotDrawn) {
   const ObjectModel facing = SingleDisc(Eigen::Vector3d(0, 0, -1));
   Image image;
   std::vector<TruthImagePoint> points;
-  renderer.Render(cam, Rigid3d(), {{&away, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})}},
-                  0, 1, &image, &points);
+  renderer.Render(cam, Rigid3d(),
+                  {{&away, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})}}, 0,
+                  1, &image, &points);
   EXPECT_TRUE(points.empty());
   renderer.Render(cam, Rigid3d(),
                   {{&facing, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})},
@@ -143,8 +150,8 @@ TEST(Render, DiscFacingAwayOrHiddenIsNotDrawn) {
   EXPECT_TRUE(points.empty());
   // Without the blocker, it is drawn.
   renderer.Render(cam, Rigid3d(),
-                  {{&facing, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})}}, 0, 1,
-                  &image, &points);
+                  {{&facing, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})}}, 0,
+                  1, &image, &points);
   EXPECT_EQ(points.size(), 1u);
 }
 
@@ -157,15 +164,16 @@ TEST(Render, NearTargetsSaturateAnd16BitKeepsRange) {
   const ObjectModel disc = SingleDisc(Eigen::Vector3d(0, 0, -1));
   Image image;
   std::vector<TruthImagePoint> points;
-  renderer.Render(cam, Rigid3d(), {{&disc, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 1200})}},
-                  0, 1, &image, &points);
+  renderer.Render(cam, Rigid3d(),
+                  {{&disc, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 1200})}}, 0,
+                  1, &image, &points);
   ASSERT_EQ(image.bits, 8);
   EXPECT_EQ(*std::max_element(image.data8.begin(), image.data8.end()), 255);
   o.bits = 16;
   ImageRenderer renderer16(o);
   renderer16.Render(cam, Rigid3d(),
-                    {{&disc, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2600})}}, 0, 1,
-                    &image, &points);
+                    {{&disc, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2600})}}, 0,
+                    1, &image, &points);
   ASSERT_EQ(image.bits, 16);
   const int peak = *std::max_element(image.data16.begin(), image.data16.end());
   EXPECT_GT(peak, 100 * 256);
@@ -181,12 +189,15 @@ TEST(Render, SameSeedSameImage) {
       {&cube, Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(900, 0, 500))}};
   Image ia, ib;
   std::vector<TruthImagePoint> pa, pb;
-  a.Render(net.cameras[0].camera, net.cameras[0].T_camera_world, scene, 0, 42, &ia, &pa);
-  b.Render(net.cameras[0].camera, net.cameras[0].T_camera_world, scene, 0, 42, &ib, &pb);
+  a.Render(net.cameras[0].camera, net.cameras[0].T_camera_world, scene, 0, 42, &ia,
+           &pa);
+  b.Render(net.cameras[0].camera, net.cameras[0].T_camera_world, scene, 0, 42, &ib,
+           &pb);
   EXPECT_EQ(ia.data8, ib.data8);
   ASSERT_EQ(pa.size(), pb.size());
   EXPECT_GE(pa.size(), 8u);  // the cube is in view of every node
-  a.Render(net.cameras[0].camera, net.cameras[0].T_camera_world, scene, 0, 43, &ia, &pa);
+  a.Render(net.cameras[0].camera, net.cameras[0].T_camera_world, scene, 0, 43, &ia,
+           &pa);
   EXPECT_NE(ia.data8, ib.data8);
 }
 

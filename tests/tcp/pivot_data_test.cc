@@ -9,8 +9,8 @@
 // mm residual, ...; they belong to a changed file set, not to this one.)
 #include <cmath>
 #include <fstream>
-#include <string>
 #include <iostream>
+#include <string>
 
 #include <gtest/gtest.h>
 
