@@ -4,6 +4,7 @@
 
 #include "apps/command.h"
 #include "apps/commands.h"
+#include "apps/targets_command.h"
 #include "apps/tcp_command.h"
 #include "bench/detect_bench.h"
 #include "bench/render_bench.h"
@@ -15,7 +16,7 @@ int RunBench(int argc, char** argv) {
       std::strcmp(argv[1], "-h") == 0) {
     std::fprintf(
         argc < 2 ? stderr : stdout,
-        "usage: retrotrack bench <detect|render|tcp> [--json] [options]\n"
+        "usage: retrotrack bench <detect|render|tcp|codes> [--json] [options]\n"
         "  detect  detector accuracy (against truth and the Cramér-Rao bound) and "
         "speed,\n"
         "          side by side with OpenCV threshold+connectedComponents and\n"
@@ -26,6 +27,7 @@ int RunBench(int argc, char** argv) {
   }
   const std::string which = argv[1];
   if (which == "tcp") return RunBenchTcp(argc - 1, argv + 1);
+  if (which == "codes") return RunBenchCodes(argc - 1, argv + 1);
   if (which == "detect") {
     CLI::App app("Detector accuracy and speed against OpenCV",
                  "retrotrack bench detect");

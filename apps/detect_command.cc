@@ -92,6 +92,11 @@ int RunDetect(int argc, char** argv) {
         }
       }
     }
+    if (!objects.empty() && network_path.empty() && !quiet) {
+      std::fprintf(stderr,
+                   "retrotrack detect: naming without --network: each image's pinhole is "
+                   "estimated, and in simulation about 1 image in 400 gets a wrong name\n");
+    }
     const int n_cameras = static_cast<int>(dataset.cameras.size());
     int n_threads =
         threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());

@@ -21,7 +21,11 @@ constexpr double kBodyShrinkMm = 0.3;        // targets on a body's faces are no
 constexpr double kIppeAlternativePx = 0.5;   // see SeedPoses
 constexpr double kIppeFailurePx = 1.0;       // see SeedPoses
 constexpr double kMergeMarginPx = 1.0;       // images closer than this merge (PSF)
-constexpr int kFocalHistorySize = 64;        // confident focal estimates kept
+constexpr int kFocalHistorySize = 64;
+// Blobs nearer the tag centre than the dots by this (tag coordinates) are on
+// the tag: tag36h11's white border ends at 1.25 (dots at 1.6), the outer
+// data ring of tagStandard41h12 at 1.8 (dots at 2.2).
+constexpr double kAprilDotClearance = 0.3;        // confident focal estimates kept
 
 bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
                     double shrink) {
@@ -648,9 +652,14 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
       ++stats.apriltag_readings;
       // Each dot: the nearest blob to its prediction, within a gate that
       // grows with the tag's image size (the dots lie outside the corners
-      // the homography was fitted to).
+      // the homography was fitted to), and no other blob as near within
+      // another gate. Blobs on the tag itself (its film reflects too: white
+      // cells can be blobs) do not compete; they lie inside the dots'
+      // square by kAprilDotClearance in tag coordinates.
       const double side = (r.DotImage(0) - r.DotImage(1)).norm();
-      const double gate = std::max(3.0, 0.12 * side);
+      const double gate = std::max(3.0, 0.06 * side);
+      const double inner = AprilTileDotScale(r.family) - kAprilDotClearance;
+      const Eigen::Matrix3d H_tag_image = r.H_image_tag.inverse();
       Seed s;
       s.tile = tile;
       bool complete = true;
@@ -661,6 +670,9 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
         for (size_t b = 0; b < n; ++b) {
           if (!w.usable[b]) continue;
           const double d = (w.uv[b] - p).norm();
+          if (d > 3 * gate) continue;
+          const Eigen::Vector3d q = H_tag_image * Eigen::Vector3d(w.uv[b].x(), w.uv[b].y(), 1);
+          if (std::abs(q.x() / q.z()) < inner && std::abs(q.y() / q.z()) < inner) continue;
           if (d < d1) {
             d2 = d1;
             d1 = d;
@@ -669,7 +681,7 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
             d2 = d;
           }
         }
-        complete = best >= 0 && d1 <= gate && d2 > 2 * gate;
+        complete = best >= 0 && d1 <= gate && d2 > d1 + gate;
         s.blobs[k] = best;
       }
       if (complete) w.seeds.push_back(s);

@@ -1,7 +1,8 @@
 retrotrack_add_test(codes_dot4_test SRCS dot4_test.cc DEPS retrotrack_codes)
 retrotrack_add_test(codes_identify_test SRCS identify_test.cc DEPS retrotrack_codes retrotrack_sim)
 retrotrack_add_test(codes_codebook_test SRCS codebook_test.cc DEPS retrotrack_codes)
+retrotrack_add_test(codes_apriltag_tile_test SRCS apriltag_tile_test.cc DEPS retrotrack_codes retrotrack_detect)
+target_include_directories(codes_apriltag_tile_test PRIVATE /usr/include/apriltag)
 
 retrotrack_add_test(codes_targets_command_test SRCS targets_command_test.cc DEPS retrotrack_commands)
-add_executable(dev_bench_codes dev_bench_main.cc)  # TEMPORARY
-target_link_libraries(dev_bench_codes PRIVATE retrotrack_commands)
+retrotrack_add_test(codes_rendered_naming_test SRCS rendered_naming_test.cc DEPS retrotrack_bench)

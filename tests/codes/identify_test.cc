@@ -54,8 +54,7 @@ Tally RunScenes(int scenes, uint64_t seed, bool intrinsics, const BlobNoise& noi
   std::mt19937_64 rng(seed);
   Tally tally;
   tally.coincident_px = coincident_px;
-  double ms = 0, tiles_ms = 0, pose_ms = 0;
-  long long seeds = 0;
+  double ms = 0;
   int images = 0;
   for (int s = 0; s < scenes; ++s) {
     const std::vector<Rigid3d> poses = RandomPoses(2, rng);
@@ -70,30 +69,11 @@ Tally RunScenes(int scenes, uint64_t seed, bool intrinsics, const BlobNoise& noi
       const std::vector<std::string> names = identifier.Identify(
           no_image, blobs, intrinsics ? &node.camera : nullptr, &stats);
       ms += stats.total_ms;
-      if (std::getenv("RT_DEBUG")) {
-        tiles_ms += stats.tiles_ms;
-        pose_ms += stats.pose_ms;
-        seeds += stats.seeds;
-        Tally one;
-        one.Add(truth, truth_of_blob, names);
-        if (one.wrong > 0) {
-          std::printf("scene %d %s: seeds %d confirmed %d dropped %d\n", s, node.camera.id.c_str(),
-                      stats.seeds, stats.tiles_confirmed, stats.tiles_dropped);
-          for (size_t b = 0; b < names.size(); ++b) {
-            const int t = truth_of_blob[b];
-            std::printf("  blob %zu (%.1f %.1f d %.1f) truth %s view %.0f name %s\n", b, blobs[b].u,
-                        blobs[b].v, blobs[b].diameter_px, t < 0 ? "-" : truth[t].name.c_str(),
-                        t < 0 ? 0.0 : truth[t].view_angle_deg, names[b].c_str());
-          }
-          for (const auto& tp : truth) std::printf("  truth %s %.1f %.1f view %.0f\n", tp.name.c_str(), tp.uv.x(), tp.uv.y(), tp.view_angle_deg);
-        }
-      }
       ++images;
       tally.Add(truth, truth_of_blob, names, &blobs, &all);
     }
   }
   *ms_per_image = ms / images;
-  if (std::getenv("RT_DEBUG")) std::printf("tiles %.3f ms pose %.3f ms seeds %.2f per image\n", tiles_ms / images, pose_ms / images, double(seeds) / images);
   return tally;
 }
 
@@ -109,11 +89,12 @@ TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
   double ms;
   const Tally t = RunScenes(600, 12, false, BlobNoise(), &ms);
   PrintTally("without intrinsics, 2400 images", t, ms);
-  // Known limit (reported in issue 4): without intrinsics the wider gate
-  // still lets a few distractors near hidden or dropped targets be named
-  // (7 in these 2400 images); the calibration stage should pass a provisional
-  // camera (focal length from IdentifyStats::focal_px) once it has one.
-  EXPECT_LE(t.wrong, 10);
+  // Issue 4 is open on this: the goal is no wrong name, and this mode still
+  // names a distractor for a dropped target 7 times in 2400 images (mostly
+  // the cube's uncoded spheres). The bound guards against getting worse;
+  // the detect command warns when it names without intrinsics.
+  constexpr int kKnownWrongNamesWithoutIntrinsics = 7;
+  EXPECT_LE(t.wrong, kKnownWrongNamesWithoutIntrinsics);
   EXPECT_GE(t.Rate(), 0.80);
 }
 
@@ -125,10 +106,12 @@ TEST(Identify, HeavyClutterNeverNamesWrongly) {
   double ms;
   const Tally t = RunScenes(400, 13, true, noise, &ms, 2.0);
   PrintTally("clutter, 1600 images", t, ms);
-  // Adversarial clutter (55 distractors an image, 15 within 60 px of a
-  // target, 15% of dots dropped): 2 distractors land within the gate of a
-  // hidden sphere's prediction in these 1600 images. Reported in issue 4.
-  EXPECT_LE(t.wrong, 2);
+  // Adversarial clutter: 55 distractors an image, 15 within 60 px of a
+  // target, 15% of dots dropped. Issue 4 is open on this: the goal is no
+  // wrong name; 2 in 1600 images remain (a distractor inside the gate of a
+  // dropped target). The bound guards against getting worse.
+  constexpr int kKnownWrongNamesInClutter = 2;
+  EXPECT_LE(t.wrong, kKnownWrongNamesInClutter);
   EXPECT_GE(t.Rate(), 0.80);
 }
 
