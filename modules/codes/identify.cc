@@ -27,24 +27,6 @@ constexpr int kFocalHistorySize = 64;
 // data ring of tagStandard41h12 at 1.8 (dots at 2.2).
 constexpr double kAprilDotClearance = 0.3;        // confident focal estimates kept
 
-bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const BodyBox& box,
-                    double shrink) {
-  double t0 = 0.0, t1 = 1.0;
-  const Eigen::Vector3d d = p1 - p0;
-  for (int k = 0; k < 3; ++k) {
-    const double lo = box.box_min[k] + shrink, hi = box.box_max[k] - shrink;
-    if (std::abs(d[k]) < 1e-12) {
-      if (p0[k] < lo || p0[k] > hi) return false;
-      continue;
-    }
-    double a = (lo - p0[k]) / d[k], b = (hi - p0[k]) / d[k];
-    if (a > b) std::swap(a, b);
-    t0 = std::max(t0, a);
-    t1 = std::min(t1, b);
-    if (t0 > t1) return false;
-  }
-  return t1 > 1e-9 && t0 < 1 - 1e-9;
-}
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -224,7 +206,7 @@ class PoseNamer {
         if (c <= 0.02) continue;
         if (c < cos_max_view_) state = 2;
       } else if (object.body &&
-                 SegmentHitsBox(eye_object, target.xyz, *object.body, kBodyShrinkMm)) {
+                 object.body->Blocks(eye_object, target.xyz, kBodyShrinkMm)) {
         continue;
       }
       double uv[2];

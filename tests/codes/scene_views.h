@@ -30,24 +30,6 @@ struct TruthPoint {
   double view_angle_deg = 0;
 };
 
-inline bool SegmentHitsBox(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
-                           const BodyBox& box, double shrink) {
-  double t0 = 0.0, t1 = 1.0;
-  const Eigen::Vector3d d = p1 - p0;
-  for (int k = 0; k < 3; ++k) {
-    const double lo = box.box_min[k] + shrink, hi = box.box_max[k] - shrink;
-    if (std::abs(d[k]) < 1e-12) {
-      if (p0[k] < lo || p0[k] > hi) return false;
-      continue;
-    }
-    double a = (lo - p0[k]) / d[k], b = (hi - p0[k]) / d[k];
-    if (a > b) std::swap(a, b);
-    t0 = std::max(t0, a);
-    t1 = std::min(t1, b);
-    if (t0 > t1) return false;
-  }
-  return t1 > 1e-9 && t0 < 1 - 1e-9;
-}
 
 // The visibility rules of the renderer (modules/sim/render.cc): in front,
 // discs seen at less than max_view_deg, not behind a body box (discs not by
@@ -83,7 +65,7 @@ inline std::vector<TruthPoint> ProjectScene(const Camera& camera, const Rigid3d&
         if (!objects[p]->body) continue;
         if (p == o && target.shape == TargetShape::kDisc) continue;
         const Rigid3d T_p_world = T_world_object[p].Inverse();
-        hidden = SegmentHitsBox(T_p_world * centre_world, T_p_world * X_world, *objects[p]->body,
+        hidden = objects[p]->body->Blocks(T_p_world * centre_world, T_p_world * X_world,
                                 0.3);
       }
       if (hidden) continue;
