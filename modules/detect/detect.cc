@@ -879,7 +879,9 @@ void MeasureComponent(const Pixel* pixels, int width, int height, int max_value,
   const double aspect = blob->major_px > 0 ? blob->minor_px / blob->major_px : 0;
   const double ellipse_area = M_PI / 4 * blob->major_px * blob->minor_px;
   const double fill = ellipse_area > 0 ? comp.area / ellipse_area : 0;
-  if (!(contrast > 2 * options.threshold_sigma * noise) &&
+  // Small and faint: a noise cluster or a target at the film's limit; the
+  // latter still rises 7 sigma above the background.
+  if (!(contrast > 1.4 * options.threshold_sigma * noise) &&
       comp.area < 3 * options.min_area_px) {
     blob->reject = RejectReason::kLowContrast;
   } else if (aspect < options.min_aspect) {
