@@ -17,16 +17,15 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr double kBodyShrinkMm = 0.3;        // targets on a body's faces are not behind it
-constexpr double kIppeAlternativePx = 0.5;   // see SeedPoses
-constexpr double kIppeFailurePx = 1.0;       // see SeedPoses
-constexpr double kMergeMarginPx = 1.0;       // images closer than this merge (PSF)
+constexpr double kBodyShrinkMm = 0.3;  // targets on a body's faces are not behind it
+constexpr double kIppeAlternativePx = 0.5;  // see SeedPoses
+constexpr double kIppeFailurePx = 1.0;      // see SeedPoses
+constexpr double kMergeMarginPx = 1.0;      // images closer than this merge (PSF)
 constexpr int kFocalHistorySize = 64;
 // Blobs nearer the tag centre than the dots by this (tag coordinates) are on
 // the tag: tag36h11's white border ends at 1.25 (dots at 1.6), the outer
 // data ring of tagStandard41h12 at 1.8 (dots at 2.2).
-constexpr double kAprilDotClearance = 0.3;        // confident focal estimates kept
-
+constexpr double kAprilDotClearance = 0.3;  // confident focal estimates kept
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -46,7 +45,7 @@ struct PoseResult {
   int count = 0;
   int confirming = 0;  // matched targets outside the seed tile
   int sought = 0;      // targets the pose predicts in view
-  int tiles = 0;       // tile readings of the object whose four blobs the pose names alike
+  int tiles = 0;  // tile readings of the object whose four blobs the pose names alike
   bool accepted = false;
   double rms_px = 0;
 };
@@ -58,17 +57,18 @@ Rigid3d FromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) Re(r, c) = R(r, c);
   }
-  return Rigid3d::FromRotationTranslation(Re, Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
+  return Rigid3d::FromRotationTranslation(Re,
+                                          Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
 }
-
 
 }  // namespace
 
 void IdentifyOptions::Check() const {
   dot4.Check();
   if (!(gate_px > 0) || !(gate_no_intrinsics_px > 0) || !(seed_gate_factor >= 1) ||
-      !(max_rms_px > 0) || !(max_rms_no_intrinsics_px > 0) || min_confirming_targets < 0 ||
-      !(ambiguity_fraction > 0) || !(max_view_angle_deg > 0 && max_view_angle_deg <= 90) ||
+      !(max_rms_px > 0) || !(max_rms_no_intrinsics_px > 0) ||
+      min_confirming_targets < 0 || !(ambiguity_fraction > 0) ||
+      !(max_view_angle_deg > 0 && max_view_angle_deg <= 90) ||
       !(min_focal_widths > 0) || !(max_focal_widths > min_focal_widths)) {
     throw UsageError("identify options out of range");
   }
@@ -95,8 +95,8 @@ TargetIdentifier::TargetIdentifier(const std::vector<ObjectModel>& objects,
     }
   }
   if (codebook_.has_apriltag36h11 || codebook_.has_apriltag41h12) {
-    apriltag_.reset(new AprilTagDecoder(codebook_.has_apriltag36h11,
-                                        codebook_.has_apriltag41h12, options_.apriltag));
+    apriltag_.reset(new AprilTagDecoder(
+        codebook_.has_apriltag36h11, codebook_.has_apriltag41h12, options_.apriltag));
   }
 }
 
@@ -161,7 +161,8 @@ class PoseNamer {
       for (const cv::Point2d& p : x) x_px.emplace_back(f * p.x, f * p.y);
       const cv::Matx33d K(f, 0, 0, 0, f, 0, 0, 0, 1);
       try {
-        if (cv::solvePnP(X, x_px, K, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_ITERATIVE)) {
+        if (cv::solvePnP(X, x_px, K, cv::noArray(), rvec, tvec, false,
+                         cv::SOLVEPNP_ITERATIVE)) {
           rvecs.assign(1, rvec);
           tvecs.assign(1, tvec);
           errors.clear();
@@ -173,7 +174,8 @@ class PoseNamer {
     // The second IPPE solution is a real alternative only when it explains
     // the four dots about as well (errors are normalized; 1/fx is a pixel).
     if (rvecs.size() == 2 && errors.size() == 2 &&
-        errors[1] * camera_.fx > std::max(kIppeAlternativePx, 3.0 * errors[0] * camera_.fx)) {
+        errors[1] * camera_.fx >
+            std::max(kIppeAlternativePx, 3.0 * errors[0] * camera_.fx)) {
       rvecs.resize(1);
     }
     for (size_t s = 0; s < rvecs.size(); ++s) {
@@ -217,7 +219,8 @@ class PoseNamer {
       size_px_[t] = Eigen::Vector2d(major, major * c);
       // A disc's image is foreshortened along the image of its normal.
       const Eigen::Vector3d n = R * target.normal;
-      const Eigen::Vector2d tilt(n.x() - n.z() * X.x() / X.z(), n.y() - n.z() * X.y() / X.z());
+      const Eigen::Vector2d tilt(n.x() - n.z() * X.x() / X.z(),
+                                 n.y() - n.z() * X.y() / X.z());
       minor_dir_[t] = target.shape == TargetShape::kDisc && tilt.norm() > 1e-9
                           ? Eigen::Vector2d(tilt / tilt.norm())
                           : Eigen::Vector2d::Zero();
@@ -226,7 +229,8 @@ class PoseNamer {
   }
 
   // Gated, separated matching of the predictions (see identify.h).
-  int MatchPredictions(double gate, double separation, std::vector<int>* blob_of_target) {
+  int MatchPredictions(double gate, double separation,
+                       std::vector<int>* blob_of_target) {
     const size_t n = predicted_.size();
     blob_of_target->assign(n, -1);
     candidate_.assign(n, {-1, 0.0});
@@ -269,7 +273,7 @@ class PoseNamer {
         const double gap = d.norm();
         alone = (predicted_[o] - uv_[b]).norm() >= candidate_[t].second + separation &&
                 (gap > 1e-9 ? gap >= RadiusAlong(t, d / gap) + RadiusAlong(o, d / gap) +
-                                        kMergeMarginPx
+                                         kMergeMarginPx
                             : false);
       }
       if (alone) {
@@ -282,7 +286,8 @@ class PoseNamer {
 
   // Gauss-Newton on the normalized reprojection error of the matches from
   // T (the pose is close: seeds come from IPPE); false when it fails.
-  bool Refine(const ObjectModel& object, const std::vector<int>& blob_of_target, Rigid3d* T) {
+  bool Refine(const ObjectModel& object, const std::vector<int>& blob_of_target,
+              Rigid3d* T) {
     int m = 0;
     for (int b : blob_of_target) m += b >= 0;
     if (m < 4) return false;
@@ -339,8 +344,8 @@ class PoseNamer {
     return worst;
   }
 
-  double RmsPx(const ObjectModel& object, const Rigid3d& T, const std::vector<int>& blob_of_target,
-               int* count) const {
+  double RmsPx(const ObjectModel& object, const Rigid3d& T,
+               const std::vector<int>& blob_of_target, int* count) const {
     double sum = 0;
     int n = 0;
     for (size_t t = 0; t < blob_of_target.size(); ++t) {
@@ -364,7 +369,8 @@ class PoseNamer {
     std::vector<int> match;
     // Wide to narrow; the separation is the stage's gate, so a rough pose
     // does not pick among close dots (a tile at a grazing view).
-    const double gates[3] = {options_.seed_gate_factor * gate_px_, 2.0 * gate_px_, gate_px_};
+    const double gates[3] = {options_.seed_gate_factor * gate_px_, 2.0 * gate_px_,
+                             gate_px_};
     for (double gate : gates) {
       Predict(object, T);
       if (MatchPredictions(gate, gate, &match) < 4) return false;
@@ -372,7 +378,8 @@ class PoseNamer {
     }
     // Final matching at a gate the pose's own residuals justify.
     const double rms0 = RmsPx(object, T, match, nullptr);
-    const double gate = std::clamp(options_.rms_gate_factor * rms0, 0.25 * gate_px_, gate_px_);
+    const double gate =
+        std::clamp(options_.rms_gate_factor * rms0, 0.25 * gate_px_, gate_px_);
     Predict(object, T);
     result->count = MatchPredictions(gate, gate_px_, &match);
     if (result->count < 4) return false;
@@ -393,7 +400,8 @@ class PoseNamer {
   }
 
   bool Accepted(const PoseResult& r) const {
-    if (!(r.rms_px <= max_rms_px_ && r.count >= options_.min_coverage * r.sought)) return false;
+    if (!(r.rms_px <= max_rms_px_ && r.count >= options_.min_coverage * r.sought))
+      return false;
     if (options_.name_unconfirmed_tiles) return true;
     if (!intrinsics_) {
       // Without intrinsics the focal length is fitted to the same matches
@@ -414,7 +422,8 @@ class PoseNamer {
       const CodedTile& tile = book_.tiles[seed.tile];
       if (tile.object != object_index) continue;
       bool same = true;
-      for (int k = 0; k < 4 && same; ++k) same = blob_of_target[tile.targets[k]] == seed.blobs[k];
+      for (int k = 0; k < 4 && same; ++k)
+        same = blob_of_target[tile.targets[k]] == seed.blobs[k];
       agreeing += same;
     }
     return agreeing;
@@ -433,7 +442,8 @@ class PoseNamer {
             [](const PoseResult& a, const PoseResult& b) { return a.count < b.count; });
         bool explained = true;
         for (int k = 0; k < 4 && explained; ++k) {
-          explained = top.blob_of_target[book_.tiles[seed.tile].targets[k]] == seed.blobs[k];
+          explained =
+              top.blob_of_target[book_.tiles[seed.tile].targets[k]] == seed.blobs[k];
         }
         if (explained) continue;
       }
@@ -465,7 +475,8 @@ class PoseNamer {
       }
       // A competing pose: names that conflict, or a pose that does not
       // reproduce the best one's matches.
-      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) return false;
+      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target))
+        return false;
       if (MaxResidualPx(objects_[object_index], accepted[i].T_camera_object,
                         accepted[top].blob_of_target) > 2 * gate_px_) {
         return false;
@@ -543,7 +554,7 @@ class PoseNamer {
   std::vector<Eigen::Vector2d> xn_;
   double cos_max_view_ = 0;
   std::vector<Eigen::Vector2d> predicted_;
-  std::vector<Eigen::Vector2d> size_px_;  // predicted major, minor axis
+  std::vector<Eigen::Vector2d> size_px_;    // predicted major, minor axis
   std::vector<Eigen::Vector2d> minor_dir_;  // image direction of a disc's minor axis
   std::vector<char> visible_;
   std::vector<std::pair<int, double>> candidate_;
@@ -576,15 +587,17 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
   w.usable.assign(n, 0);
   w.uv.resize(n);
   bool sixteen_bit = !image.empty() && image.bits == 16;
-  for (size_t i = 0; i < n && image.empty(); ++i) sixteen_bit = sixteen_bit || blobs[i].peak > 255;
+  for (size_t i = 0; i < n && image.empty(); ++i)
+    sixteen_bit = sixteen_bit || blobs[i].peak > 255;
   const double min_contrast = options_.min_contrast_dn * (sixteen_bit ? 256.0 : 1.0);
   for (size_t i = 0; i < n; ++i) {
     const Blob& b = blobs[i];
     w.uv[i] = Eigen::Vector2d(b.u, b.v);
     // A detector that gives no peak (0) is not held to the contrast.
     const bool bright = !(b.peak > 0) || b.peak - b.background >= min_contrast;
-    w.usable[i] = b.reject == RejectReason::kNone && b.quality >= options_.min_blob_quality &&
-                  bright && std::isfinite(b.u) && std::isfinite(b.v);
+    w.usable[i] = b.reject == RejectReason::kNone &&
+                  b.quality >= options_.min_blob_quality && bright &&
+                  std::isfinite(b.u) && std::isfinite(b.v);
     stats.usable_blobs += w.usable[i];
   }
 
@@ -597,8 +610,9 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
     model.width = !image.empty() ? image.width : options_.image_width;
     model.height = !image.empty() ? image.height : options_.image_height;
     if (model.width <= 0 || model.height <= 0) {
-      throw UsageError("identify: without intrinsics the image size is needed (an image, or "
-                       "IdentifyOptions::image_width/height)");
+      throw UsageError(
+          "identify: without intrinsics the image size is needed (an image, or "
+          "IdentifyOptions::image_width/height)");
     }
     model.cx = (model.width - 1) / 2.0;
     model.cy = (model.height - 1) / 2.0;
@@ -610,8 +624,8 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
   w.affine.resize(n);
   for (size_t i = 0; i < n; ++i) {
     if (!w.usable[i]) continue;
-    w.affine[i] = intrinsics ? Eigen::Vector2d(model.fx, model.fy).cwiseProduct(
-                                   model.ImageToNormalized(w.uv[i])) +
+    w.affine[i] = intrinsics ? Eigen::Vector2d(model.fx, model.fy)
+                                       .cwiseProduct(model.ImageToNormalized(w.uv[i])) +
                                    Eigen::Vector2d(model.cx, model.cy)
                              : w.uv[i];
   }
@@ -653,8 +667,10 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
           if (!w.usable[b]) continue;
           const double d = (w.uv[b] - p).norm();
           if (d > 3 * gate) continue;
-          const Eigen::Vector3d q = H_tag_image * Eigen::Vector3d(w.uv[b].x(), w.uv[b].y(), 1);
-          if (std::abs(q.x() / q.z()) < inner && std::abs(q.y() / q.z()) < inner) continue;
+          const Eigen::Vector3d q =
+              H_tag_image * Eigen::Vector3d(w.uv[b].x(), w.uv[b].y(), 1);
+          if (std::abs(q.x() / q.z()) < inner && std::abs(q.y() / q.z()) < inner)
+            continue;
           if (d < d1) {
             d2 = d1;
             d1 = d;
@@ -694,7 +710,8 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
       double step = 1.2;
       if (established) {
         std::vector<double> sorted = focal_history_;
-        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2,
+                         sorted.end());
         best_f = sorted[sorted.size() / 2];
         step = 1.0 + options_.focal_tolerance;
       }
@@ -709,7 +726,8 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
           const int o = codebook_.tiles[seed.tile].object;
           for (const Rigid3d& T : namer.SeedPoses(seed)) {
             per_object[o] = std::max(
-                per_object[o], namer.CountAgreeing(objects_[o], T, options_.seed_gate_factor * gate));
+                per_object[o],
+                namer.CountAgreeing(objects_[o], T, options_.seed_gate_factor * gate));
           }
         }
         int score = 0;
@@ -740,7 +758,8 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
             T.translation *= f / model.fx;  // keeps the image scale
             if (!namer.Refine(objects_[o], results[o].blob_of_target, &T)) return 1e18;
             int k = 0;
-            const double rms = namer.RmsPx(objects_[o], T, results[o].blob_of_target, &k);
+            const double rms =
+                namer.RmsPx(objects_[o], T, results[o].blob_of_target, &k);
             sum += rms * rms * k;
           }
           return sum;
@@ -789,6 +808,27 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
     }
   }
   stats.focal_px = model.fx;
+
+  // 2b. A target that another named object's body hides from the camera
+  // cannot be seen, so a blob where it would be is something else (a glint,
+  // the other object's target): its match is dropped.
+  for (size_t o = 0; o < results.size(); ++o) {
+    if (results[o].count == 0) continue;
+    for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
+      if (results[o].blob_of_target[t] < 0) continue;
+      const Eigen::Vector3d X = results[o].T_camera_object * objects_[o].targets[t].xyz;
+      for (size_t p = 0; p < results.size(); ++p) {
+        if (p == o || results[p].count == 0 || !objects_[p].body) continue;
+        const Rigid3d T_p_camera = results[p].T_camera_object.Inverse();
+        if (objects_[p].body->Blocks(T_p_camera.translation, T_p_camera * X,
+                                     kBodyShrinkMm)) {
+          results[o].blob_of_target[t] = -1;
+          --results[o].count;
+          break;
+        }
+      }
+    }
+  }
 
   // 3. Names; a blob claimed by two objects keeps none.
   std::vector<int> owner(n, -1);
@@ -842,9 +882,11 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
   return names;
 }
 
-std::vector<std::string> IdentifyTargets(const Image& image, const std::vector<Blob>& blobs,
+std::vector<std::string> IdentifyTargets(const Image& image,
+                                         const std::vector<Blob>& blobs,
                                          const std::vector<ObjectModel>& objects,
-                                         const Camera* camera, const IdentifyOptions& options,
+                                         const Camera* camera,
+                                         const IdentifyOptions& options,
                                          IdentifyStats* stats) {
   TargetIdentifier identifier(objects, options);
   return identifier.Identify(image, blobs, camera, stats);
