@@ -330,34 +330,29 @@ class PoseNamer {
     return true;
   }
 
-  double MaxResidualPx(const ObjectModel& object, const Rigid3d& T,
-                       const std::vector<int>& blob_of_target) const {
-    double worst = 0;
-    for (size_t t = 0; t < blob_of_target.size(); ++t) {
-      const int b = blob_of_target[t];
-      if (b < 0) continue;
-      const Eigen::Vector3d X = T * object.targets[t].xyz;
-      double uv[2];
-      if (!OpenCVProject(params_.data(), X.data(), uv)) return 1e9;
-      worst = std::max(worst, (Eigen::Vector2d(uv[0], uv[1]) - uv_[b]).norm());
-    }
-    return worst;
-  }
-
-  double RmsPx(const ObjectModel& object, const Rigid3d& T,
-               const std::vector<int>& blob_of_target, int* count) const {
-    double sum = 0;
+  // Reprojection residuals of the matched targets: RMS (returned), the
+  // largest (max_px) and how many (count). 1e9 if a target falls behind.
+  double Residuals(const ObjectModel& object, const Rigid3d& T,
+                   const std::vector<int>& blob_of_target, int* count = nullptr,
+                   double* max_px = nullptr) const {
+    double sum = 0, worst = 0;
     int n = 0;
     for (size_t t = 0; t < blob_of_target.size(); ++t) {
       const int b = blob_of_target[t];
       if (b < 0) continue;
       const Eigen::Vector3d X = T * object.targets[t].xyz;
       double uv[2];
-      if (!OpenCVProject(params_.data(), X.data(), uv)) return 1e9;
-      sum += (Eigen::Vector2d(uv[0], uv[1]) - uv_[b]).squaredNorm();
+      if (!OpenCVProject(params_.data(), X.data(), uv)) {
+        if (max_px != nullptr) *max_px = 1e9;
+        return 1e9;
+      }
+      const double d = (Eigen::Vector2d(uv[0], uv[1]) - uv_[b]).norm();
+      sum += d * d;
+      worst = std::max(worst, d);
       ++n;
     }
     if (count != nullptr) *count = n;
+    if (max_px != nullptr) *max_px = worst;
     return n > 0 ? std::sqrt(sum / n) : 0.0;
   }
 
@@ -377,14 +372,14 @@ class PoseNamer {
       if (!Refine(object, match, &T)) return false;
     }
     // Final matching at a gate the pose's own residuals justify.
-    const double rms0 = RmsPx(object, T, match, nullptr);
+    const double rms0 = Residuals(object, T, match);
     const double gate =
         std::clamp(options_.rms_gate_factor * rms0, 0.25 * gate_px_, gate_px_);
     Predict(object, T);
     result->count = MatchPredictions(gate, gate_px_, &match);
     if (result->count < 4) return false;
     result->T_camera_object = T;
-    result->rms_px = RmsPx(object, T, match, nullptr);
+    result->rms_px = Residuals(object, T, match);
     result->confirming = 0;
     for (size_t t = 0; t < match.size(); ++t) {
       if (match[t] < 0) continue;
@@ -477,8 +472,10 @@ class PoseNamer {
       // reproduce the best one's matches.
       if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target))
         return false;
-      if (MaxResidualPx(objects_[object_index], accepted[i].T_camera_object,
-                        accepted[top].blob_of_target) > 2 * gate_px_) {
+      double worst_px = 0;
+      Residuals(objects_[object_index], accepted[i].T_camera_object,
+                accepted[top].blob_of_target, nullptr, &worst_px);
+      if (worst_px > 2 * gate_px_) {
         return false;
       }
     }
@@ -759,7 +756,7 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
             if (!namer.Refine(objects_[o], results[o].blob_of_target, &T)) return 1e18;
             int k = 0;
             const double rms =
-                namer.RmsPx(objects_[o], T, results[o].blob_of_target, &k);
+                namer.Residuals(objects_[o], T, results[o].blob_of_target, &k);
             sum += rms * rms * k;
           }
           return sum;

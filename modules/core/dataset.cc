@@ -239,12 +239,7 @@ Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source) {
     const nlohmann::json& f = r.Object(frames[i], path);
     FrameInfo frame;
     const std::string frame_path = JsonPath(path, "frame");
-    const long long number = r.Integer(r.Member(f, path, "frame"), frame_path);
-    if (number < 0 || number > std::numeric_limits<int>::max()) {
-      r.Fail(frame_path,
-             "expected a non-negative frame number, got " + std::to_string(number));
-    }
-    frame.frame = static_cast<int>(number);
+    frame.frame = r.FrameNumber(r.Member(f, path, "frame"), frame_path);
     if (!dataset.frames.empty() && frame.frame <= dataset.frames.back().frame) {
       r.Fail(frame_path, "frames must be strictly increasing: frame " +
                              std::to_string(frame.frame) + " after frame " +

@@ -165,6 +165,14 @@ long long JsonReader::Integer(const nlohmann::json& j, const std::string& path) 
   Fail(path, "expected an integer, got " + Describe(j));
 }
 
+int JsonReader::FrameNumber(const nlohmann::json& j, const std::string& path) const {
+  const long long number = Integer(j, path);
+  if (number < 0 || number > std::numeric_limits<int>::max()) {
+    Fail(path, "expected a non-negative frame number, got " + std::to_string(number));
+  }
+  return static_cast<int>(number);
+}
+
 const nlohmann::json& JsonReader::Array(const nlohmann::json& j,
                                         const std::string& path, size_t size) const {
   if (!j.is_array()) Fail(path, "expected an array, got " + Describe(j));

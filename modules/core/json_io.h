@@ -45,6 +45,8 @@ class JsonReader {
   std::string Name(const nlohmann::json& j, const std::string& path) const;
   double Number(const nlohmann::json& j, const std::string& path) const;  // finite
   long long Integer(const nlohmann::json& j, const std::string& path) const;
+  // A frame number: an integer in [0, INT_MAX].
+  int FrameNumber(const nlohmann::json& j, const std::string& path) const;
   const nlohmann::json& Array(const nlohmann::json& j, const std::string& path,
                               size_t size = 0) const;  // size 0: any
   const nlohmann::json& Object(const nlohmann::json& j, const std::string& path) const;

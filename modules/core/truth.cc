@@ -206,11 +206,7 @@ Truth ReadTruthFile(const std::string& path) {
     const nlohmann::json& p = r.Object(poses[i], pose_path);
     TruthPose pose;
     const std::string frame_path = JsonPath(pose_path, "frame");
-    const long long frame = r.Integer(r.Member(p, pose_path, "frame"), frame_path);
-    if (frame < 0 || frame > std::numeric_limits<int>::max()) {
-      r.Fail(frame_path, "expected a non-negative frame number");
-    }
-    pose.frame = static_cast<int>(frame);
+    pose.frame = r.FrameNumber(r.Member(p, pose_path, "frame"), frame_path);
     const std::string T_path = JsonPath(pose_path, "T_world_object");
     const nlohmann::json& T =
         r.Object(r.Member(p, pose_path, "T_world_object"), T_path);
@@ -260,11 +256,7 @@ Truth ReadTruthFile(const std::string& path) {
     }
     TruthImagePoint p;
     p.camera = r.String(row[0], JsonPath(row_path, 0));
-    const long long frame = r.Integer(row[1], JsonPath(row_path, 1));
-    if (frame < 0 || frame > std::numeric_limits<int>::max()) {
-      r.Fail(JsonPath(row_path, 1), "expected a non-negative frame number");
-    }
-    p.frame = static_cast<int>(frame);
+    p.frame = r.FrameNumber(row[1], JsonPath(row_path, 1));
     p.target = r.String(row[2], JsonPath(row_path, 2));
     p.u = r.Number(row[3], JsonPath(row_path, 3));
     p.v = r.Number(row[4], JsonPath(row_path, 4));
