@@ -76,7 +76,8 @@ int RunDetect(int argc, char** argv) {
 
   return RunCommand(app, argc, argv, [&]() {
     options.Check();
-    options.keep_rejected = !rejected_path.empty();
+    // Naming splits merged blobs, so it needs the rejected ones too.
+    options.keep_rejected = !rejected_path.empty() || !object_files.empty();
     const Dataset dataset = ReadDataset(dataset_path);
     std::vector<ObjectModel> objects;
     for (const std::string& f : object_files) objects.push_back(ReadObjectFile(f));
@@ -93,9 +94,10 @@ int RunDetect(int argc, char** argv) {
       }
     }
     if (!objects.empty() && network_path.empty() && !quiet) {
-      std::fprintf(stderr,
-                   "retrotrack detect: naming without --network: each image's pinhole is "
-                   "estimated, and in simulation about 1 image in 400 gets a wrong name\n");
+      std::fprintf(
+          stderr,
+          "retrotrack detect: naming without --network: each image's pinhole is "
+          "estimated, and in simulation about 1 image in 400 gets a wrong name\n");
     }
     const int n_cameras = static_cast<int>(dataset.cameras.size());
     int n_threads =
@@ -162,22 +164,12 @@ int RunDetect(int argc, char** argv) {
           }
           DetectBlobs(w.image, options, &w.workspace, &r.blobs);
           if (w.identifier) {
-            // Only accepted blobs are named.
-            std::vector<Blob> accepted;
-            std::vector<int> index;
-            for (size_t i = 0; i < r.blobs.size(); ++i) {
-              if (r.blobs[i].reject == RejectReason::kNone) {
-                accepted.push_back(r.blobs[i]);
-                index.push_back(static_cast<int>(i));
-              }
-            }
+            // Accepted blobs are named; merged ones may be split into the
+            // targets they hold (appended to r.blobs, Blob::deblended).
             auto it = cameras_by_id.find(dataset.cameras[c]);
             const Camera* camera =
                 it != cameras_by_id.end() ? &it->second->camera : nullptr;
-            const std::vector<std::string> names =
-                w.identifier->Identify(w.image, accepted, camera);
-            r.names.assign(r.blobs.size(), "");
-            for (size_t i = 0; i < names.size(); ++i) r.names[index[i]] = names[i];
+            r.names = w.identifier->Identify(w.image, &r.blobs, camera);
           }
         }
       };
@@ -207,6 +199,7 @@ int RunDetect(int argc, char** argv) {
         for (size_t i = 0; i < r.blobs.size(); ++i) {
           const Blob& b = r.blobs[i];
           if (b.reject != RejectReason::kNone) {
+            if (!rejected) continue;
             rejected->WriteRow({dataset.cameras[c], std::to_string(frame),
                                 FormatFixed(b.u, 4), FormatFixed(b.v, 4),
                                 RejectReasonName(b.reject), std::to_string(b.area_px),
@@ -227,6 +220,7 @@ int RunDetect(int argc, char** argv) {
           d.major_px = b.major_px;
           d.minor_px = b.minor_px;
           d.angle_deg = b.angle_deg;
+          d.deblended = b.deblended;
           writer.Write(d);
           ++n_blobs;
           if (!d.name.empty()) ++n_named;

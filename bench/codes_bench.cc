@@ -37,7 +37,8 @@ std::vector<Rigid3d> RandomScenePoses(std::mt19937_64& rng) {
   std::vector<Rigid3d> poses;
   while (poses.size() < 2) {
     const Eigen::Vector3d t =
-        centre + Eigen::Vector3d(half.x() * uni(rng), half.y() * uni(rng), half.z() * uni(rng));
+        centre +
+        Eigen::Vector3d(half.x() * uni(rng), half.y() * uni(rng), half.z() * uni(rng));
     bool clear = true;
     for (const Rigid3d& p : poses) clear = clear && (p.translation - t).norm() >= 260.0;
     const Eigen::Quaterniond q =
@@ -51,10 +52,41 @@ constexpr double kImageGatePx = 1.0;
 
 int AngleBin(double deg) { return std::clamp(static_cast<int>(deg / 10.0), 0, 8); }
 
+// Whether the point (u, v) lies inside the blob's second-moment ellipse
+// (its full axes, with `slack` px added).
+bool InsideBlob(const Blob& blob, double u, double v, double slack) {
+  const double a = std::cos(blob.angle_deg * M_PI / 180.0);
+  const double s = std::sin(blob.angle_deg * M_PI / 180.0);
+  const double x = a * (u - blob.u) + s * (v - blob.v);
+  const double y = -s * (u - blob.u) + a * (v - blob.v);
+  const double ra = 0.5 * blob.major_px + slack, rb = 0.5 * blob.minor_px + slack;
+  return (x * x) / (ra * ra) + (y * y) / (rb * rb) <= 1.0;
+}
+
+void ClassifyUndetected(const TruthImagePoint& point, const std::vector<Blob>& blobs,
+                        const std::vector<Blob>& rejected, NamingTally* tally) {
+  const double u = point.u + point.centroid_du, v = point.v + point.centroid_dv;
+  for (const Blob& blob : rejected) {
+    if (InsideBlob(blob, u, v, 0.5)) {
+      ++tally->undetected_rejected[static_cast<int>(blob.reject)];
+      return;
+    }
+  }
+  for (const Blob& blob : blobs) {
+    if (InsideBlob(blob, u, v, 0.5)) {
+      ++tally->undetected_in_blob;
+      return;
+    }
+  }
+  ++tally->undetected_no_blob;
+}
+
 // Scores the names of one image against its truth points.
-void Score(const std::vector<ObjectModel>& objects, const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& blobs,
-           const std::vector<std::string>& names, const std::string& where, size_t max_examples,
-           size_t max_missed, NamingTally* tally) {
+void Score(const std::vector<ObjectModel>& objects,
+           const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& blobs,
+           const std::vector<Blob>& rejected, const std::vector<std::string>& names,
+           const std::string& where, size_t max_examples, size_t max_missed,
+           NamingTally* tally) {
   ++tally->images;
   // Each blob's nearest truth point within its image's reach; each truth
   // point's nearest such blob is its image.
@@ -86,7 +118,8 @@ void Score(const std::vector<ObjectModel>& objects, const std::vector<TruthImage
   for (const std::string& n : names) {
     if (n.empty()) continue;
     const std::string object = n.substr(0, n.find('/'));
-    if (std::find(named_objects.begin(), named_objects.end(), object) == named_objects.end()) {
+    if (std::find(named_objects.begin(), named_objects.end(), object) ==
+        named_objects.end()) {
       named_objects.push_back(object);
     }
   }
@@ -109,18 +142,28 @@ void Score(const std::vector<ObjectModel>& objects, const std::vector<TruthImage
     ++tally->visible;
     ++tally->by_angle_visible[bin];
     const int b = blob_of_truth[t];
-    if (b < 0) continue;
+    if (b < 0) {
+      ClassifyUndetected(truth[t], blobs, rejected, tally);
+      continue;
+    }
     ++tally->detected;
     ++tally->by_angle_detected[bin];
     if (names[b] == truth[t].target) {
       ++tally->named;
       ++tally->by_angle_named[bin];
       if (dist_of_blob[b] > 0.5) ++tally->biased;
+      if (blobs[b].deblended) {
+        ++tally->deblended_named;
+        tally->deblended_err2 += dist_of_blob[b] * dist_of_blob[b];
+        tally->deblended_max = std::max(tally->deblended_max, dist_of_blob[b]);
+      } else {
+        tally->err2 += dist_of_blob[b] * dist_of_blob[b];
+      }
       continue;
     }
     const std::string object = truth[t].target.substr(0, truth[t].target.find('/'));
-    const bool object_named = std::find(named_objects.begin(), named_objects.end(), object) !=
-                              named_objects.end();
+    const bool object_named = std::find(named_objects.begin(), named_objects.end(),
+                                        object) != named_objects.end();
     ++(object_named ? tally->missed_target : tally->missed_object_unnamed);
     if (!object_named &&
         std::find(readable.begin(), readable.end(), object) == readable.end()) {
@@ -128,27 +171,32 @@ void Score(const std::vector<ObjectModel>& objects, const std::vector<TruthImage
     }
     if (tally->missed_examples.size() < max_missed) {
       char line[256];
-      std::snprintf(line, sizeof(line),
-                    "%s: %s at (%.1f, %.1f) view %.0f deg, blob %.1fx%.1f px (pred %.1f)%s", where.c_str(),
-                    truth[t].target.c_str(), truth[t].u, truth[t].v, truth[t].view_angle_deg,
-                    blobs[b].major_px, blobs[b].minor_px, truth[t].diameter_px,
-                    object_named ? ""
-                    : std::find(readable.begin(), readable.end(), object) == readable.end()
-                        ? ", object unnamed, no tile readable"
-                        : ", object unnamed");
+      std::snprintf(
+          line, sizeof(line),
+          "%s: %s at (%.1f, %.1f) view %.0f deg, blob %.1fx%.1f px (pred %.1f)%s",
+          where.c_str(), truth[t].target.c_str(), truth[t].u, truth[t].v,
+          truth[t].view_angle_deg, blobs[b].major_px, blobs[b].minor_px,
+          truth[t].diameter_px,
+          object_named ? ""
+          : std::find(readable.begin(), readable.end(), object) == readable.end()
+              ? ", object unnamed, no tile readable"
+              : ", object unnamed");
       tally->missed_examples.push_back(line);
     }
   }
   for (size_t b = 0; b < blobs.size(); ++b) {
     if (names[b].empty()) continue;
     const int t = truth_of_blob[b];
-    if (t >= 0 && blob_of_truth[t] == static_cast<int>(b) && names[b] == truth[t].target) continue;
+    if (t >= 0 && blob_of_truth[t] == static_cast<int>(b) &&
+        names[b] == truth[t].target)
+      continue;
     ++tally->wrong;
     if (tally->wrong_examples.size() < max_examples) {
       char line[256];
-      std::snprintf(line, sizeof(line), "%s: blob (%.1f, %.1f) %.1f px named %s, truth %s",
-                    where.c_str(), blobs[b].u, blobs[b].v, blobs[b].diameter_px, names[b].c_str(),
-                    t < 0 ? "none (distractor or merged dots)" : truth[t].target.c_str());
+      std::snprintf(
+          line, sizeof(line), "%s: blob (%.1f, %.1f) %.1f px named %s, truth %s",
+          where.c_str(), blobs[b].u, blobs[b].v, blobs[b].diameter_px, names[b].c_str(),
+          t < 0 ? "none (distractor or merged dots)" : truth[t].target.c_str());
       tally->wrong_examples.push_back(line);
     }
   }
@@ -156,48 +204,78 @@ void Score(const std::vector<ObjectModel>& objects, const std::vector<TruthImage
 
 void DumpImage(const std::string& where, const std::vector<TruthImagePoint>& truth,
                const std::vector<Blob>& blobs, const std::vector<std::string>& names) {
-  std::printf("%s: %zu truth points, %zu blobs\n", where.c_str(), truth.size(), blobs.size());
+  std::printf("%s: %zu truth points, %zu blobs\n", where.c_str(), truth.size(),
+              blobs.size());
   for (const TruthImagePoint& t : truth) {
     std::printf("  truth %-14s %8.2f %8.2f d %5.1f view %4.1f\n", t.target.c_str(),
-                t.u + t.centroid_du, t.v + t.centroid_dv, t.diameter_px, t.view_angle_deg);
+                t.u + t.centroid_du, t.v + t.centroid_dv, t.diameter_px,
+                t.view_angle_deg);
   }
   for (size_t b = 0; b < blobs.size(); ++b) {
-    std::printf("  blob %3zu %8.2f %8.2f %5.1fx%4.1f d %5.1f q %.2f peak %3.0f bg %4.1f %s\n", b,
-                blobs[b].u, blobs[b].v, blobs[b].major_px, blobs[b].minor_px,
-                blobs[b].diameter_px, blobs[b].quality, blobs[b].peak, blobs[b].background, names[b].c_str());
+    std::printf(
+        "  blob %3zu %8.2f %8.2f %5.1fx%4.1f d %5.1f q %.2f peak %3.0f bg %4.1f %s\n",
+        b, blobs[b].u, blobs[b].v, blobs[b].major_px, blobs[b].minor_px,
+        blobs[b].diameter_px, blobs[b].quality, blobs[b].peak, blobs[b].background,
+        names[b].c_str());
   }
 }
 
 void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_image) {
   const double name_ms = t.images ? t.naming_ms / t.images : 0.0;
   std::printf("\n%s: %lld images\n", mode, t.images);
-  std::printf("  visible targets %lld, detected %lld (%.2f%%), named correctly %lld\n", t.visible,
-              t.detected, t.visible ? 100.0 * t.detected / t.visible : 0.0, t.named);
+  std::printf("  visible targets %lld, detected %lld (%.2f%%), named correctly %lld\n",
+              t.visible, t.detected, t.visible ? 100.0 * t.detected / t.visible : 0.0,
+              t.named);
   std::printf("  named / visible  %.2f%%\n", 100.0 * t.RateVisible());
   std::printf("  named / detected %.2f%%\n", 100.0 * t.RateDetected());
   std::printf("  wrong names      %lld\n", t.wrong);
-  std::printf("  detected, unnamed: %lld with the object unnamed (%lld of them with no tile whose "
-              "four dots were detected), %lld of named objects; %lld named blobs off centre by > "
-              "0.5 px\n",
-              t.missed_object_unnamed, t.missed_no_tile, t.missed_target, t.biased);
+  std::printf(
+      "  detected, unnamed: %lld with the object unnamed (%lld of them with no tile "
+      "whose "
+      "four dots were detected), %lld of named objects; %lld named blobs off centre by "
+      "> "
+      "0.5 px\n",
+      t.missed_object_unnamed, t.missed_no_tile, t.missed_target, t.biased);
+  std::printf(
+      "  targets measured by splitting merged blobs: %lld (%.2f per image), %lld of "
+      "them "
+      "named correctly, centre error rms %.3f px, max %.3f px (other named: rms %.3f "
+      "px)\n",
+      t.deblended, t.images ? double(t.deblended) / t.images : 0.0, t.deblended_named,
+      t.deblended_named ? std::sqrt(t.deblended_err2 / t.deblended_named) : 0.0,
+      t.deblended_max,
+      t.named > t.deblended_named ? std::sqrt(t.err2 / (t.named - t.deblended_named))
+                                  : 0.0);
+  std::printf("  visible, undetected: %lld inside another target's blob, %lld no blob",
+              t.undetected_in_blob, t.undetected_no_blob);
+  for (int r = 1; r < 16; ++r) {
+    if (t.undetected_rejected[r] > 0) {
+      std::printf(", %lld rejected %s", t.undetected_rejected[r],
+                  RejectReasonName(static_cast<RejectReason>(r)));
+    }
+  }
+  std::printf("\n");
   std::printf("  naming %.3f ms per image = %.1f%% of detection (%.3f ms)\n", name_ms,
               detect_ms_per_image > 0 ? 100.0 * name_ms / detect_ms_per_image : 0.0,
               detect_ms_per_image);
   if (t.images > 0) {
-    std::printf("  of which tiles %.3f ms, poses %.3f ms; %.1f tile readings per image\n",
-                t.tiles_ms / t.images, t.pose_ms / t.images, double(t.seeds) / t.images);
+    std::printf(
+        "  of which tiles %.3f ms, poses %.3f ms; %.1f tile readings per image\n",
+        t.tiles_ms / t.images, t.pose_ms / t.images, double(t.seeds) / t.images);
   }
   std::printf("  view angle | visible | detected | named/visible | named/detected\n");
   for (int b = 0; b < 9; ++b) {
     if (t.by_angle_visible[b] == 0) continue;
-    std::printf("  %2d-%2d deg  | %7lld | %8lld | %12.2f%% | %13.2f%%\n", 10 * b, 10 * b + 10,
-                t.by_angle_visible[b], t.by_angle_detected[b],
+    std::printf("  %2d-%2d deg  | %7lld | %8lld | %12.2f%% | %13.2f%%\n", 10 * b,
+                10 * b + 10, t.by_angle_visible[b], t.by_angle_detected[b],
                 100.0 * t.by_angle_named[b] / t.by_angle_visible[b],
-                t.by_angle_detected[b] ? 100.0 * t.by_angle_named[b] / t.by_angle_detected[b]
-                                       : 0.0);
+                t.by_angle_detected[b]
+                    ? 100.0 * t.by_angle_named[b] / t.by_angle_detected[b]
+                    : 0.0);
   }
   for (const std::string& w : t.wrong_examples) std::printf("  wrong: %s\n", w.c_str());
-  for (const std::string& m : t.missed_examples) std::printf("  missed: %s\n", m.c_str());
+  for (const std::string& m : t.missed_examples)
+    std::printf("  missed: %s\n", m.c_str());
 }
 
 nlohmann::json TallyJson(const NamingTally& t, double detect_ms_per_image) {
@@ -207,11 +285,13 @@ nlohmann::json TallyJson(const NamingTally& t, double detect_ms_per_image) {
   j["detected"] = t.detected;
   j["named"] = t.named;
   j["wrong"] = t.wrong;
+  j["deblended"] = t.deblended;
   j["named_over_visible"] = t.RateVisible();
   j["named_over_detected"] = t.RateDetected();
   const double name_ms = t.images ? t.naming_ms / t.images : 0.0;
   j["naming_ms_per_image"] = name_ms;
-  j["naming_over_detection"] = detect_ms_per_image > 0 ? name_ms / detect_ms_per_image : 0.0;
+  j["naming_over_detection"] =
+      detect_ms_per_image > 0 ? name_ms / detect_ms_per_image : 0.0;
   nlohmann::json bins = nlohmann::json::array();
   for (int b = 0; b < 9; ++b) {
     bins.push_back({{"deg", {10 * b, 10 * b + 10}},
@@ -235,6 +315,14 @@ void NamingTally::Merge(const NamingTally& o, size_t max_examples) {
   missed_object_unnamed += o.missed_object_unnamed;
   missed_no_tile += o.missed_no_tile;
   missed_target += o.missed_target;
+  deblended += o.deblended;
+  deblended_named += o.deblended_named;
+  deblended_err2 += o.deblended_err2;
+  deblended_max = std::max(deblended_max, o.deblended_max);
+  err2 += o.err2;
+  undetected_in_blob += o.undetected_in_blob;
+  undetected_no_blob += o.undetected_no_blob;
+  for (int r = 0; r < 16; ++r) undetected_rejected[r] += o.undetected_rejected[r];
   for (int b = 0; b < 9; ++b) {
     by_angle_visible[b] += o.by_angle_visible[b];
     by_angle_detected[b] += o.by_angle_detected[b];
@@ -261,8 +349,9 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
   cell.num_cameras = options.cameras;
   cell.seed = options.seed;
   const Network network = MakeCell(cell);
-  int threads = options.threads > 0 ? options.threads
-                                    : static_cast<int>(std::thread::hardware_concurrency());
+  int threads = options.threads > 0
+                    ? options.threads
+                    : static_cast<int>(std::thread::hardware_concurrency());
   threads = std::clamp(threads, 1, options.scenes);
 
   CodesBenchResult result;
@@ -274,9 +363,10 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
     IdentifyOptions identify_options;
     identify_options.image_width = cell.width;
     identify_options.image_height = cell.height;
-    TargetIdentifier with(objects, identify_options), without(objects, identify_options);
+    TargetIdentifier with(objects, identify_options),
+        without(objects, identify_options);
     Image image;
-    std::vector<Blob> blobs;
+    std::vector<Blob> blobs, rejected, all_blobs, named_blobs;
     std::vector<TruthImagePoint> truth;
     for (int s = thread; s < options.scenes; s += threads) {
       std::mt19937_64 rng(options.seed * 1000003ULL + static_cast<uint64_t>(s));
@@ -286,36 +376,57 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
         truth.clear();
         const Clock::time_point t0 = Clock::now();
         renderer.Render(node.camera, node.T_camera_world,
-                        {{&objects[0], poses[0]}, {&objects[1], poses[1]}}, s,
-                        rng(), &image, &truth);
+                        {{&objects[0], poses[0]}, {&objects[1], poses[1]}}, s, rng(),
+                        &image, &truth);
         const Clock::time_point t1 = Clock::now();
         DetectBlobs(image, DetectOptions(), &workspace, &blobs);
         const Clock::time_point t2 = Clock::now();
+        // Naming gets the rejected blobs too (stage 4 splits merged ones).
+        DetectOptions keep;
+        keep.keep_rejected = true;
+        DetectBlobs(image, keep, &workspace, &all_blobs);
         local.render_ms += Ms(t0, t1);
         local.detect_ms += Ms(t1, t2);
         ++local.images;
         const std::string where = "scene " + std::to_string(s) + " " + node.camera.id;
         for (int mode = 0; mode < (options.without_intrinsics ? 2 : 1); ++mode) {
-          NamingTally& tally = mode == 0 ? local.with_intrinsics : local.without_intrinsics;
+          NamingTally& tally =
+              mode == 0 ? local.with_intrinsics : local.without_intrinsics;
           const Clock::time_point a = Clock::now();
           IdentifyStats stats;
-          const std::vector<std::string> names =
+          named_blobs = all_blobs;
+          const std::vector<std::string> all_names =
               (mode == 0 ? with : without)
-                  .Identify(image, blobs, mode == 0 ? &node.camera : nullptr, &stats);
+                  .Identify(image, &named_blobs, mode == 0 ? &node.camera : nullptr,
+                            &stats);
           tally.naming_ms += Ms(a, Clock::now());
+          blobs.clear();
+          rejected.clear();
+          std::vector<std::string> names;
+          for (size_t b = 0; b < named_blobs.size(); ++b) {
+            if (named_blobs[b].reject == RejectReason::kNone) {
+              blobs.push_back(named_blobs[b]);
+              names.push_back(all_names[b]);
+            } else {
+              rejected.push_back(named_blobs[b]);
+            }
+          }
+          tally.deblended += stats.deblended;
           tally.tiles_ms += stats.tiles_ms + stats.apriltag_ms;
           tally.pose_ms += stats.pose_ms;
           tally.seeds += stats.seeds;
           if (s == options.dump_scene) {
             std::lock_guard<std::mutex> lock(mutex);
             DumpImage(where + (mode == 0 ? " with" : " without"), truth, blobs, names);
-            std::printf("  stats: usable %d, dot4 candidates %d, seeds %d, tiles confirmed %d, "
-                        "dropped %d, conflicts %d, focal %.1f, named %d, sightings %zu\n",
-                        stats.usable_blobs, stats.dot4_candidates, stats.seeds,
-                        stats.tiles_confirmed, stats.tiles_dropped, stats.conflicts,
-                        stats.focal_px, stats.named, stats.sightings.size());
+            std::printf(
+                "  stats: usable %d, dot4 candidates %d, seeds %d, tiles confirmed %d, "
+                "dropped %d, conflicts %d, focal %.1f, named %d, sightings %zu\n",
+                stats.usable_blobs, stats.dot4_candidates, stats.seeds,
+                stats.tiles_confirmed, stats.tiles_dropped, stats.conflicts,
+                stats.focal_px, stats.named, stats.sightings.size());
           }
-          Score(objects, truth, blobs, names, where, options.print_wrong, options.print_missed, &tally);
+          Score(objects, truth, blobs, rejected, names, where, options.print_wrong,
+                options.print_missed, &tally);
         }
       }
     }
@@ -337,10 +448,12 @@ int RunCodesBench(const CodesBenchOptions& options) {
   const Clock::time_point start = Clock::now();
   const CodesBenchResult r = EvaluateRenderedNaming(options);
   const double detect_ms = r.images ? r.detect_ms / r.images : 0.0;
-  std::printf("bench codes: %d scenes x %d cameras = %lld rendered 5 MP views (cube + artefact at "
-              "random poses, glints), DetectBlobs + TargetIdentifier, %.1f s\n",
-              options.scenes, options.cameras, r.images,
-              std::chrono::duration<double>(Clock::now() - start).count());
+  std::printf(
+      "bench codes: %d scenes x %d cameras = %lld rendered 5 MP views (cube + artefact "
+      "at "
+      "random poses, glints), DetectBlobs + TargetIdentifier, %.1f s\n",
+      options.scenes, options.cameras, r.images,
+      std::chrono::duration<double>(Clock::now() - start).count());
   std::printf("render %.2f ms, DetectBlobs %.3f ms per image\n",
               r.images ? r.render_ms / r.images : 0.0, detect_ms);
   PrintTally("with intrinsics", r.with_intrinsics, detect_ms);

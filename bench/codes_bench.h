@@ -18,12 +18,12 @@ struct CodesBenchOptions {
   int scenes = 500;  // each seen by every camera of the cell
   int cameras = 4;
   uint64_t seed = 1;
-  int threads = 0;  // 0: all cores
+  int threads = 0;                 // 0: all cores
   bool without_intrinsics = true;  // also name with camera == nullptr
   bool json = false;
-  int print_wrong = 10;   // examples of wrong names printed
-  int print_missed = 0;   // examples of detected but unnamed targets printed
-  int dump_scene = -1;    // >= 0: print truth, blobs and names of this scene
+  int print_wrong = 10;  // examples of wrong names printed
+  int print_missed = 0;  // examples of detected but unnamed targets printed
+  int dump_scene = -1;   // >= 0: print truth, blobs and names of this scene
 };
 
 // Outcome of one naming mode over all views.
@@ -37,8 +37,19 @@ struct NamingTally {
   // Detected but unnamed, by cause: the object got no name in the image, or
   // it did and this target was not matched.
   long long missed_object_unnamed = 0;
-  long long missed_no_tile = 0;  // of those: no tile of the object had its four dots detected
+  long long missed_no_tile =
+      0;  // of those: no tile of the object had its four dots detected
   long long missed_target = 0;
+  // Visible but not detected, by cause: inside an accepted blob that is not
+  // its image (merged with a neighbour), inside a rejected component (by
+  // RejectReason), or no component at all (below threshold).
+  long long deblended = 0;        // blobs made by splitting merged ones (IdentifyStats)
+  long long deblended_named = 0;  // of those, named correctly: their centre errors
+  double deblended_err2 = 0, deblended_max = 0;
+  double err2 = 0;  // centre errors of the other correctly named blobs
+  long long undetected_in_blob = 0;
+  long long undetected_rejected[16] = {};
+  long long undetected_no_blob = 0;
   long long by_angle_visible[9] = {};
   long long by_angle_detected[9] = {};
   long long by_angle_named[9] = {};

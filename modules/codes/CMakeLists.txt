@@ -12,6 +12,7 @@ retrotrack_add_library(retrotrack_codes
   DEPS
     retrotrack_core
     retrotrack_image
+    retrotrack_detect
     opencv_core
     opencv_calib3d
     ${APRILTAG_LIB}

@@ -1,7 +1,11 @@
 #include "modules/codes/apriltag_tile.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <limits>
+
+#include <Eigen/LU>
 
 extern "C" {
 #include "apriltag.h"
@@ -16,6 +20,10 @@ namespace retrotrack {
 namespace {
 
 constexpr double kAprilCorner[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
+// Blobs nearer the tag centre than the dots by this (tag coordinates, each
+// axis) are on the tag: tag36h11's white border ends at 1.25 (dots at 1.6),
+// the outer data ring of tagStandard41h12 at 1.8 (dots at 2.2).
+constexpr double kAprilDotClearance = 0.3;
 
 // Families are created once and never destroyed (libapriltag keeps them as
 // static tables; the create functions only wrap them).
@@ -42,25 +50,69 @@ Eigen::Vector2d AprilTagReading::DotImage(int k) const {
   return p.head<2>() / p.z();
 }
 
+bool MatchAprilTileDots(const AprilTagReading& reading,
+                        const std::vector<Eigen::Vector2d>& blob_uv,
+                        const std::vector<char>& usable, std::array<int, 4>* blobs) {
+  std::array<Eigen::Vector2d, 4> dot;
+  for (int k = 0; k < 4; ++k) dot[k] = reading.DotImage(k);
+  // The gate: 6% of the dots' square's mean side in the image, at least 3 px.
+  double side = 0;
+  for (int k = 0; k < 4; ++k) side += 0.25 * (dot[k] - dot[(k + 1) % 4]).norm();
+  if (!std::isfinite(side)) return false;
+  const double gate = std::max(3.0, 0.06 * side);
+  const double inner = AprilTileDotScale(reading.family) - kAprilDotClearance;
+  const Eigen::Matrix3d H_tag_image = reading.H_image_tag.inverse();
+  const size_t n = std::min(blob_uv.size(), usable.size());
+  for (int k = 0; k < 4; ++k) {
+    double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
+    int best = -1;
+    for (size_t b = 0; b < n; ++b) {
+      if (!usable[b]) continue;
+      const double d = (blob_uv[b] - dot[k]).norm();
+      if (!(d <= 3 * gate)) continue;
+      const Eigen::Vector3d q =
+          H_tag_image * Eigen::Vector3d(blob_uv[b].x(), blob_uv[b].y(), 1);
+      if (q.z() != 0 && std::abs(q.x() / q.z()) < inner &&
+          std::abs(q.y() / q.z()) < inner) {
+        continue;
+      }
+      if (d < d1) {
+        d2 = d1;
+        d1 = d;
+        best = static_cast<int>(b);
+      } else if (d < d2) {
+        d2 = d;
+      }
+    }
+    if (best < 0 || d1 > gate || d2 <= d1 + gate) return false;
+    for (int j = 0; j < k; ++j) {
+      if ((*blobs)[j] == best) return false;
+    }
+    (*blobs)[k] = best;
+  }
+  return true;
+}
+
 struct AprilTagDecoder::Impl {
   apriltag_detector_t* detector = nullptr;
   AprilTagOptions options;
   std::vector<uint8_t> buffer;  // 8-bit copy of 16-bit images, reused
 };
 
-AprilTagDecoder::AprilTagDecoder(bool tag36h11, bool tag41h12, const AprilTagOptions& options)
+AprilTagDecoder::AprilTagDecoder(bool tag36h11, bool tag41h12,
+                                 const AprilTagOptions& options)
     : impl_(new Impl) {
   impl_->options = options;
   impl_->detector = apriltag_detector_create();
   impl_->detector->quad_decimate = options.quad_decimate;
   impl_->detector->nthreads = std::max(1, options.threads);
   if (tag36h11) {
-    apriltag_detector_add_family_bits(impl_->detector, Family(CodeFamily::kApriltag36h11),
-                                      options.max_hamming);
+    apriltag_detector_add_family_bits(
+        impl_->detector, Family(CodeFamily::kApriltag36h11), options.max_hamming);
   }
   if (tag41h12) {
-    apriltag_detector_add_family_bits(impl_->detector, Family(CodeFamily::kApriltag41h12),
-                                      options.max_hamming);
+    apriltag_detector_add_family_bits(
+        impl_->detector, Family(CodeFamily::kApriltag41h12), options.max_hamming);
   }
 }
 
@@ -80,7 +132,8 @@ std::vector<AprilTagReading> AprilTagDecoder::Decode(const Image& image) {
     }
     pixels = impl_->buffer.data();
   }
-  image_u8_t im = {image.width, image.height, image.width, const_cast<uint8_t*>(pixels)};
+  image_u8_t im = {image.width, image.height, image.width,
+                   const_cast<uint8_t*>(pixels)};
   zarray_t* detections = apriltag_detector_detect(impl_->detector, &im);
   for (int i = 0; i < zarray_size(detections); ++i) {
     apriltag_detection_t* det;
@@ -90,13 +143,15 @@ std::vector<AprilTagReading> AprilTagDecoder::Decode(const Image& image) {
       continue;
     }
     AprilTagReading r;
-    r.family = det->family == Family(CodeFamily::kApriltag41h12) ? CodeFamily::kApriltag41h12
-                                                                  : CodeFamily::kApriltag36h11;
+    r.family = det->family == Family(CodeFamily::kApriltag41h12)
+                   ? CodeFamily::kApriltag41h12
+                   : CodeFamily::kApriltag36h11;
     r.id = det->id;
     r.hamming = det->hamming;
     r.decision_margin = det->decision_margin;
     for (int row = 0; row < 3; ++row) {
-      for (int col = 0; col < 3; ++col) r.H_image_tag(row, col) = MATD_EL(det->H, row, col);
+      for (int col = 0; col < 3; ++col)
+        r.H_image_tag(row, col) = MATD_EL(det->H, row, col);
     }
     // libapriltag's pixel coordinates put (0, 0) at the corner of the first
     // pixel; ours at its centre (spec section 1).
@@ -116,7 +171,8 @@ std::vector<uint8_t> AprilTagCells(CodeFamily family, int id, int* n, int* w_bor
   *w_border = fam->width_at_border;
   std::vector<uint8_t> cells(static_cast<size_t>(im->width) * im->height);
   for (int r = 0; r < im->height; ++r) {
-    for (int c = 0; c < im->width; ++c) cells[r * im->width + c] = im->buf[r * im->stride + c];
+    for (int c = 0; c < im->width; ++c)
+      cells[r * im->width + c] = im->buf[r * im->stride + c];
   }
   // image_u8_destroy lives in libapriltag-utils; it frees these two blocks.
   std::free(im->buf);

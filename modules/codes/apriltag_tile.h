@@ -19,6 +19,7 @@
 // b = n / w_border; see AprilTagCellToTag.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -48,6 +49,23 @@ struct AprilTagOptions {
   int max_hamming = 1;  // accept at most this many corrected bits
   double min_decision_margin = 30.0;
 };
+
+// The blobs of a reading's four dots (dot k's blob in (*blobs)[k]), from the
+// blob centres (pixels, aligned with `usable`). Dot k takes the nearest
+// usable blob to its prediction (DotImage) within a gate that grows with the
+// tile's image (6% of the mean side of the dots' square, at least 3 px: the
+// dots lie outside the corners the homography was fitted to, and lens
+// distortion bends it), provided no other usable blob is within a gate of
+// that distance: a dot with a rival, or none, leaves the reading without a
+// seed. Blobs on the tag itself (its film reflects: white cells and
+// parts of the border can be blobs) do not compete: blobs whose tag
+// coordinates lie inside the dots' square shrunk by 0.3 (tag36h11's white
+// border ends 0.35 inside it, tagStandard41h12's outer data ring 0.4).
+// Returns true, with four distinct blobs, when every dot is found; *blobs is
+// undefined otherwise.
+bool MatchAprilTileDots(const AprilTagReading& reading,
+                        const std::vector<Eigen::Vector2d>& blob_uv,
+                        const std::vector<char>& usable, std::array<int, 4>* blobs);
 
 // Owns a libapriltag detector with the families wanted; not thread safe (one
 // per thread).

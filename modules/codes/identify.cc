@@ -10,6 +10,7 @@
 
 #include "modules/codes/dot4.h"
 #include "modules/core/errors.h"
+#include "modules/detect/deblend.h"
 
 namespace retrotrack {
 
@@ -22,10 +23,6 @@ constexpr double kIppeAlternativePx = 0.5;  // see SeedPoses
 constexpr double kIppeFailurePx = 1.0;      // see SeedPoses
 constexpr double kMergeMarginPx = 1.0;      // images closer than this merge (PSF)
 constexpr int kFocalHistorySize = 64;
-// Blobs nearer the tag centre than the dots by this (tag coordinates) are on
-// the tag: tag36h11's white border ends at 1.25 (dots at 1.6), the outer
-// data ring of tagStandard41h12 at 1.8 (dots at 2.2).
-constexpr double kAprilDotClearance = 0.3;  // confident focal estimates kept
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -227,6 +224,14 @@ class PoseNamer {
       visible_[t] = state;
     }
   }
+
+  // The last Predict's images: centre, full axes (major, minor), the minor
+  // axis's direction, and the state (0 unseen, 1 sought, 2 beyond the view
+  // angle limit).
+  const std::vector<Eigen::Vector2d>& predicted() const { return predicted_; }
+  const std::vector<Eigen::Vector2d>& size_px() const { return size_px_; }
+  const std::vector<Eigen::Vector2d>& minor_dir() const { return minor_dir_; }
+  const std::vector<char>& visible() const { return visible_; }
 
   // Gated, separated matching of the predictions (see identify.h).
   int MatchPredictions(double gate, double separation,
@@ -569,12 +574,218 @@ std::vector<PoseResult> NameAllObjects(PoseNamer& namer, size_t num_objects,
   return results;
 }
 
+// Whether (u, v) lies inside the blob's moment ellipse (full axes) grown by
+// slack px.
+bool InsideBlob(const Blob& blob, const Eigen::Vector2d& p, double slack) {
+  const double c = std::cos(blob.angle_deg * M_PI / 180.0);
+  const double s = std::sin(blob.angle_deg * M_PI / 180.0);
+  const double dx = p.x() - blob.u, dy = p.y() - blob.v;
+  const double x = c * dx + s * dy, y = -s * dx + c * dy;
+  const double ra = 0.5 * blob.major_px + slack, rb = 0.5 * blob.minor_px + slack;
+  return (x * x) / (ra * ra) + (y * y) / (rb * rb) <= 1.0;
+}
+
+bool CanHostMerged(const Blob& blob) {
+  return blob.reject == RejectReason::kNone || blob.reject == RejectReason::kMerged ||
+         blob.reject == RejectReason::kLowFill ||
+         blob.reject == RejectReason::kElongated;
+}
+
+// A target image the named objects' poses predict.
+struct PredictedTarget {
+  int object = 0, target = 0;
+  char state = 0;  // 1 sought, 2 beyond the view angle limit (not named)
+  int blob = -1;   // the blob named after it, -1 when none
+  Eigen::Vector2d uv, size_px, minor_dir;
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();  // local residual of its object
+};
+
+// 4. Targets merged with a neighbour's image. A sought target of a named
+// object without a blob of its own whose prediction falls inside a blob that
+// carries no name, together with every other predicted image there, is
+// measured by fitting the predicted ellipses to the pixels (DeblendImages).
+// The fit must explain the pixels (residuals near the noise), put every
+// sought image where it was predicted (within split_gate_px, after the local
+// offset of the object's matched targets nearby) with a plausible amplitude
+// and a precise centre, or nothing in that blob is named. The new blobs go
+// to *added with their names; the blobs they split, to *split.
+void SplitMergedImages(const Image& image, PoseNamer& namer,
+                       const std::vector<ObjectModel>& objects,
+                       const std::vector<PoseResult>& results,
+                       const std::vector<Blob>& blobs, const std::vector<int>& owner,
+                       const IdentifyOptions& options, double min_contrast,
+                       std::vector<Blob>* added, std::vector<std::string>* added_names,
+                       std::vector<int>* split) {
+  std::vector<PredictedTarget> preds;
+  for (size_t o = 0; o < results.size(); ++o) {
+    if (results[o].count == 0) continue;
+    namer.Predict(objects[o], results[o].T_camera_object);
+    const size_t first = preds.size();
+    for (size_t t = 0; t < objects[o].targets.size(); ++t) {
+      if (namer.visible()[t] == 0) continue;
+      PredictedTarget p;
+      p.object = static_cast<int>(o);
+      p.target = static_cast<int>(t);
+      p.state = namer.visible()[t];
+      const int b = results[o].blob_of_target[t];
+      p.blob = b >= 0 && owner[b] == static_cast<int>(o) ? b : -1;
+      p.uv = namer.predicted()[t];
+      p.size_px = namer.size_px()[t];
+      p.minor_dir = namer.minor_dir()[t];
+      preds.push_back(p);
+    }
+    // The local offset: mean residual of the three nearest matched targets
+    // (the lens distortion a camera without intrinsics ignores, mostly).
+    for (size_t i = first; i < preds.size(); ++i) {
+      if (preds[i].blob >= 0) continue;
+      std::vector<std::pair<double, Eigen::Vector2d>> near;
+      for (size_t j = first; j < preds.size(); ++j) {
+        if (preds[j].blob < 0) continue;
+        const Blob& b = blobs[preds[j].blob];
+        near.emplace_back((preds[j].uv - preds[i].uv).squaredNorm(),
+                          Eigen::Vector2d(b.u, b.v) - preds[j].uv);
+      }
+      const size_t m = std::min<size_t>(3, near.size());
+      std::partial_sort(near.begin(), near.begin() + m, near.end(),
+                        [](const auto& a, const auto& b) { return a.first < b.first; });
+      for (size_t k = 0; k < m; ++k) preds[i].offset += near[k].second / m;
+    }
+  }
+  // Hosts: unnamed blobs holding a sought, unmatched prediction.
+  std::vector<int> hosts;
+  for (const PredictedTarget& p : preds) {
+    if (p.state != 1 || p.blob >= 0) continue;
+    const Eigen::Vector2d at = p.uv + p.offset;
+    for (size_t b = 0; b < blobs.size(); ++b) {
+      if (owner[b] != -1 || !CanHostMerged(blobs[b])) continue;
+      if (!InsideBlob(blobs[b], at, 0.5)) continue;
+      if (std::find(hosts.begin(), hosts.end(), static_cast<int>(b)) == hosts.end())
+        hosts.push_back(static_cast<int>(b));
+    }
+  }
+  std::vector<char> used(preds.size(), 0);
+  for (int h : hosts) {
+    const Blob& host = blobs[h];
+    std::vector<int> group;
+    for (size_t i = 0; i < preds.size(); ++i) {
+      if (preds[i].blob >= 0) continue;
+      if (InsideBlob(host, preds[i].uv + preds[i].offset, 0.5))
+        group.push_back(static_cast<int>(i));
+    }
+    if (group.size() < 2) continue;
+    bool clash = false;
+    for (int i : group) clash = clash || used[i];
+    if (clash) continue;
+    std::vector<BlendImage> images;
+    for (int i : group) {
+      BlendImage im;
+      im.uv = preds[i].uv + preds[i].offset;
+      im.major_px = preds[i].size_px.x();
+      im.minor_px = preds[i].size_px.y();
+      if (preds[i].minor_dir.norm() > 0) im.minor_dir = preds[i].minor_dir;
+      images.push_back(im);
+    }
+    // Other blobs reaching into the window are fitted too (with their own
+    // moments), so their light is not taken for the targets'.
+    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+    for (const BlendImage& im : images) {
+      const double r = 0.5 * im.major_px + 4.0;
+      x0 = std::min(x0, im.uv.x() - r);
+      x1 = std::max(x1, im.uv.x() + r);
+      y0 = std::min(y0, im.uv.y() - r);
+      y1 = std::max(y1, im.uv.y() + r);
+    }
+    for (size_t b = 0; b < blobs.size(); ++b) {
+      if (static_cast<int>(b) == h) continue;
+      const Blob& o = blobs[b];
+      const double r = 0.5 * o.major_px;
+      if (o.u + r < x0 || o.u - r > x1 || o.v + r < y0 || o.v - r > y1) continue;
+      BlendImage im;
+      im.uv = Eigen::Vector2d(o.u, o.v);
+      im.major_px = std::max(1.0, o.major_px - 1.5);
+      im.minor_px = std::max(1.0, o.minor_px - 1.5);
+      const double a = o.angle_deg * M_PI / 180.0;
+      im.minor_dir = Eigen::Vector2d(-std::sin(a), std::cos(a));
+      images.push_back(im);
+    }
+    const DeblendResult fit =
+        DeblendImages(image, images, host.background, std::max(host.noise, 0.5));
+    if (!fit.ok) continue;
+    double top = 0;
+    for (size_t k = 0; k < group.size(); ++k) top = std::max(top, fit.amplitude[k]);
+    bool good = fit.rms <= options.split_max_rms_noise * fit.noise + 0.03 * top;
+    for (size_t k = 0; k < group.size() && good; ++k) {
+      const PredictedTarget& p = preds[group[k]];
+      if (p.state != 1) continue;
+      good = (fit.uv[k] - images[k].uv).norm() <= options.split_gate_px &&
+             fit.amplitude[k] >= options.split_min_amplitude * top &&
+             fit.amplitude[k] >= 6 * fit.noise && fit.peak[k] >= min_contrast &&
+             fit.sigma_px[k] <= options.split_max_sigma_px;
+    }
+    if (!good) continue;
+    for (size_t k = 0; k < group.size(); ++k) {
+      const PredictedTarget& p = preds[group[k]];
+      used[group[k]] = 1;
+      if (p.state != 1) continue;
+      Blob b;
+      b.u = fit.uv[k].x();
+      b.v = fit.uv[k].y();
+      b.sigma_px = fit.sigma_px[k];
+      b.major_px = fit.scale * p.size_px.x();
+      b.minor_px = fit.scale * p.size_px.y();
+      b.diameter_px = std::sqrt(b.major_px * b.minor_px);
+      const Eigen::Vector2d major_dir(-images[k].minor_dir.y(),
+                                      images[k].minor_dir.x());
+      b.angle_deg = std::atan2(major_dir.y(), major_dir.x()) * 180.0 / M_PI;
+      b.background = fit.background;
+      b.peak = fit.background + fit.peak[k];
+      b.flux = fit.amplitude[k] * M_PI * 0.25 * b.major_px * b.minor_px;
+      b.noise = host.noise;
+      b.saturated = host.saturated;
+      b.quality = 0.5;
+      b.deblended = true;
+      added->push_back(b);
+      added_names->push_back(objects[p.object].name + "/" +
+                             objects[p.object].targets[p.target].name);
+    }
+    split->push_back(h);
+  }
+}
+
 }  // namespace
+
+struct TargetIdentifier::Split {
+  std::vector<Blob> blobs;
+  std::vector<std::string> names;
+  std::vector<int> parents;
+};
 
 std::vector<std::string> TargetIdentifier::Identify(const Image& image,
                                                     const std::vector<Blob>& blobs,
                                                     const Camera* camera,
-                                                    IdentifyStats* stats_out) {
+                                                    IdentifyStats* stats) {
+  return Run(image, blobs, camera, stats, nullptr);
+}
+
+std::vector<std::string> TargetIdentifier::Identify(const Image& image,
+                                                    std::vector<Blob>* blobs,
+                                                    const Camera* camera,
+                                                    IdentifyStats* stats) {
+  Split split;
+  std::vector<std::string> names = Run(image, *blobs, camera, stats, &split);
+  for (int p : split.parents) {
+    (*blobs)[p].reject = RejectReason::kMerged;
+    names[p].clear();
+  }
+  blobs->insert(blobs->end(), split.blobs.begin(), split.blobs.end());
+  names.insert(names.end(), split.names.begin(), split.names.end());
+  return names;
+}
+
+std::vector<std::string> TargetIdentifier::Run(const Image& image,
+                                               const std::vector<Blob>& blobs,
+                                               const Camera* camera,
+                                               IdentifyStats* stats_out, Split* split) {
   const Clock::time_point t_start = Clock::now();
   IdentifyStats stats;
   Work& w = *work_;
@@ -643,43 +854,11 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
       const int tile = codebook_.Find(r.family, r.id);
       if (tile < 0) continue;
       ++stats.apriltag_readings;
-      // Each dot: the nearest blob to its prediction, within a gate that
-      // grows with the tag's image size (the dots lie outside the corners
-      // the homography was fitted to), and no other blob as near within
-      // another gate. Blobs on the tag itself (its film reflects too: white
-      // cells can be blobs) do not compete; they lie inside the dots'
-      // square by kAprilDotClearance in tag coordinates.
-      const double side = (r.DotImage(0) - r.DotImage(1)).norm();
-      const double gate = std::max(3.0, 0.06 * side);
-      const double inner = AprilTileDotScale(r.family) - kAprilDotClearance;
-      const Eigen::Matrix3d H_tag_image = r.H_image_tag.inverse();
+      // The four dots' blobs (apriltag_tile.h: predicted by the homography,
+      // gated, unrivalled, blobs on the tag itself left out).
       Seed s;
       s.tile = tile;
-      bool complete = true;
-      for (int k = 0; k < 4 && complete; ++k) {
-        const Eigen::Vector2d p = r.DotImage(k);
-        double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
-        int best = -1;
-        for (size_t b = 0; b < n; ++b) {
-          if (!w.usable[b]) continue;
-          const double d = (w.uv[b] - p).norm();
-          if (d > 3 * gate) continue;
-          const Eigen::Vector3d q =
-              H_tag_image * Eigen::Vector3d(w.uv[b].x(), w.uv[b].y(), 1);
-          if (std::abs(q.x() / q.z()) < inner && std::abs(q.y() / q.z()) < inner)
-            continue;
-          if (d < d1) {
-            d2 = d1;
-            d1 = d;
-            best = static_cast<int>(b);
-          } else if (d < d2) {
-            d2 = d;
-          }
-        }
-        complete = best >= 0 && d1 <= gate && d2 > d1 + gate;
-        s.blobs[k] = best;
-      }
-      if (complete) w.seeds.push_back(s);
+      if (MatchAprilTileDots(r, w.uv, w.usable, &s.blobs)) w.seeds.push_back(s);
     }
   }
   const Clock::time_point t_pose = Clock::now();
@@ -843,6 +1022,19 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
       }
     }
   }
+  // 4. Merged images.
+  if (split != nullptr && options_.split_merged && !image.empty()) {
+    bool any = false;
+    for (const PoseResult& r : results) any = any || r.count > 0;
+    if (any) {
+      PoseNamer namer(objects_, codebook_, options_, model, intrinsics,
+                      intrinsics ? options_.gate_px : options_.gate_no_intrinsics_px,
+                      options_.max_rms_px, w.uv, w.usable, blobs);
+      SplitMergedImages(image, namer, objects_, results, blobs, owner, options_,
+                        min_contrast, &split->blobs, &split->names, &split->parents);
+      stats.deblended = static_cast<int>(split->blobs.size());
+    }
+  }
   for (size_t o = 0; o < results.size(); ++o) {
     if (results[o].count == 0) continue;
     ObjectSighting s;
@@ -852,6 +1044,11 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
     for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
       const int b = results[o].blob_of_target[t];
       if (b >= 0 && owner[b] == static_cast<int>(o)) ++s.targets;
+    }
+    if (split != nullptr) {
+      const std::string prefix = objects_[o].name + "/";
+      for (const std::string& name : split->names)
+        s.targets += name.rfind(prefix, 0) == 0;
     }
     stats.sightings.push_back(s);
   }
@@ -872,6 +1069,7 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
     }
   }
   for (const std::string& name : names) stats.named += !name.empty();
+  stats.named += stats.deblended;
   const Clock::time_point t_end = Clock::now();
   stats.pose_ms = Ms(t_pose, t_end);
   stats.total_ms = Ms(t_start, t_end);

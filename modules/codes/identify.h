@@ -50,7 +50,8 @@ namespace retrotrack {
 struct IdentifyOptions {
   Dot4DecodeOptions dot4;
   AprilTagOptions apriltag;
-  bool decode_apriltags = true;  // when objects carry AprilTag tiles and an image is given
+  bool decode_apriltags =
+      true;  // when objects carry AprilTag tiles and an image is given
   double min_blob_quality = 0.0;
   // Blobs whose peak rises less than this above their background (8-bit DN;
   // times 256 for 16-bit images) are not named: film near its entrance-angle
@@ -60,11 +61,12 @@ struct IdentifyOptions {
 
   double gate_px = 1.5;                // final match gate, known intrinsics
   double gate_no_intrinsics_px = 2.5;  // without intrinsics (distortion not modelled)
-  double seed_gate_factor = 3.0;       // first match from a seed's pose: gate times this
-  double rms_gate_factor = 4.0;        // final gate: this times the pose's rms, at most the gate
-  double max_rms_px = 0.6;             // of an accepted pose, known intrinsics
+  double seed_gate_factor = 3.0;  // first match from a seed's pose: gate times this
+  double rms_gate_factor =
+      4.0;                  // final gate: this times the pose's rms, at most the gate
+  double max_rms_px = 0.6;  // of an accepted pose, known intrinsics
   double max_rms_no_intrinsics_px = 1.0;
-  int min_confirming_targets = 2;      // matched targets outside the seed tile
+  int min_confirming_targets = 2;  // matched targets outside the seed tile
   // Without intrinsics: a pose needs a second agreeing tile reading and
   // min_confirming_targets, or this many confirming targets.
   int min_confirming_no_intrinsics = 8;
@@ -80,6 +82,20 @@ struct IdentifyOptions {
   double ambiguity_fraction = 0.7;
   double max_view_angle_deg = 85.0;  // discs seen more obliquely are not sought
   bool name_unconfirmed_tiles = false;
+
+  // Stage 4 (Identify with a blob list it may extend, and an image): targets
+  // of named objects merged into one blob with a neighbour are measured by
+  // fitting their predicted images (modules/detect/deblend.h). A fit names
+  // its targets only if every sought image lands within split_gate_px of
+  // its prediction, with an amplitude of at least split_min_amplitude of
+  // the brightest in the blob, a centre sigma of at most split_max_sigma_px,
+  // and residuals of at most split_max_rms_noise noise sigmas (plus 3% of
+  // the amplitude for the model's own error).
+  bool split_merged = true;
+  double split_gate_px = 1.0;
+  double split_min_amplitude = 0.25;
+  double split_max_sigma_px = 0.25;
+  double split_max_rms_noise = 2.5;
 
   // Without intrinsics: image size when `image` is empty, and the focal
   // length search range in image widths.
@@ -106,16 +122,17 @@ struct ObjectSighting {
 struct IdentifyStats {
   int blobs = 0;
   int usable_blobs = 0;
-  int dot4_candidates = 0;     // quadruples reading as a code of the objects
+  int dot4_candidates = 0;  // quadruples reading as a code of the objects
   int apriltag_readings = 0;
-  int seeds = 0;               // tile readings with four blobs
-  int tiles_confirmed = 0;     // readings whose four blobs got their names from the pose
-  int tiles_dropped = 0;       // readings the pose disagreed with
-  int conflicts = 0;           // blobs claimed by two objects (unnamed)
+  int seeds = 0;            // tile readings with four blobs
+  int tiles_confirmed = 0;  // readings whose four blobs got their names from the pose
+  int tiles_dropped = 0;    // readings the pose disagreed with
+  int conflicts = 0;        // blobs claimed by two objects (unnamed)
   int named = 0;
-  double focal_px = 0;         // the camera's, or the estimate without intrinsics
+  int deblended = 0;    // targets measured by splitting merged blobs (stage 4)
+  double focal_px = 0;  // the camera's, or the estimate without intrinsics
   std::vector<ObjectSighting> sightings;
-  double tiles_ms = 0;         // dot4 grouping and decoding
+  double tiles_ms = 0;  // dot4 grouping and decoding
   double apriltag_ms = 0;
   double pose_ms = 0;
   double total_ms = 0;
@@ -125,21 +142,35 @@ class TargetIdentifier {
  public:
   // Validates the codes (BuildCodeBook; FormatError naming sources[i] and the
   // tile) and keeps a copy of the objects.
-  TargetIdentifier(const std::vector<ObjectModel>& objects, const IdentifyOptions& options,
+  TargetIdentifier(const std::vector<ObjectModel>& objects,
+                   const IdentifyOptions& options,
                    const std::vector<std::string>& sources = {});
   ~TargetIdentifier();
 
   // Names aligned with blobs ("object/target" or ""). `image` may be empty
   // (then no AprilTags are read); `camera` may be nullptr (see above).
-  // Not thread safe: one identifier per thread.
+  // Blobs the detector rejected may be included: they are never named, but
+  // stage 4 splits merged ones. Not thread safe: one identifier per thread.
   std::vector<std::string> Identify(const Image& image, const std::vector<Blob>& blobs,
-                                    const Camera* camera, IdentifyStats* stats = nullptr);
+                                    const Camera* camera,
+                                    IdentifyStats* stats = nullptr);
+  // The same with stage 4 (split_merged and an image): the targets measured
+  // from merged blobs are appended to *blobs (Blob::deblended) with their
+  // names, and each blob they were split from is marked
+  // RejectReason::kMerged (unnamed). Names aligned with *blobs.
+  std::vector<std::string> Identify(const Image& image, std::vector<Blob>* blobs,
+                                    const Camera* camera,
+                                    IdentifyStats* stats = nullptr);
 
   const CodeBook& codebook() const { return codebook_; }
   const std::vector<ObjectModel>& objects() const { return objects_; }
 
  private:
   struct Work;
+  struct Split;
+  std::vector<std::string> Run(const Image& image, const std::vector<Blob>& blobs,
+                               const Camera* camera, IdentifyStats* stats,
+                               Split* split);
   std::vector<ObjectModel> objects_;
   IdentifyOptions options_;
   CodeBook codebook_;
@@ -151,9 +182,11 @@ class TargetIdentifier {
 
 // One-shot form of TargetIdentifier::Identify (validates the objects on every
 // call; use the class for a stream of images).
-std::vector<std::string> IdentifyTargets(const Image& image, const std::vector<Blob>& blobs,
+std::vector<std::string> IdentifyTargets(const Image& image,
+                                         const std::vector<Blob>& blobs,
                                          const std::vector<ObjectModel>& objects,
-                                         const Camera* camera, const IdentifyOptions& options,
+                                         const Camera* camera,
+                                         const IdentifyOptions& options,
                                          IdentifyStats* stats = nullptr);
 
 }  // namespace retrotrack

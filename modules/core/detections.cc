@@ -9,8 +9,8 @@ namespace retrotrack {
 namespace {
 
 const std::vector<std::string> kDetectionColumns = {
-    "camera", "frame",   "u",        "v",        "name",     "diameter_px",
-    "peak",   "quality", "sigma_px", "major_px", "minor_px", "angle_deg"};
+    "camera",  "frame",    "u",        "v",        "name",      "diameter_px", "peak",
+    "quality", "sigma_px", "major_px", "minor_px", "angle_deg", "deblended"};
 
 // Values after the position: an absent column leaves the default, an empty
 // field is an unknown value (NaN), as FormatFixed writes one.
@@ -31,7 +31,8 @@ void DetectionsWriter::Write(const Detection& d) {
                  FormatFixed(d.v, 4), d.name, FormatFixed(d.diameter_px, 2),
                  FormatFixed(d.peak, 0), FormatFixed(d.quality, 3),
                  FormatFixed(d.sigma_px, 4), FormatFixed(d.major_px, 2),
-                 FormatFixed(d.minor_px, 2), FormatFixed(d.angle_deg, 1)});
+                 FormatFixed(d.minor_px, 2), FormatFixed(d.angle_deg, 1),
+                 d.deblended ? "1" : "0"});
 }
 
 void DetectionsWriter::Close() { csv_.Close(); }
@@ -50,6 +51,7 @@ std::vector<Detection> ReadDetections(const std::string& path) {
   const int major = csv.Column("major_px");
   const int minor = csv.Column("minor_px");
   const int angle = csv.Column("angle_deg");
+  const int deblended = csv.Column("deblended");
 
   std::vector<Detection> detections;
   std::vector<std::string> fields;
@@ -76,6 +78,9 @@ std::vector<Detection> ReadDetections(const std::string& path) {
     ReadOptionalNumber(csv, fields, major, "major_px", &d.major_px);
     ReadOptionalNumber(csv, fields, minor, "minor_px", &d.minor_px);
     ReadOptionalNumber(csv, fields, angle, "angle_deg", &d.angle_deg);
+    if (deblended >= 0 && !fields[deblended].empty()) {
+      d.deblended = csv.ParseInteger(fields[deblended], "deblended") != 0;
+    }
     detections.push_back(std::move(d));
   }
   return detections;

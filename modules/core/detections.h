@@ -21,6 +21,9 @@ struct Detection {
   double quality = 0;  // 0..1
   double sigma_px = 0;
   double major_px = 0, minor_px = 0, angle_deg = 0;
+  // Measured by fitting the predicted images of targets merged into one
+  // blob (modules/detect/deblend.h), not by the blob detector.
+  bool deblended = false;
 };
 
 class DetectionsWriter {

@@ -37,6 +37,7 @@ struct Blob {
   int area_px = 0;         // pixels above threshold
   bool saturated = false;  // pixels at the maximum value
   double quality = 0;      // 0..1: roundness, fill, contrast combined
+  bool deblended = false;  // measured by DeblendImages from a merged blob (naming)
   RejectReason reject = RejectReason::kNone;
 };
 

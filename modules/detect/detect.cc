@@ -12,6 +12,7 @@
 #endif
 
 #include "modules/core/errors.h"
+#include "modules/detect/edge_model.h"
 
 namespace retrotrack {
 
@@ -44,6 +45,7 @@ struct DetectWorkspace::Impl {
   // Background grid.
   int cells_x = 0, cells_y = 0;
   std::vector<float> cell_background, cell_noise, cell_threshold, scratch;
+  std::vector<uint8_t> cell_fast;  // cell estimated by FastLevelAndSpread
   std::vector<int> samples;
   std::vector<int> cell_samples, cell_count;
   // Scan.
@@ -139,49 +141,60 @@ inline float Median9(float* p) {
   return p[4];
 }
 
-// Robust level and spread of a cell's samples. Most cells hold only
-// background: one pass gives mean and RMS, accepted when no sample is beyond
-// 4 sigma. Otherwise (a target crosses the cell) the median and the RMS
-// clipped around it, which target pixels do not move.
-void LevelAndSpread(std::vector<int>& s, float* level, float* spread) {
+// Level and spread of a cell's samples. Most cells hold only background:
+// one pass gives mean and RMS, accepted when no sample is beyond 4 sigma
+// (and, checked by the caller, the RMS is not far above that of the other
+// cells). Otherwise bright structure crosses the cell (a target, or the
+// retro-reflective film of an AprilTag covering much of it, whose mix of
+// film and ink passes the tail test with a huge RMS): RobustLevelAndSpread.
+bool FastLevelAndSpread(const int* s, int n, float* level, float* spread) {
   long long sum = 0, sum2 = 0;
   int lo = s[0], hi = s[0];
-  for (int v : s) {
+  for (int i = 0; i < n; ++i) {
+    const int v = s[i];
     sum += v;
     sum2 += static_cast<long long>(v) * v;
     lo = std::min(lo, v);
     hi = std::max(hi, v);
   }
-  const double n = static_cast<double>(s.size());
-  const double mean = sum / n;
-  const double sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
-  if (hi - mean <= 4 * sd + 1.5 && mean - lo <= 4 * sd + 1.5) {
-    *level = static_cast<float>(mean);
-    *spread = static_cast<float>(sd);
-    return;
-  }
-  const size_t mid = s.size() / 2;
-  std::nth_element(s.begin(), s.begin() + mid, s.end());
-  const int median = s[mid];
-  // Spread guess from the lower half, which target pixels do not reach.
-  int low_reach = 0;
-  for (size_t i = 0; i < mid; ++i) low_reach = std::max(low_reach, median - s[i]);
-  const int clip = std::max(3, 2 * low_reach);
-  double csum = 0, csum2 = 0;
-  int m = 0;
-  for (int v : s) {
-    const int d = v - median;
-    if (d >= -clip && d <= clip) {
-      csum += d;
-      csum2 += static_cast<double>(d) * d;
-      ++m;
-    }
-  }
-  const double cmean = csum / std::max(1, m);
-  *level = static_cast<float>(median + cmean);
-  *spread = static_cast<float>(
-      std::sqrt(std::max(0.0, csum2 / std::max(1, m) - cmean * cmean)));
+  const double mean = static_cast<double>(sum) / n;
+  const double sd =
+      std::sqrt(std::max(0.0, static_cast<double>(sum2) / n - mean * mean));
+  *level = static_cast<float>(mean);
+  *spread = static_cast<float>(sd);
+  return hi - mean <= 4 * sd + 1.5 && mean - lo <= 4 * sd + 1.5;
 }
+
+// The background as the dark mode, read from the lower quantiles, which
+// bright pixels do not reach while they cover less than three quarters of
+// the cell; then the mean and RMS of the samples within 3 sigma of it.
+void RobustLevelAndSpread(std::vector<int>& s, float* level, float* spread) {
+  std::sort(s.begin(), s.end());
+  const size_t m = s.size();
+  const double q05 = s[m / 20], q25 = s[m / 4];
+  // Normal quantiles: q25 = mu - 0.674 sigma, q05 = mu - 1.645 sigma.
+  const double sigma0 = std::max(0.5, (q25 - q05) / 0.971);
+  const double level0 = q25 + 0.674 * sigma0;
+  const double clip = std::max(3.0, 3 * sigma0);
+  double csum = 0, csum2 = 0;
+  int k = 0;
+  for (int v : s) {
+    const double d = v - level0;
+    if (d < -clip) continue;
+    if (d > clip) break;
+    csum += d;
+    csum2 += d * d;
+    ++k;
+  }
+  const double cmean = csum / std::max(1, k);
+  *level = static_cast<float>(level0 + cmean);
+  *spread = static_cast<float>(
+      std::sqrt(std::max(0.0, csum2 / std::max(1, k) - cmean * cmean)));
+}
+
+// A cell's RMS above this many times the median over cells (plus 1 DN)
+// means structure, not noise.
+constexpr double kMaxCellNoiseRatio = 3.0;
 
 template <typename Pixel>
 void EstimateBackground(const Pixel* pixels, int width, int height,
@@ -193,6 +206,7 @@ void EstimateBackground(const Pixel* pixels, int width, int height,
   ws->cell_noise.resize(n_cells);
   ws->cell_threshold.resize(n_cells);
   ws->scratch.resize(n_cells);
+  ws->cell_fast.assign(n_cells, 0);
   // Samples are gathered row by row (sequential memory, about a tenth of the
   // image touched), into one buffer per cell of the current cell row.
   constexpr int kMaxSamples = (kCellSize / kSampleStep) * (kCellSize / kSampleStepX);
@@ -223,9 +237,44 @@ void EstimateBackground(const Pixel* pixels, int width, int height,
       }
       const int* first =
           ws->cell_samples.data() + static_cast<size_t>(cx) * kMaxSamples;
+      if (FastLevelAndSpread(first, n, &ws->cell_background[idx],
+                             &ws->cell_noise[idx])) {
+        ws->cell_fast[idx] = 1;
+        continue;
+      }
       s.assign(first, first + n);
-      LevelAndSpread(s, &ws->cell_background[idx], &ws->cell_noise[idx]);
+      RobustLevelAndSpread(s, &ws->cell_background[idx], &ws->cell_noise[idx]);
     }
+  }
+  // Cells whose fast estimate has an RMS far above the typical one: again,
+  // robustly, from their samples gathered anew.
+  {
+    std::vector<float>& noise = ws->scratch;
+    noise.clear();
+    for (int i = 0; i < n_cells; ++i) {
+      if (ws->cell_noise[i] >= 0) noise.push_back(ws->cell_noise[i]);
+    }
+    if (!noise.empty()) {
+      std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
+      const double limit = kMaxCellNoiseRatio * noise[noise.size() / 2] + 1.0;
+      for (int idx = 0; idx < n_cells; ++idx) {
+        if (!ws->cell_fast[idx] || !(ws->cell_noise[idx] > limit)) continue;
+        const int cx = idx % ws->cells_x, cy = idx / ws->cells_x;
+        s.clear();
+        const int y_end = std::min(height, (cy + 1) * kCellSize);
+        const int x_end = std::min(width, (cx + 1) * kCellSize);
+        for (int y = cy * kCellSize + kSampleStep / 2; y < y_end; y += kSampleStep) {
+          const Pixel* row = pixels + static_cast<size_t>(y) * width;
+          const int x_first =
+              cx * kCellSize + (y / kSampleStep % 2) * (kSampleStepX / 2);
+          for (int x = x_first; x < x_end; x += kSampleStepX) s.push_back(row[x]);
+        }
+        if (s.size() >= 4) {
+          RobustLevelAndSpread(s, &ws->cell_background[idx], &ws->cell_noise[idx]);
+        }
+      }
+    }
+    ws->scratch.resize(n_cells);
   }
   // 3x3 median over cells: a cell crossed by a large target takes its
   // neighbours' values. Border cells replicate their neighbours.
@@ -416,45 +465,6 @@ void BuildComponents(DetectWorkspace::Impl* ws) {
     Component& c = comps[ws->component_of_run[i]];
     ws->run_order[c.first_run + c.n_runs++] = static_cast<int>(i);
   }
-}
-
-// Normal pdf and cdf for the edge model, from a table (the fit evaluates
-// them for every pixel of every target).
-struct EdgeTables {
-  static constexpr double kRange = 8.0;
-  static constexpr int kSize = 4096;
-  float cdf[kSize + 2], pdf[kSize + 2];
-  double scale;
-  EdgeTables() {
-    scale = kSize / (2 * kRange);
-    for (int i = 0; i < kSize + 2; ++i) {
-      const double z = -kRange + i / scale;
-      cdf[i] = static_cast<float>(0.5 * std::erfc(-z / std::sqrt(2.0)));
-      pdf[i] = static_cast<float>(std::exp(-0.5 * z * z) / std::sqrt(2 * M_PI));
-    }
-  }
-  void Eval(double z, double* c, double* d) const {
-    double t = (z + kRange) * scale;
-    if (t <= 0) {
-      *c = 0;
-      *d = 0;
-      return;
-    }
-    if (t >= kSize) {
-      *c = 1;
-      *d = 0;
-      return;
-    }
-    const int i = static_cast<int>(t);
-    const double f = t - i;
-    *c = cdf[i] + f * (cdf[i + 1] - cdf[i]);
-    *d = pdf[i] + f * (pdf[i + 1] - pdf[i]);
-  }
-};
-
-const EdgeTables& Edges() {
-  static const EdgeTables tables;
-  return tables;
 }
 
 struct EllipseFit {

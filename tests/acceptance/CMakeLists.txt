@@ -30,7 +30,22 @@ if(TARGET retrotrack)
     TIMEOUT 600
     LABELS acceptance
     ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
+  # Naming on images rendered independently of `retrotrack simulate`
+  # (render_views.py, written from the spec and the object files only).
+  # NAMING_MIN_FRACTION (environment) is the least named fraction of the
+  # visible targets with the network; any wrong name fails.
+  add_test(NAME acceptance_independent_naming
+           COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
+                   $<TARGET_FILE:retrotrack>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/render_views.py
+                   ${CMAKE_CURRENT_SOURCE_DIR}/score_detections.py
+                   ${CMAKE_BINARY_DIR}/acceptance_naming
+                   --scenes 20)
+  set_tests_properties(acceptance_independent_naming PROPERTIES
+    TIMEOUT 600
+    LABELS acceptance
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
-                 "acceptance_simulated_dataset not added")
+                 "acceptance tests not added")
 endif()

@@ -1,21 +1,28 @@
-// AprilTag tiles on rendered images: the tag36h11 cells drawn from
-// libapriltag's own bit pattern (through AprilTagCells, which follows the
-// printed-sheet convention of apriltag_tile.h) into an image through a
-// pinhole camera, with the tile's four dots and uncoded dots around it. The
-// decoder must read the id, its homography must map tag coordinates onto the
-// pixels where the tag was drawn (pixel centres at integers, spec section 1,
-// and libapriltag's corner order), and the identifier must name every dot.
+// AprilTag tiles on rendered images: the tag cells drawn from libapriltag's
+// own bit pattern (through AprilTagCells, which follows the printed-sheet
+// convention of apriltag_tile.h) into an image through a pinhole camera, with
+// the tile's four dots and uncoded dots around it. The decoder must read the
+// id, its homography must map tag coordinates onto the pixels where the tag
+// was drawn (pixel centres at integers, spec section 1, and libapriltag's
+// corner order), and the identifier must name every dot and no other blob.
+//
+// The scene, as a flash-lit retro-reflective image shows it: the tag's white
+// cells are film (200), its black cells ink on the film (25), the dots film
+// (250), the object's plate a dark diffuse surface (10) on a darker
+// background (8); the tag film ends at its white border (tag36h11) or outer
+// data ring (tagStandard41h12) and a dark gap separates it from the dots.
 #include "modules/codes/apriltag_tile.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
-extern "C" {
-#include "tag36h11.h"
-}
-
+#include "modules/codes/dot4.h"
 #include "modules/codes/identify.h"
 #include "modules/detect/detect.h"
 
@@ -25,38 +32,72 @@ namespace {
 constexpr double kHalfBorderMm = 20.0;  // tag coordinates +-1 are +-20 mm
 constexpr double kDotDiameterMm = 5.0;
 constexpr int kTagId = 137;
+constexpr double kCorner[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
 
-// Object frame: the tile plane z = 0, x right and y up as seen from the
-// reflective side (+z), so a tag coordinate (x, y) (y down as printed) sits
-// at (x, -y) * kHalfBorderMm.
+constexpr double kBackground = 8, kPlate = 10, kInk = 25, kFilm = 200, kDotValue = 250;
+
+Target Disc(const std::string& name, double x, double y, double diameter_mm) {
+  Target t;
+  t.name = name;
+  t.xyz = Eigen::Vector3d(x, y, 0);
+  t.diameter_mm = diameter_mm;
+  t.shape = TargetShape::kDisc;
+  t.normal = Eigen::Vector3d::UnitZ();
+  return t;
+}
+
+// An AprilTag tile centred at (cx, cy) in the object's z = 0 plane, x right
+// and y up as seen from the reflective side (+z), so a tag coordinate (x, y)
+// (y down as printed) sits at (cx, cy) + (x, -y) * half_border_mm.
+void AddAprilTile(CodeFamily family, int id, double cx, double cy,
+                  double half_border_mm, const std::string& prefix,
+                  ObjectModel* object) {
+  Tile tile;
+  tile.code = std::string(family == CodeFamily::kApriltag41h12 ? "apriltag41h12:"
+                                                               : "apriltag36h11:") +
+              std::to_string(id);
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d t = AprilTileDotTag(family, k);
+    object->targets.push_back(Disc(prefix + std::to_string(k + 1),
+                                   cx + t.x() * half_border_mm,
+                                   cy - t.y() * half_border_mm, kDotDiameterMm));
+    tile.targets.push_back(object->targets.back().name);
+  }
+  object->tiles.push_back(tile);
+}
+
+// The tile of kTagId at the origin (dots D1..D4) and three uncoded dots.
 ObjectModel TileObject() {
   ObjectModel object;
   object.name = "plate";
-  const double kCorner[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
-  Tile tile;
-  tile.code = "apriltag36h11:" + std::to_string(kTagId);
-  const double s = AprilTileDotScale(CodeFamily::kApriltag36h11);
-  for (int k = 0; k < 4; ++k) {
-    Target t;
-    t.name = "D" + std::to_string(k + 1);
-    t.xyz = Eigen::Vector3d(s * kCorner[k][0], -s * kCorner[k][1], 0) * kHalfBorderMm;
-    t.diameter_mm = kDotDiameterMm;
-    t.shape = TargetShape::kDisc;
-    t.normal = Eigen::Vector3d::UnitZ();
-    object.targets.push_back(t);
-    tile.targets.push_back(t.name);
-  }
+  AddAprilTile(CodeFamily::kApriltag36h11, kTagId, 0, 0, kHalfBorderMm, "D", &object);
   const double extra[3][2] = {{0, 45}, {46, -4}, {-44, -12}};
   for (int k = 0; k < 3; ++k) {
-    Target t;
-    t.name = "U" + std::to_string(k + 1);
-    t.xyz = Eigen::Vector3d(extra[k][0], extra[k][1], 0);
-    t.diameter_mm = kDotDiameterMm;
-    t.shape = TargetShape::kDisc;
-    t.normal = Eigen::Vector3d::UnitZ();
-    object.targets.push_back(t);
+    object.targets.push_back(
+        Disc("U" + std::to_string(k + 1), extra[k][0], extra[k][1], kDotDiameterMm));
   }
-  object.tiles.push_back(tile);
+  return object;
+}
+
+// Mixed families on one object: an AprilTag tile (A1..A4) left, a dot4 tile
+// (its 6 mm dots, T1..T4 in canonical order) right, two uncoded dots.
+constexpr int kDot4Id = 9;
+constexpr int kMixedTagId = 301;
+ObjectModel MixedObject() {
+  ObjectModel object;
+  object.name = "bracket";
+  AddAprilTile(CodeFamily::kApriltag36h11, kMixedTagId, -45, 0, 15.0, "A", &object);
+  Tile dot4;
+  dot4.code = "dot4:" + std::to_string(kDot4Id);
+  const Dot4Code& code = Dot4Dictionary()[kDot4Id];
+  for (int k = 0; k < 4; ++k) {
+    object.targets.push_back(Disc("T" + std::to_string(k + 1), 45 + code.dots_mm[k].x(),
+                                  code.dots_mm[k].y(), kDot4DotDiameterMm));
+    dot4.targets.push_back(object.targets.back().name);
+  }
+  object.tiles.push_back(dot4);
+  object.targets.push_back(Disc("U1", 0, 38, kDotDiameterMm));
+  object.targets.push_back(Disc("U2", 5, -36, kDotDiameterMm));
   return object;
 }
 
@@ -71,81 +112,243 @@ Camera TestCamera() {
   return c;
 }
 
-// Draws the tile seen by `camera` at T_camera_object: tag cells (black 25,
-// white 200), the plate around them (60), dots (250), background 8; 4x4
-// samples per pixel, pixel (c, r) covering [c - 0.5, c + 0.5] x [r - 0.5, r + 0.5].
-Image RenderTile(const ObjectModel& object, const Camera& camera, const Rigid3d& T_camera_object) {
-  int n = 0, w_border = 0;
-  const std::vector<uint8_t> cells = AprilTagCells(CodeFamily::kApriltag36h11, kTagId, &n, &w_border);
-  const double b = static_cast<double>(n) / w_border;  // tag coordinate of the outer edge
+// What the renderer draws of an object: its AprilTags (from its tiles and
+// their dots), its discs and its plate.
+struct TagPatch {
+  Eigen::Vector2d centre, x_axis, y_axis;  // object plane; axes scaled by half border
+  int n = 0;                               // cells across the tag image
+  double b = 0;                            // tag coordinate of the film's edge
+  std::vector<uint8_t> cells;
+};
+
+struct Scene {
+  std::vector<TagPatch> tags;
+  std::vector<Eigen::Vector3d> discs;  // x, y, radius
+  Eigen::Vector2d plate_half;          // the plate: |x|, |y| below these
+};
+
+Scene SceneOf(const ObjectModel& object, const Eigen::Vector2d& plate_half) {
+  Scene scene;
+  scene.plate_half = plate_half;
+  for (const Target& t : object.targets) {
+    EXPECT_EQ(t.xyz.z(), 0.0) << "the renderer draws the z = 0 plane";
+    scene.discs.emplace_back(t.xyz.x(), t.xyz.y(), 0.5 * t.diameter_mm);
+  }
+  for (const Tile& tile : object.tiles) {
+    if (tile.Family() == "dot4") continue;
+    const CodeFamily family = tile.Family() == "apriltag41h12"
+                                  ? CodeFamily::kApriltag41h12
+                                  : CodeFamily::kApriltag36h11;
+    Eigen::Vector2d dot[4];
+    for (int k = 0; k < 4; ++k)
+      dot[k] = object.targets[object.FindTarget(tile.targets[k])].xyz.head<2>();
+    // Dot k at s * kCorner[k]: dot 1 - dot 0 is 2s along tag x, dot 0 - dot 3
+    // 2s along tag y.
+    const double s = AprilTileDotScale(family);
+    TagPatch tag;
+    tag.centre = 0.25 * (dot[0] + dot[1] + dot[2] + dot[3]);
+    tag.x_axis = (dot[1] - dot[0]) / (2 * s);
+    tag.y_axis = (dot[0] - dot[3]) / (2 * s);
+    int w = 0;
+    tag.cells = AprilTagCells(family, tile.Id(), &tag.n, &w);
+    tag.b = static_cast<double>(tag.n) / w;
+    scene.tags.push_back(tag);
+  }
+  return scene;
+}
+
+double SceneValue(const Scene& scene, bool tags, double x, double y) {
+  for (const Eigen::Vector3d& d : scene.discs) {
+    const double dx = x - d.x(), dy = y - d.y();
+    if (dx * dx + dy * dy <= d.z() * d.z()) return kDotValue;
+  }
+  for (const TagPatch& tag : scene.tags) {
+    if (!tags) break;
+    const Eigen::Vector2d p(x - tag.centre.x(), y - tag.centre.y());
+    const double tx = p.dot(tag.x_axis) / tag.x_axis.squaredNorm();
+    const double ty = p.dot(tag.y_axis) / tag.y_axis.squaredNorm();
+    if (std::abs(tx) < tag.b && std::abs(ty) < tag.b) {
+      const double cell = 2 * tag.b / tag.n;
+      const int col = std::clamp(static_cast<int>((tx + tag.b) / cell), 0, tag.n - 1);
+      const int row = std::clamp(static_cast<int>((ty + tag.b) / cell), 0, tag.n - 1);
+      return tag.cells[row * tag.n + col] ? kFilm : kInk;
+    }
+  }
+  if (std::abs(x) < scene.plate_half.x() && std::abs(y) < scene.plate_half.y())
+    return kPlate;
+  return kBackground;
+}
+
+// The scene seen by `camera` at T_camera_object, pixel (c, r) covering
+// [c - 0.5, c + 0.5] x [r - 0.5, r + 0.5]: pixels whose corners and centre
+// see one value take it, others average 4x4 samples (every feature spans
+// several pixels). `tags` false leaves the tags out (plate there).
+Image RenderScene(const Scene& scene, const Camera& camera,
+                  const Rigid3d& T_camera_object, bool tags = true) {
   Image image;
   image.width = camera.width;
   image.height = camera.height;
   image.bits = 8;
-  image.data8.assign(static_cast<size_t>(image.width) * image.height, 8);
+  image.data8.assign(static_cast<size_t>(image.width) * image.height, kBackground);
   const Rigid3d T_object_camera = T_camera_object.Inverse();
   const Eigen::Vector3d eye = T_object_camera.translation;
   const Eigen::Matrix3d R = T_object_camera.RotationMatrix();
-  for (int r = 0; r < image.height; ++r) {
-    for (int c = 0; c < image.width; ++c) {
-      double sum = 0;
-      for (int sy = 0; sy < 4; ++sy) {
-        for (int sx = 0; sx < 4; ++sx) {
-          const double u = c - 0.375 + 0.25 * sx, v = r - 0.375 + 0.25 * sy;
-          const Eigen::Vector3d ray =
-              R * Eigen::Vector3d((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1);
-          if (std::abs(ray.z()) < 1e-12) continue;
-          const double lambda = -eye.z() / ray.z();
-          if (lambda <= 0) {
-            sum += 8;
-            continue;
-          }
-          const Eigen::Vector3d p = eye + lambda * ray;
-          double value = 8;
-          if (std::abs(p.x()) < 60 && std::abs(p.y()) < 60) value = 60;
-          const double tx = p.x() / kHalfBorderMm, ty = -p.y() / kHalfBorderMm;
-          if (std::abs(tx) < b && std::abs(ty) < b) {
-            const int col = std::clamp(static_cast<int>((tx + b) / (2 * b / n)), 0, n - 1);
-            const int row = std::clamp(static_cast<int>((ty + b) / (2 * b / n)), 0, n - 1);
-            value = cells[row * n + col] ? 200 : 25;
-          }
-          for (const Target& t : object.targets) {
-            if ((p - t.xyz).norm() <= 0.5 * t.diameter_mm) value = 250;
-          }
-          sum += value;
+  auto value = [&](double u, double v) {
+    const Eigen::Vector3d ray = R * Eigen::Vector3d((u - camera.cx) / camera.fx,
+                                                    (v - camera.cy) / camera.fy, 1);
+    const double lambda = -eye.z() / ray.z();
+    if (!(lambda > 0)) return kBackground;
+    return SceneValue(scene, tags, eye.x() + lambda * ray.x(),
+                      eye.y() + lambda * ray.y());
+  };
+  // The plate's image bounds the work (the plate holds every drawn feature).
+  int c0 = 0, r0 = 0, c1 = image.width, r1 = image.height;
+  {
+    double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
+    bool all = true;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d X(kCorner[k][0] * scene.plate_half.x(),
+                              kCorner[k][1] * scene.plate_half.y(), 0);
+      Eigen::Vector2d uv;
+      all = all && camera.Project(T_camera_object * X, &uv);
+      u0 = std::min(u0, uv.x()), u1 = std::max(u1, uv.x());
+      v0 = std::min(v0, uv.y()), v1 = std::max(v1, uv.y());
+    }
+    if (all) {
+      c0 = std::clamp(static_cast<int>(std::floor(u0)) - 1, 0, image.width);
+      c1 = std::clamp(static_cast<int>(std::ceil(u1)) + 2, 0, image.width);
+      r0 = std::clamp(static_cast<int>(std::floor(v0)) - 1, 0, image.height);
+      r1 = std::clamp(static_cast<int>(std::ceil(v1)) + 2, 0, image.height);
+    }
+  }
+  const int cw = c1 - c0 + 1;
+  std::vector<double> corner(static_cast<size_t>(cw) * (r1 - r0 + 1));
+  for (int r = r0; r <= r1; ++r) {
+    for (int c = c0; c <= c1; ++c)
+      corner[(r - r0) * cw + (c - c0)] = value(c - 0.5, r - 0.5);
+  }
+  for (int r = r0; r < r1; ++r) {
+    for (int c = c0; c < c1; ++c) {
+      const double* top = &corner[(r - r0) * cw + (c - c0)];
+      double out = top[0];
+      if (top[0] != top[1] || top[0] != top[cw] || top[0] != top[cw + 1] ||
+          top[0] != value(c, r)) {
+        double sum = 0;
+        for (int sy = 0; sy < 4; ++sy) {
+          for (int sx = 0; sx < 4; ++sx)
+            sum += value(c - 0.375 + 0.25 * sx, r - 0.375 + 0.25 * sy);
         }
+        out = sum / 16;
       }
-      image.data8[static_cast<size_t>(r) * image.width + c] = static_cast<uint8_t>(sum / 16 + 0.5);
+      image.data8[static_cast<size_t>(r) * image.width + c] =
+          static_cast<uint8_t>(out + 0.5);
     }
   }
   return image;
 }
 
-struct Pose {
-  double angle_deg;
-  Eigen::Vector3d axis;
-  Eigen::Vector3d t;
+struct View {
+  std::string label;
+  Rigid3d T_camera_object;
 };
 
-// The tile faces the camera (its +z towards the camera: object z = -camera z
-// before the tilt) at several tilts and in-plane rotations.
-std::vector<Rigid3d> TestPoses() {
-  const Eigen::Matrix3d facing =
-      Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();  // z -> -z, y -> -y
-  const Pose poses[] = {
-      {0, Eigen::Vector3d::UnitX(), Eigen::Vector3d(3, -2, 420)},
-      {25, Eigen::Vector3d::UnitX(), Eigen::Vector3d(-10, 5, 450)},
-      {35, Eigen::Vector3d(1, 1, 0).normalized(), Eigen::Vector3d(8, 12, 480)},
-      {90, Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 430)},
-      {200, Eigen::Vector3d(0.2, -0.3, 1).normalized(), Eigen::Vector3d(-5, -8, 440)},
+// The object faces the camera (its +z towards the camera: object z = -camera
+// z before the rotation), then turns by angle_deg about axis (camera frame).
+View Facing(const std::string& label, double angle_deg, const Eigen::Vector3d& axis,
+            const Eigen::Vector3d& t) {
+  const Eigen::Matrix3d facing = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())
+                                     .toRotationMatrix();  // z -> -z, y -> -y
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(angle_deg * M_PI / 180, axis.normalized()).toRotationMatrix() *
+      facing;
+  return {label, Rigid3d::FromRotationTranslation(R, t)};
+}
+
+std::vector<View> TileViews() {
+  std::vector<View> views = {
+      Facing("face-on", 0, Eigen::Vector3d::UnitX(), Eigen::Vector3d(3, -2, 420)),
+      Facing("tilt 25", 25, Eigen::Vector3d::UnitX(), Eigen::Vector3d(-10, 5, 450)),
+      Facing("tilt 35 diagonal", 35, Eigen::Vector3d(1, 1, 0),
+             Eigen::Vector3d(8, 12, 480)),
+      Facing("in-plane 90", 90, Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 430)),
+      Facing("200 about a skew axis", 200, Eigen::Vector3d(0.2, -0.3, 1),
+             Eigen::Vector3d(-5, -8, 440)),
   };
-  std::vector<Rigid3d> out;
-  for (const Pose& p : poses) {
-    const Eigen::Matrix3d R =
-        Eigen::AngleAxisd(p.angle_deg * M_PI / 180, p.axis).toRotationMatrix() * facing;
-    out.push_back(Rigid3d::FromRotationTranslation(R, p.t));
+  for (int a = 0; a < 360; a += 30) {
+    views.push_back(Facing("in-plane " + std::to_string(a), a, Eigen::Vector3d::UnitZ(),
+                           Eigen::Vector3d(4, -3, 430)));
   }
-  return out;
+  for (int a : {30, 45, 60}) {
+    const std::string deg = std::to_string(a);
+    views.push_back(Facing("tilt " + deg + " about x", a, Eigen::Vector3d::UnitX(),
+                           Eigen::Vector3d(-6, 4, 450)));
+    views.push_back(Facing("tilt " + deg + " about y", -a, Eigen::Vector3d::UnitY(),
+                           Eigen::Vector3d(5, 6, 450)));
+    views.push_back(Facing("tilt " + deg + " diagonal", a, Eigen::Vector3d(1, -1, 0),
+                           Eigen::Vector3d(-3, -5, 450)));
+  }
+  // Near (the tag's border 190 px across) and far (62 px, its cells 8 px).
+  views.push_back(
+      Facing("near", 17, Eigen::Vector3d::UnitZ(), Eigen::Vector3d(7, -4, 300)));
+  views.push_back(
+      Facing("far", 17, Eigen::Vector3d::UnitZ(), Eigen::Vector3d(7, -4, 900)));
+  return views;
+}
+
+// The blobs the identifier gets: DetectBlobs on the full image (dots, and
+// the tags' white cells and border pieces the detector reports as clutter).
+std::vector<Blob> NamingBlobs(const Image& full, DetectWorkspace* workspace) {
+  std::vector<Blob> blobs;
+  DetectBlobs(full, DetectOptions(), workspace, &blobs);
+  return blobs;
+}
+
+// Every target of `object` named on the blob at its image (within 1 px), and
+// no other blob named.
+void ExpectAllNamed(const ObjectModel& object, const Camera& camera, const Rigid3d& T,
+                    const std::vector<Blob>& blobs,
+                    const std::vector<std::string>& names, const IdentifyStats& stats) {
+  int named = 0;
+  for (const Target& target : object.targets) {
+    Eigen::Vector2d uv;
+    ASSERT_TRUE(camera.Project(T * target.xyz, &uv));
+    int here = -1;
+    for (size_t b = 0; b < blobs.size(); ++b) {
+      if ((Eigen::Vector2d(blobs[b].u, blobs[b].v) - uv).norm() < 1.0)
+        here = static_cast<int>(b);
+    }
+    ASSERT_GE(here, 0) << target.name << " not detected at " << uv.transpose();
+    EXPECT_EQ(names[here], object.name + "/" + target.name);
+    named += names[here] == object.name + "/" + target.name;
+  }
+  EXPECT_EQ(named, static_cast<int>(object.targets.size()));
+  EXPECT_EQ(stats.named, named) << "a blob that is no target was named";
+}
+
+struct RenderedView {
+  View view;
+  Image image;
+  std::vector<Blob> blobs;  // NamingBlobs
+};
+
+// The tile object's views, rendered once for the tests below.
+const std::vector<RenderedView>& TileRenders() {
+  static const std::vector<RenderedView> renders = [] {
+    const ObjectModel object = TileObject();
+    const Scene scene = SceneOf(object, Eigen::Vector2d(60, 60));
+    const Camera camera = TestCamera();
+    DetectWorkspace workspace;
+    std::vector<RenderedView> out;
+    for (const View& view : TileViews()) {
+      RenderedView r;
+      r.view = view;
+      r.image = RenderScene(scene, camera, view.T_camera_object);
+      r.blobs = NamingBlobs(r.image, &workspace);
+      out.push_back(std::move(r));
+    }
+    return out;
+  }();
+  return renders;
 }
 
 TEST(AprilTagTile, HomographyFollowsPixelAndCornerConventions) {
@@ -154,10 +357,10 @@ TEST(AprilTagTile, HomographyFollowsPixelAndCornerConventions) {
   AprilTagOptions options;
   options.quad_decimate = 1.0f;
   AprilTagDecoder decoder(true, false, options);
-  const double kCorner[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
-  for (const Rigid3d& T : TestPoses()) {
-    const Image image = RenderTile(object, camera, T);
-    const std::vector<AprilTagReading> readings = decoder.Decode(image);
+  for (const RenderedView& r : TileRenders()) {
+    SCOPED_TRACE(r.view.label);
+    const Rigid3d& T = r.view.T_camera_object;
+    const std::vector<AprilTagReading> readings = decoder.Decode(r.image);
     ASSERT_EQ(readings.size(), 1u);
     EXPECT_EQ(readings[0].id, kTagId);
     EXPECT_EQ(readings[0].family, CodeFamily::kApriltag36h11);
@@ -170,8 +373,8 @@ TEST(AprilTagTile, HomographyFollowsPixelAndCornerConventions) {
       const Eigen::Vector3d h =
           readings[0].H_image_tag * Eigen::Vector3d(kCorner[k][0], kCorner[k][1], 1);
       EXPECT_LT((h.head<2>() / h.z() - expected).norm(), 0.35)
-          << "corner " << k << " at " << (h.head<2>() / h.z()).transpose() << ", drawn at "
-          << expected.transpose();
+          << "corner " << k << " at " << (h.head<2>() / h.z()).transpose()
+          << ", drawn at " << expected.transpose();
       // Dot k, predicted by the homography outside the tag.
       Eigen::Vector2d dot;
       ASSERT_TRUE(camera.Project(T * object.targets[k].xyz, &dot));
@@ -180,41 +383,173 @@ TEST(AprilTagTile, HomographyFollowsPixelAndCornerConventions) {
   }
 }
 
-// Known failure, left visible (issue 4 report): with DetectBlobs on these
-// renders the dots are named in 2 of the 5 poses only (a seed is not formed
-// at the 90-degree in-plane rotation, and one dot is missed at the 25- and
-// 200-degree poses). The homography conventions above hold; the dot
-// matching in TargetIdentifier::Identify needs another look.
-TEST(AprilTagTile, DISABLED_NamesTheTileDotsAndUncodedTargets) {
+// tagStandard41h12: its detection corners are the inner border (+-1), its
+// data ring (white cells are film) runs outside them to 1.8, its dots sit at
+// 2.2, where the corner errors arrive about five times larger (up to 2 px at
+// 60 degrees here; a wrong corner order or cell convention would be a cell,
+// 10 px or more, off). The tile and two uncoded dots are named.
+TEST(AprilTagTile, Standard41h12FollowsTheSameConventionsAndIsNamed) {
+  constexpr int kId = 1234;
+  constexpr double kHalfBorder41Mm = 15.0;
+  ObjectModel object;
+  object.name = "plate";
+  AddAprilTile(CodeFamily::kApriltag41h12, kId, 0, 0, kHalfBorder41Mm, "D", &object);
+  object.targets.push_back(Disc("U1", 2, 48, kDotDiameterMm));
+  object.targets.push_back(Disc("U2", 50, -6, kDotDiameterMm));
+  const Scene scene = SceneOf(object, Eigen::Vector2d(60, 60));
+  const Camera camera = TestCamera();
+  IdentifyOptions options;
+  options.apriltag.quad_decimate = 1.0f;
+  AprilTagDecoder decoder(false, true, options.apriltag);
+  TargetIdentifier identifier({object}, options);
+  DetectWorkspace workspace;
+  for (const View& view :
+       {Facing("face-on", 0, Eigen::Vector3d::UnitX(), Eigen::Vector3d(3, -2, 420)),
+        Facing("in-plane 120", 120, Eigen::Vector3d::UnitZ(),
+               Eigen::Vector3d(-4, 6, 400)),
+        Facing("tilt 45", 45, Eigen::Vector3d(1, 2, 0), Eigen::Vector3d(5, 3, 430)),
+        Facing("tilt 60", -60, Eigen::Vector3d::UnitY(),
+               Eigen::Vector3d(-5, 2, 380))}) {
+    SCOPED_TRACE(view.label);
+    const Rigid3d& T = view.T_camera_object;
+    const Image image = RenderScene(scene, camera, T);
+    const std::vector<AprilTagReading> readings = decoder.Decode(image);
+    ASSERT_EQ(readings.size(), 1u);
+    EXPECT_EQ(readings[0].id, kId);
+    EXPECT_EQ(readings[0].family, CodeFamily::kApriltag41h12);
+    for (int k = 0; k < 4; ++k) {
+      Eigen::Vector2d corner, dot;
+      ASSERT_TRUE(camera.Project(
+          T * (Eigen::Vector3d(kCorner[k][0], -kCorner[k][1], 0) * kHalfBorder41Mm),
+          &corner));
+      const Eigen::Vector3d h =
+          readings[0].H_image_tag * Eigen::Vector3d(kCorner[k][0], kCorner[k][1], 1);
+      EXPECT_LT((h.head<2>() / h.z() - corner).norm(), 0.5) << "corner " << k;
+      ASSERT_TRUE(camera.Project(T * object.targets[k].xyz, &dot));
+      EXPECT_LT((readings[0].DotImage(k) - dot).norm(), 2.0) << "dot " << k;
+    }
+    const std::vector<Blob> blobs = NamingBlobs(image, &workspace);
+    IdentifyStats stats;
+    const std::vector<std::string> names =
+        identifier.Identify(image, blobs, &camera, &stats);
+    EXPECT_EQ(stats.tiles_confirmed, 1);
+    ExpectAllNamed(object, camera, T, blobs, names, stats);
+  }
+}
+
+TEST(AprilTagTile, NamesTheTileDotsAndUncodedTargets) {
   const ObjectModel object = TileObject();
   const Camera camera = TestCamera();
   IdentifyOptions options;
   options.apriltag.quad_decimate = 1.0f;
   TargetIdentifier identifier({object}, options);
-  DetectWorkspace workspace;
-  for (const Rigid3d& T : TestPoses()) {
-    const Image image = RenderTile(object, camera, T);
-    std::vector<Blob> blobs;
-    DetectBlobs(image, DetectOptions(), &workspace, &blobs);
+  for (const RenderedView& r : TileRenders()) {
+    SCOPED_TRACE(r.view.label);
     IdentifyStats stats;
-    const std::vector<std::string> names = identifier.Identify(image, blobs, &camera, &stats);
+    const std::vector<std::string> names =
+        identifier.Identify(r.image, r.blobs, &camera, &stats);
     EXPECT_EQ(stats.apriltag_readings, 1);
-    int named = 0;
-    for (size_t t = 0; t < object.targets.size(); ++t) {
-      Eigen::Vector2d uv;
-      ASSERT_TRUE(camera.Project(T * object.targets[t].xyz, &uv));
-      for (size_t b = 0; b < blobs.size(); ++b) {
-        const bool here = (Eigen::Vector2d(blobs[b].u, blobs[b].v) - uv).norm() < 1.0;
-        if (here) {
-          EXPECT_EQ(names[b], "plate/" + object.targets[t].name);
-          named += names[b] == "plate/" + object.targets[t].name;
-        }
-      }
-    }
-    EXPECT_EQ(named, 7);
-    // No other blob (tag cells the detector may report) carries a name.
-    EXPECT_EQ(stats.named, named);
+    EXPECT_EQ(stats.seeds, 1);
+    EXPECT_EQ(stats.tiles_confirmed, 1);
+    ExpectAllNamed(object, camera, r.view.T_camera_object, r.blobs, names, stats);
   }
+}
+
+// The seed itself: the four dot blobs in the tile's order, found among the
+// tag's clutter; none when a dot is missing or has a rival next to it.
+TEST(AprilTagTile, MatchesTheFourDotsOrNone) {
+  const ObjectModel object = TileObject();
+  const Camera camera = TestCamera();
+  AprilTagOptions options;
+  options.quad_decimate = 1.0f;
+  AprilTagDecoder decoder(true, false, options);
+  for (const RenderedView& r : TileRenders()) {
+    SCOPED_TRACE(r.view.label);
+    const std::vector<AprilTagReading> readings = decoder.Decode(r.image);
+    ASSERT_EQ(readings.size(), 1u);
+    std::vector<Eigen::Vector2d> uv;
+    for (const Blob& b : r.blobs) uv.emplace_back(b.u, b.v);
+    std::vector<char> usable(uv.size(), 1);
+    std::array<int, 4> dots;
+    ASSERT_TRUE(MatchAprilTileDots(readings[0], uv, usable, &dots));
+    for (int k = 0; k < 4; ++k) {
+      Eigen::Vector2d truth;
+      ASSERT_TRUE(
+          camera.Project(r.view.T_camera_object * object.targets[k].xyz, &truth));
+      EXPECT_LT((uv[dots[k]] - truth).norm(), 0.5) << "dot " << k;
+    }
+    // Dot 2 not usable: no seed.
+    std::vector<char> without = usable;
+    without[dots[2]] = 0;
+    EXPECT_FALSE(MatchAprilTileDots(readings[0], uv, without, &dots));
+    // A rival blob 2 px from dot 1: no seed.
+    std::vector<Eigen::Vector2d> rival = uv;
+    ASSERT_TRUE(MatchAprilTileDots(readings[0], uv, usable, &dots));
+    rival.push_back(uv[dots[1]] + Eigen::Vector2d(2, 0));
+    std::vector<char> rival_usable(rival.size(), 1);
+    EXPECT_FALSE(MatchAprilTileDots(readings[0], rival, rival_usable, &dots));
+  }
+}
+
+// An object may mix families: a dot4 tile and an AprilTag tile in one image,
+// both tiles' dots named.
+TEST(AprilTagTile, NamesMixedDot4AndAprilTagTiles) {
+  const ObjectModel object = MixedObject();
+  const Scene scene = SceneOf(object, Eigen::Vector2d(75, 50));
+  const Camera camera = TestCamera();
+  IdentifyOptions options;
+  options.apriltag.quad_decimate = 1.0f;
+  TargetIdentifier identifier({object}, options);
+  DetectWorkspace workspace;
+  for (const View& view :
+       {Facing("face-on", 0, Eigen::Vector3d::UnitX(), Eigen::Vector3d(4, -3, 480)),
+        Facing("in-plane 150", 150, Eigen::Vector3d::UnitZ(),
+               Eigen::Vector3d(-6, 5, 500)),
+        Facing("tilt 45", 45, Eigen::Vector3d(0.3, 1, 0), Eigen::Vector3d(8, 2, 520)),
+        Facing("tilt 60", 60, Eigen::Vector3d::UnitX(), Eigen::Vector3d(-2, 6, 500))}) {
+    SCOPED_TRACE(view.label);
+    const Image image = RenderScene(scene, camera, view.T_camera_object);
+    const std::vector<Blob> blobs =
+        NamingBlobs(image, &workspace);
+    IdentifyStats stats;
+    const std::vector<std::string> names =
+        identifier.Identify(image, blobs, &camera, &stats);
+    EXPECT_EQ(stats.apriltag_readings, 1);
+    EXPECT_GE(stats.dot4_candidates, 1);
+    EXPECT_EQ(stats.tiles_confirmed, 2) << "the dot4 and the AprilTag reading";
+    ExpectAllNamed(object, camera, view.T_camera_object, blobs, names, stats);
+  }
+}
+
+// DetectBlobs on the full image, next to the tag: a 64 px background cell
+// holding tag cells (film 200 and ink 25) has a bimodal histogram whose mean
+// and RMS pass the detector's quick normality test with a spread of tens of
+// DN; its threshold must not rise above the dots (the detector falls back to
+// the dark mode for cells whose RMS is far above the typical cell's).
+TEST(AprilTagTile, DetectorKeepsTheDotsBesideATag) {
+  const ObjectModel object = TileObject();
+  const Camera camera = TestCamera();
+  DetectWorkspace workspace;
+  int lost = 0, views_with_loss = 0;
+  for (const RenderedView& r : TileRenders()) {
+    std::vector<Blob> blobs;
+    DetectBlobs(r.image, DetectOptions(), &workspace, &blobs);
+    int lost_here = 0;
+    for (const Target& target : object.targets) {
+      Eigen::Vector2d uv;
+      ASSERT_TRUE(camera.Project(r.view.T_camera_object * target.xyz, &uv));
+      bool found = false;
+      for (const Blob& b : blobs)
+        found = found || std::hypot(b.u - uv.x(), b.v - uv.y()) < 1.0;
+      lost_here += !found;
+    }
+    lost += lost_here;
+    views_with_loss += lost_here > 0;
+  }
+  std::printf("DetectBlobs beside a tag: %d of %zu dots lost, in %d of %zu views\n",
+              lost, TileRenders().size() * object.targets.size(), views_with_loss,
+              TileRenders().size());
+  EXPECT_EQ(lost, 0);
 }
 
 }  // namespace

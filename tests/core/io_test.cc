@@ -542,6 +542,7 @@ TEST_F(IoTest, DetectionsRoundTrip) {
     d.name = "";
     d.frame = 3;
     d.sigma_px = std::numeric_limits<double>::quiet_NaN();
+    d.deblended = true;
     writer.Write(d);
     written.push_back(d);
     writer.Close();
@@ -549,9 +550,9 @@ TEST_F(IoTest, DetectionsRoundTrip) {
   const std::string text = ReadText(path);
   EXPECT_EQ(text.substr(0, text.find('\n')),
             "camera,frame,u,v,name,diameter_px,peak,quality,sigma_px,major_px,"
-            "minor_px,angle_deg");
+            "minor_px,angle_deg,deblended");
   EXPECT_NE(text.find("node1,0,1022.4183,733.0917,cube/T1.3,8.41,211,0.981,0.0123,4.32,"
-                      "4.02,-12.3\n"),
+                      "4.02,-12.3,0\n"),
             std::string::npos);
   const std::vector<Detection> read = ReadDetections(path);
   ASSERT_EQ(read.size(), 2u);
@@ -567,6 +568,7 @@ TEST_F(IoTest, DetectionsRoundTrip) {
     EXPECT_NEAR(read[i].major_px, written[i].major_px, 0.005);
     EXPECT_NEAR(read[i].minor_px, written[i].minor_px, 0.005);
     EXPECT_NEAR(read[i].angle_deg, written[i].angle_deg, 0.05);
+    EXPECT_EQ(read[i].deblended, written[i].deblended);
   }
   EXPECT_NEAR(read[0].sigma_px, written[0].sigma_px, 0.5e-4);
   EXPECT_TRUE(std::isnan(read[1].sigma_px));

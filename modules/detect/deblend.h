@@ -1,0 +1,69 @@
+// Measuring targets whose images merge into one blob.
+//
+// At grazing views the dots of a tile come so close in the image that their
+// blurred images join above the threshold: the detector then sees one blob
+// (accepted with a centre between the dots, or rejected as merged or
+// ragged), and neither target has a centre of its own. Once the object's
+// pose is known (target naming), the shape of every image in such a blob is
+// predicted: an ellipse with the projected disc's axes. DeblendImages fits
+// the pixels around them with the sum of those ellipses, each a uniform disc
+// blurred by a Gaussian edge (PSF and pixel together), over a constant
+// background:
+//   mu(x) = B + sum_k A_k Phi(s_k(x) / sigma_e),
+//   s_k = (1 - rho_k^2) / |grad rho_k^2|,  rho_k^2 the quadratic form of
+//   ellipse k (semi-axes scaled by a common factor c) about its centre,
+// so s_k is the signed distance to the rim of image k to first order. The
+// unknowns are every centre and amplitude, B, sigma_e and c, by
+// Levenberg-Marquardt with the analytic Jacobian; saturated pixels are left
+// out. The centres' standard deviations come from the covariance scaled by
+// the residuals. This is the crowded-field photometry of astronomy (PSF
+// fitting of blended stars, DAOPHOT) with the shapes fixed by geometry.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "modules/image/image.h"
+
+namespace retrotrack {
+
+// One image in a blend: its predicted centre and the ellipse of the disc
+// (full axes, px, before blur), the minor axis along minor_dir.
+struct BlendImage {
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+  double major_px = 0;
+  double minor_px = 0;
+  Eigen::Vector2d minor_dir = Eigen::Vector2d(0, 1);  // unit
+};
+
+struct DeblendOptions {
+  double margin_px = 2.5;  // window around the ellipses
+  double initial_blur_px = 0.8;
+  int max_iterations = 15;
+  int max_pixels = 6000;  // larger windows are not fitted
+};
+
+struct DeblendResult {
+  bool ok = false;
+  std::vector<Eigen::Vector2d> uv;  // fitted centres, aligned with the images
+  std::vector<double> sigma_px;     // 1-sigma of each centre (larger axis)
+  std::vector<double> amplitude;    // A_k, DN over the background
+  std::vector<double> peak;         // highest pixel of image k's model, over B
+  double background = 0;            // B
+  double blur_px = 0;               // sigma_e
+  double scale = 1;                 // c
+  double rms = 0;                   // residual RMS, DN
+  double noise = 0;                 // noise the residuals are judged against
+  int pixels = 0;
+  int iterations = 0;
+};
+
+// Fits the images to the pixels of their window. `noise` is the image's
+// noise 1-sigma near them (DN), used to judge the residuals; `background`
+// the starting value of B.
+DeblendResult DeblendImages(const Image& image, const std::vector<BlendImage>& images,
+                            double background, double noise,
+                            const DeblendOptions& options = DeblendOptions());
+
+}  // namespace retrotrack

@@ -1,0 +1,602 @@
+#!/usr/bin/python3
+"""Independent renderer for the naming acceptance test.
+
+Renders views of the cube and the artefact (object files with a "body" box) at
+random poses, seen by a ring of cameras, and writes a dataset (spec section 4),
+its network file (section 3) and truth.json (section 5). Written from
+shared/spec/FORMATS.md and the object files only: it shares no code and no
+model with `retrotrack simulate`, so a detector tuned to that simulator's
+quirks does not pass here for free.
+
+usage: render_views.py OUT_DIR [--scenes N] [--cameras 4] [--seed S]
+                       [--objects DIR] [--jobs J]
+
+Model (all numbers drawn per camera unless said otherwise):
+- Camera: 2448 x 2048 px, fx ~ 3000-3400 px, OpenCV distortion k1 in
+  [-0.11, -0.06], small k2, p1, p2, resampled until the corner displacement is
+  20-40 px. Cameras on a ring around the working volume (azimuths evenly
+  spaced with jitter), 1.55-1.8 m from its centre, 18-32 degrees elevation,
+  looking at the centre (20 mm jitter, small roll). World: origin at the volume
+  centre, z up.
+- Scene (= frame): the cube and the artefact at uniform random rotations,
+  origins uniform in 600 x 600 x 400 mm, at least 260 mm apart; resampled until
+  in every camera each object's body centre projects into the image and each
+  object has at least one listed target.
+- Target image: the rim (disc: the circle of its diameter in its plane;
+  sphere: its silhouette circle from the camera centre) is projected with
+  cv2.projectPoints as a 96-gon and filled with 8 x 8 supersampling per pixel
+  (area coverage), then blurred with a Gaussian PSF (sigma 0.5-1.0 px).
+  Where a body box hides part of a target, every sub-sample's ray is tested.
+- Brightness (flash at the camera): peak_1500 (150-250 DN at 1.5 m, face-on,
+  image centre) * (1500 mm / range)^2 * film(angle) * vignetting, with
+  film(a) = cos(a)^1.5 for discs (1 at 0, 0.81 at 30, 0.52 at 50, 0.35 at 60,
+  0.07 at 80, 0 at 90 degrees) and 1 for spheres; vignetting cos^4 of the field
+  angle (about 0.65 in the corners). Close targets saturate.
+- Background 10-20 DN, a linear gradient of up to +-3 DN, times the
+  vignetting. Noise: shot noise (gain 3-6 e-/DN, Gaussian approximation) plus
+  Gaussian read noise 1-2 DN; rounded and clipped to 8 bits.
+- Distractors per image: 2-4 round glints (Gaussian blobs, FWHM 3-12 px,
+  60-300 DN, one of them near an object; none within a target's diameter + 10
+  px of a target), 1-2 thin streaks (1-2 px, 80-600 px long, 40-200 DN), 3-6
+  hot pixels (80-255 DN).
+- Occlusion: a target is hidden when the segment from the camera centre to it
+  crosses an object's body box; a disc ignores its own object's box (it sits on
+  a face), a sphere does not.
+
+Truth rows (image_point_columns): camera, frame, target, u, v, diameter_px
+(f * diameter / depth), centroid_du, centroid_dv (noise-free intensity centroid
+of the target's own image minus (u, v)), peak_dn (noise-free peak above the
+background, before clipping to 8 bits), view_angle_deg (disc normal vs the ray
+to the camera, 0 for spheres), range_mm, visible_fraction (share of the
+target's image area not hidden and inside the image). A row is written for
+every target in front of the camera, facing it (angle < 90 degrees), whose
+centre is not hidden and projects at least 3 px inside the image border; no
+photometric cut is made here (the scorer's --min-peak-dn does that).
+"""
+import argparse
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+
+import cv2
+import numpy as np
+
+W, H = 2448, 2048
+SS = 8            # sub-samples per pixel and axis
+NRIM = 96         # polygon vertices of a target's rim
+BORDER = 3.0      # listed targets' centres at least this far inside the image
+
+COLUMNS = ["camera", "frame", "target", "u", "v", "diameter_px", "centroid_du",
+           "centroid_dv", "peak_dn", "view_angle_deg", "range_mm", "visible_fraction"]
+
+
+def film(angle_deg):
+    """Retro-reflective film's entrance-angle falloff (documented above)."""
+    c = np.cos(np.radians(np.clip(angle_deg, 0.0, 90.0)))
+    return np.power(np.maximum(c, 0.0), 1.5)
+
+
+# ----------------------------------------------------------------- geometry
+
+def random_rotation(rng):
+    q = rng.standard_normal(4)
+    q /= np.linalg.norm(q)
+    return quat_to_matrix(q)
+
+
+def quat_to_matrix(q):
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def matrix_to_quat(R):
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = [0.0] * 4
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.array(q)
+    if q[0] < 0:
+        q = -q
+    return q / np.linalg.norm(q)
+
+
+def transform_json(R, t):
+    return {"q": [float(v) for v in matrix_to_quat(R)], "t": [float(v) for v in t]}
+
+
+def segments_hit_box(origin, points, bmin, bmax):
+    """For segments origin -> points[i] (box frame), does any cross the box?"""
+    d = points - origin
+    d = np.where(np.abs(d) < 1e-12, 1e-12, d)
+    t1 = (bmin - origin) / d
+    t2 = (bmax - origin) / d
+    tmin = np.max(np.minimum(t1, t2), axis=-1)
+    tmax = np.min(np.maximum(t1, t2), axis=-1)
+    return (tmin < tmax - 1e-9) & (tmax > 1e-6) & (tmin < 1.0 - 1e-6)
+
+
+def perpendicular_basis(n):
+    n = n / np.linalg.norm(n)
+    a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
+    e1 = np.cross(n, a)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)
+
+
+# ------------------------------------------------------------------ cameras
+
+def make_camera(rng, idx, n_cams):
+    while True:
+        k1 = rng.uniform(-0.11, -0.06)
+        k2 = rng.uniform(-0.02, 0.08)
+        p1, p2 = rng.uniform(-4e-4, 4e-4, 2)
+        fx = rng.uniform(3000, 3400)
+        fy = fx * (1 + rng.uniform(-5e-4, 5e-4))
+        cx = (W - 1) / 2 + rng.uniform(-15, 15)
+        cy = (H - 1) / 2 + rng.uniform(-15, 15)
+        dist = np.array([k1, k2, p1, p2, 0.0])
+        K = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+        corners = np.array([[-0.5, -0.5], [W - 0.5, -0.5], [-0.5, H - 0.5], [W - 0.5, H - 0.5]])
+        xn = np.c_[(corners[:, 0] - cx) / fx, (corners[:, 1] - cy) / fy, np.ones(4)]
+        proj, _ = cv2.projectPoints(xn, np.zeros(3), np.zeros(3), K, dist)
+        disp = np.linalg.norm(proj.reshape(-1, 2) - corners, axis=1).max()
+        if 20.0 <= disp <= 40.0:
+            break
+    az = 2 * math.pi * idx / n_cams + math.radians(rng.uniform(-10, 10))
+    el = math.radians(rng.uniform(18, 32))
+    rad = rng.uniform(1550, 1800)
+    C = rad * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    look = rng.normal(0, 20, 3)
+    z = look - C
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0, 0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    roll = math.radians(rng.uniform(-3, 3))
+    x, y = math.cos(roll) * x + math.sin(roll) * y, -math.sin(roll) * x + math.cos(roll) * y
+    R_cw = np.vstack([x, y, z])
+    t_cw = -R_cw @ C
+    r_corner = math.hypot(max(cx + 0.5, W - 0.5 - cx) / fx, max(cy + 0.5, H - 0.5 - cy) / fy)
+    return {
+        "id": "node%d" % (idx + 1), "K": K, "dist": dist, "R": R_cw, "t": t_cw, "C": C,
+        "rvec": cv2.Rodrigues(R_cw)[0].ravel(), "r_corner": r_corner,
+        "psf": rng.uniform(0.5, 1.0), "peak_1500": rng.uniform(150, 250),
+        "gain": rng.uniform(3, 6), "read_noise": rng.uniform(1, 2),
+        "bg": rng.uniform(10, 20), "bg_grad": rng.uniform(-3, 3, 2),
+        "seed": int(rng.integers(1 << 31)),
+    }
+
+
+def camera_json(c):
+    K = c["K"]
+    return {"id": c["id"], "image_size": [W, H], "model": "opencv",
+            "fx": float(K[0, 0]), "fy": float(K[1, 1]), "cx": float(K[0, 2]), "cy": float(K[1, 2]),
+            "distortion": [float(v) for v in c["dist"]],
+            "T_camera_world": transform_json(c["R"], c["t"])}
+
+
+def project(c, Pw):
+    pts, _ = cv2.projectPoints(np.ascontiguousarray(Pw, dtype=np.float64).reshape(-1, 1, 3),
+                               c["rvec"], c["t"], c["K"], c["dist"])
+    return pts.reshape(-1, 2)
+
+
+def vignetting(c, u, v):
+    K = c["K"]
+    r2 = ((u - K[0, 2]) / K[0, 0]) ** 2 + ((v - K[1, 2]) / K[1, 1]) ** 2
+    return 1.0 / (1.0 + r2) ** 2      # cos^4 of the field angle
+
+
+# ------------------------------------------------------------------- scenes
+
+class Objects:
+    def __init__(self, files):
+        self.objs = []
+        for f in files:
+            o = json.load(open(f))
+            body = o.get("body")
+            tg = o["targets"]
+            self.objs.append({
+                "json": o, "name": o["name"],
+                "names": ["%s/%s" % (o["name"], t["name"]) for t in tg],
+                "xyz": np.array([t["xyz"] for t in tg], float),
+                "normal": np.array([t.get("normal", [0, 0, 1]) for t in tg], float),
+                "sphere": np.array([t["shape"] == "sphere" for t in tg]),
+                "diam": np.array([t["diameter"] for t in tg], float),
+                "bmin": np.array(body["box_min"], float) if body else None,
+                "bmax": np.array(body["box_max"], float) if body else None,
+            })
+
+
+def world_targets(objs, poses):
+    """Per object: world positions, normals (unit), plus body boxes with poses."""
+    out = []
+    for o, (R, t) in zip(objs.objs, poses):
+        n = o["normal"] / np.linalg.norm(o["normal"], axis=1, keepdims=True)
+        out.append({"P": o["xyz"] @ R.T + t, "n": n @ R.T, "R": R, "t": t})
+    return out
+
+
+def hidden_mask(objs, wt, C, X, own):
+    """Segments C -> X[i] (world) hidden by a body; bodies in `own` skipped."""
+    hid = np.zeros(len(X), bool)
+    for k, o in enumerate(objs.objs):
+        if o["bmin"] is None:
+            continue
+        R, t = wt[k]["R"], wt[k]["t"]
+        Cb = R.T @ (C - t)
+        Xb = (X - t) @ R
+        h = segments_hit_box(Cb, Xb, o["bmin"], o["bmax"])
+        if own is not None:
+            h &= own != k
+        hid |= h
+    return hid
+
+
+def geometry(objs, wt, c):
+    """Per target of every object: camera-frame data and visibility flags."""
+    rows = []
+    for k, o in enumerate(objs.objs):
+        P, n = wt[k]["P"], wt[k]["n"]
+        Pc = P @ c["R"].T + c["t"]
+        z = Pc[:, 2]
+        to_cam = c["C"] - P
+        rng_mm = np.linalg.norm(to_cam, axis=1)
+        cosang = np.sum(n * to_cam, axis=1) / rng_mm
+        angle = np.where(o["sphere"], 0.0, np.degrees(np.arccos(np.clip(cosang, -1, 1))))
+        own = np.where(o["sphere"], -1, k)
+        hid = hidden_mask(objs, wt, c["C"], P, own)
+        uv = project(c, P)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rn = np.hypot(Pc[:, 0] / z, Pc[:, 1] / z)
+        for i in range(len(P)):
+            rows.append({"obj": k, "i": i, "name": o["names"][i], "P": P[i], "n": n[i],
+                         "z": z[i], "range": rng_mm[i], "angle": angle[i], "hidden": hid[i],
+                         "uv": uv[i], "rn": rn[i], "sphere": bool(o["sphere"][i]),
+                         "diam": o["diam"][i]})
+    return rows
+
+
+def listed(c, g):
+    u, v = g["uv"]
+    return (g["z"] > 0 and g["rn"] < 1.2 * c["r_corner"] and g["angle"] < 90.0
+            and not g["hidden"]
+            and BORDER - 0.5 <= u <= W - 0.5 - BORDER and BORDER - 0.5 <= v <= H - 0.5 - BORDER)
+
+
+def sample_scene(rng, objs, cams, max_tries=2000):
+    lo = np.array([-300.0, -300.0, -200.0])
+    hi = -lo
+    for _ in range(max_tries):
+        t = [rng.uniform(lo, hi) for _ in objs.objs]
+        if any(np.linalg.norm(t[a] - t[b]) < 260.0
+               for a in range(len(t)) for b in range(a + 1, len(t))):
+            continue
+        poses = [(random_rotation(rng), ti) for ti in t]
+        wt = world_targets(objs, poses)
+        ok = True
+        for c in cams:
+            for k, o in enumerate(objs.objs):
+                R, tk = poses[k]
+                centre = R @ (0.5 * (o["bmin"] + o["bmax"])) + tk if o["bmin"] is not None else tk
+                uv = project(c, centre[None])[0]
+                zc = (c["R"] @ centre + c["t"])[2]
+                if not (zc > 0 and 30 <= uv[0] <= W - 30 and 30 <= uv[1] <= H - 30):
+                    ok = False
+                    break
+            if not ok:
+                break
+            g = geometry(objs, wt, c)
+            for k in range(len(objs.objs)):
+                if not any(listed(c, r) for r in g if r["obj"] == k):
+                    ok = False
+                    break
+            if not ok:
+                break
+        if ok:
+            return poses
+    raise RuntimeError("could not place the objects in view of every camera")
+
+
+# ---------------------------------------------------------------- rendering
+
+def rim_points(c, g):
+    """3D rim (world) of a target as seen from camera c, NRIM points."""
+    a = np.linspace(0, 2 * math.pi, NRIM, endpoint=False)
+    r = 0.5 * g["diam"]
+    if g["sphere"]:
+        v = c["C"] - g["P"]
+        d = np.linalg.norm(v)
+        v /= d
+        centre = g["P"] + (r * r / d) * v
+        rr = r * math.sqrt(max(d * d - r * r, 0.0)) / d
+        e1, e2 = perpendicular_basis(v)
+    else:
+        centre, rr = g["P"], r
+        e1, e2 = perpendicular_basis(g["n"])
+    return centre + rr * (np.outer(np.cos(a), e1) + np.outer(np.sin(a), e2))
+
+
+def sample_points_on_target(c, g, us, vs):
+    """World points where the rays through pixel positions (us, vs) meet the target."""
+    pts = np.stack([us, vs], axis=-1).reshape(-1, 1, 2).astype(np.float64)
+    xn = cv2.undistortPointsIter(pts, c["K"], c["dist"], None, None,
+                                 (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-10))
+    xn = xn.reshape(-1, 2)
+    d = np.c_[xn, np.ones(len(xn))] @ c["R"]        # camera -> world directions
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    C = c["C"]
+    if g["sphere"]:
+        oc = C - g["P"]
+        b = d @ oc
+        disc = np.maximum(b * b - (oc @ oc - (0.5 * g["diam"]) ** 2), 0.0)
+        tt = -b - np.sqrt(disc)
+    else:
+        tt = ((g["P"] - C) @ g["n"]) / (d @ g["n"])
+    return C + tt[:, None] * d
+
+
+def render_target(c, g, objs, wt):
+    """Noise-free image of one target (before brightness): coverage blurred by
+    the PSF, on a patch. Returns (x0, y0, patch, unoccluded_area) or None."""
+    rim = rim_points(c, g)
+    poly = project(c, rim)
+    margin = 3.5 * c["psf"] + 2
+    x0 = int(math.floor(poly[:, 0].min() - margin))
+    x1 = int(math.ceil(poly[:, 0].max() + margin))
+    y0 = int(math.floor(poly[:, 1].min() - margin))
+    y1 = int(math.ceil(poly[:, 1].max() + margin))
+    if x1 < 0 or y1 < 0 or x0 >= W or y0 >= H or (x1 - x0) > 400 or (y1 - y0) > 400:
+        return None
+    w, h = x1 - x0 + 1, y1 - y0 + 1
+    sub = (np.arange(SS) + 0.5) / SS - 0.5
+    us = (np.arange(x0, x1 + 1)[:, None] + sub[None, :]).ravel()
+    vs = (np.arange(y0, y1 + 1)[:, None] + sub[None, :]).ravel()
+    ref = poly.mean(axis=0)
+    th_v = np.arctan2(poly[:, 1] - ref[1], poly[:, 0] - ref[0])
+    rho_v = np.hypot(poly[:, 1] - ref[1], poly[:, 0] - ref[0])
+    order = np.argsort(th_v)
+    du = us[None, :] - ref[0]
+    dv = vs[:, None] - ref[1]
+    th = np.arctan2(dv, du)
+    rho = np.hypot(dv, du)
+    inside = rho <= np.interp(th, th_v[order], rho_v[order], period=2 * math.pi)
+    full_area = inside.sum()
+    if full_area == 0:
+        return None
+    # Partial occlusion: test the rim; if it disagrees, every sub-sample.
+    own = -1 if g["sphere"] else g["obj"]
+    rim_hid = hidden_mask(objs, wt, c["C"], rim, np.full(NRIM, own))
+    if rim_hid.all() and g["hidden"]:
+        return None
+    if rim_hid.any() or g["hidden"]:
+        iy, ix = np.nonzero(inside)
+        X = sample_points_on_target(c, g, us[ix], vs[iy])
+        hid = hidden_mask(objs, wt, c["C"], X, np.full(len(X), own))
+        inside[iy[hid], ix[hid]] = False
+    cov = inside.reshape(h, SS, w, SS).mean(axis=(1, 3)).astype(np.float32)
+    patch = cv2.GaussianBlur(cov, (0, 0), c["psf"], borderType=cv2.BORDER_CONSTANT)
+    return x0, y0, patch, full_area / float(SS * SS)
+
+
+def add_patch(img, x0, y0, patch):
+    h, w = patch.shape
+    ax0, ay0 = max(x0, 0), max(y0, 0)
+    ax1, ay1 = min(x0 + w, W), min(y0 + h, H)
+    if ax1 <= ax0 or ay1 <= ay0:
+        return 0.0
+    part = patch[ay0 - y0:ay1 - y0, ax0 - x0:ax1 - x0]
+    img[ay0:ay1, ax0:ax1] += part
+    return float(part.sum())
+
+
+def gaussian_blob(img, u, v, sigma, amp):
+    r = int(math.ceil(4 * sigma))
+    x0, y0 = int(round(u)) - r, int(round(v)) - r
+    xs = np.arange(x0, x0 + 2 * r + 1) - u
+    ys = np.arange(y0, y0 + 2 * r + 1) - v
+    p = amp * np.exp(-0.5 * (ys[:, None] ** 2 + xs[None, :] ** 2) / sigma ** 2)
+    add_patch(img, x0, y0, p.astype(np.float32))
+
+
+def render_view(frame, ci):
+    """Render one image; returns (path, truth rows, stats)."""
+    objs, cams, scenes, out = G["objs"], G["cams"], G["scenes"], G["out"]
+    c = cams[ci]
+    rng = np.random.default_rng([c["seed"], frame])
+    wt = world_targets(objs, scenes[frame])
+    geo = geometry(objs, wt, c)
+    K = c["K"]
+    uu = np.arange(W, dtype=np.float32)[None, :]
+    vv = np.arange(H, dtype=np.float32)[:, None]
+    vig = vignetting(c, uu, vv).astype(np.float32)
+    img = ((c["bg"] + c["bg_grad"][0] * (uu / W - 0.5) + c["bg_grad"][1] * (vv / H - 0.5))
+           * vig).astype(np.float32)
+    signal = np.zeros((H, W), np.float32)
+    rows = []
+    centres = []
+    n_partial = 0
+    for g in geo:
+        if not (g["z"] > 1.0 and g["rn"] < 1.2 * c["r_corner"] and g["angle"] < 90.0):
+            continue
+        r = render_target(c, g, objs, wt)
+        if r is None:
+            continue
+        x0, y0, patch, full_area = r
+        u, v = g["uv"]
+        amp = (c["peak_1500"] * (1500.0 / g["range"]) ** 2 * float(film(g["angle"]))
+               * float(vignetting(c, u, v)))
+        patch = patch * np.float32(amp)
+        in_image = add_patch(signal, x0, y0, patch)
+        total = float(patch.sum())
+        centres.append((u, v, float(K[0, 0]) * g["diam"] / g["z"]))
+        if total <= 0:
+            continue
+        vis_frac = in_image / (amp * full_area)
+        if vis_frac < 0.999:
+            n_partial += 1
+        if not listed(c, g):
+            continue
+        ys, xs = np.mgrid[y0:y0 + patch.shape[0], x0:x0 + patch.shape[1]]
+        cu = float((patch * xs).sum() / total)
+        cv = float((patch * ys).sum() / total)
+        f = 0.5 * (K[0, 0] + K[1, 1])
+        rows.append([c["id"], frame, g["name"], round(float(u), 6), round(float(v), 6),
+                     round(f * g["diam"] / g["z"], 3), round(cu - u, 6), round(cv - v, 6),
+                     round(float(patch.max()), 2), round(float(g["angle"]), 3),
+                     round(float(g["range"]), 2), round(min(1.0, vis_frac), 4)])
+    # Distractors.
+    sig = c["psf"]
+    obj_boxes = []
+    for k in range(len(objs.objs)):
+        pts = [g["uv"] for g in geo if g["obj"] == k and g["z"] > 0]
+        if pts:
+            pts = np.array(pts)
+            obj_boxes.append((pts.min(axis=0) - 40, pts.max(axis=0) + 40))
+
+    def clear_of_targets(u, v, extra):
+        return all(math.hypot(u - a, v - b) > d + 10 + extra for a, b, d in centres)
+
+    n_glints = int(rng.integers(2, 5))
+    for gi in range(n_glints):
+        fwhm = rng.uniform(3, 12)
+        s = math.hypot(fwhm / 2.355, sig)
+        for _ in range(50):
+            if gi == 0 and obj_boxes:
+                lo, hi = obj_boxes[int(rng.integers(len(obj_boxes)))]
+                u, v = rng.uniform(lo, hi)
+            else:
+                u, v = rng.uniform(10, W - 10), rng.uniform(10, H - 10)
+            if 5 <= u <= W - 6 and 5 <= v <= H - 6 and clear_of_targets(u, v, 2 * s):
+                gaussian_blob(signal, u, v, s, rng.uniform(60, 300) * float(vignetting(c, u, v)))
+                break
+    for _ in range(int(rng.integers(1, 3))):
+        for _ in range(50):
+            u, v = rng.uniform(0, W), rng.uniform(0, H)
+            ang = rng.uniform(0, math.pi)
+            length = rng.uniform(80, 600)
+            u2, v2 = u + length * math.cos(ang), v + length * math.sin(ang)
+            # keep streaks off the targets
+            tt = np.linspace(0, 1, 64)
+            if all(clear_of_targets(u + t * (u2 - u), v + t * (v2 - v), 4) for t in tt):
+                break
+        x0, y0 = int(min(u, u2)) - 10, int(min(v, v2)) - 10
+        pw, ph = int(abs(u2 - u)) + 21, int(abs(v2 - v)) + 21
+        p = np.zeros((ph, pw), np.float32)
+        sh = 4
+        cv2.line(p, (int(round((u - x0) * 16)), int(round((v - y0) * 16))),
+                 (int(round((u2 - x0) * 16)), int(round((v2 - y0) * 16))),
+                 float(rng.uniform(40, 200)), int(rng.integers(1, 3)), cv2.LINE_AA, sh)
+        p = cv2.GaussianBlur(p, (0, 0), sig, borderType=cv2.BORDER_CONSTANT)
+        add_patch(signal, x0, y0, p)
+    img += signal
+    var = np.float32(c["read_noise"] ** 2) + img / np.float32(c["gain"])
+    img += np.sqrt(var) * rng.standard_normal((H, W), dtype=np.float32)
+    for _ in range(int(rng.integers(3, 7))):
+        img[int(rng.integers(H)), int(rng.integers(W))] += rng.uniform(80, 255)
+    img8 = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+    path = os.path.join(out, c["id"], "%06d.png" % frame)
+    cv2.imwrite(path, img8, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    return rows, n_partial
+
+
+G = {}
+
+
+def _job(args):
+    return args, render_view(*args)
+
+
+def main(argv):
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("out")
+    ap.add_argument("--scenes", type=int, default=20)
+    ap.add_argument("--cameras", type=int, default=4)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--objects", default=os.path.normpath(os.path.join(here, "..", "..", "calib")),
+                    help="folder with cube.json and artefact.json")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    a = ap.parse_args(argv[1:])
+    if a.cameras < 1 or a.scenes < 1:
+        ap.error("--scenes and --cameras must be positive")
+    t0 = time.time()
+    files = [os.path.join(a.objects, "cube.json"), os.path.join(a.objects, "artefact.json")]
+    objs = Objects(files)
+    rng = np.random.default_rng(a.seed)
+    cams = [make_camera(rng, i, a.cameras) for i in range(a.cameras)]
+    scenes = [sample_scene(rng, objs, cams) for _ in range(a.scenes)]
+    os.makedirs(a.out, exist_ok=True)
+    for c in cams:
+        os.makedirs(os.path.join(a.out, c["id"]), exist_ok=True)
+    G.update(objs=objs, cams=cams, scenes=scenes, out=a.out)
+
+    jobs = [(f, ci) for f in range(a.scenes) for ci in range(len(cams))]
+    results = {}
+    if a.jobs > 1:
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(a.jobs) as pool:
+            for key, res in pool.imap_unordered(_job, jobs, chunksize=2):
+                results[key] = res
+    else:
+        for key in jobs:
+            results[key] = render_view(*key)
+    rows, partial = [], 0
+    for key in jobs:
+        rows.extend(results[key][0])
+        partial += results[key][1]
+
+    network = {"format": "retrotrack.network/1",
+               "world": "centre of the working volume, z up (render_views.py)",
+               "cameras": [camera_json(c) for c in cams]}
+    json.dump(network, open(os.path.join(a.out, "network.json"), "w"), indent=1)
+    dataset = {"format": "retrotrack.dataset/1", "cameras": [c["id"] for c in cams],
+               "images": "{camera}/{frame:06d}.png",
+               "frames": [{"frame": f, "time": round(0.5 * f, 3), "tags": {"scene": f}}
+                          for f in range(a.scenes)]}
+    json.dump(dataset, open(os.path.join(a.out, "dataset.json"), "w"), indent=1)
+    art = next((o["json"] for o in objs.objs if "tcp" in o["json"].get("features", {})), None)
+    truth = {
+        "format": "retrotrack.truth/1",
+        "generator": "tests/acceptance/render_views.py (independent of retrotrack simulate)",
+        "network": network,
+        "objects": {o["name"]: o["json"] for o in objs.objs},
+        "poses": [{"frame": f, "T_world_object": {o["name"]: transform_json(*scenes[f][k])
+                                                  for k, o in enumerate(objs.objs)}}
+                  for f in range(a.scenes)],
+        "render": {
+            "film": "cos(view_angle)^1.5 for discs, 1 for spheres",
+            "supersampling": SS, "rim_vertices": NRIM, "border_px": BORDER,
+            "cameras": {c["id"]: {k: float(c[k]) for k in
+                                  ("psf", "peak_1500", "gain", "read_noise", "bg")}
+                        for c in cams},
+            "seed": a.seed},
+        "image_point_columns": COLUMNS,
+        "image_points": rows,
+    }
+    if art is not None:
+        truth["tcp"] = {"tool": art["name"], "xyz": art["features"]["tcp"]["xyz"]}
+    json.dump(truth, open(os.path.join(a.out, "truth.json"), "w"))
+    print("render_views.py: wrote %s: %d frames x %d cameras, %d listed target images "
+          "(%d rendered partly hidden or cut), %.1f s"
+          % (a.out, a.scenes, len(cams), len(rows), partial, time.time() - t0))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
