@@ -144,6 +144,10 @@ void Score(const std::vector<ObjectModel>& objects,
     const int b = blob_of_truth[t];
     if (b < 0) {
       ClassifyUndetected(truth[t], blobs, rejected, tally);
+      const std::string object = truth[t].target.substr(0, truth[t].target.find('/'));
+      tally->undetected_of_named_object +=
+          std::find(named_objects.begin(), named_objects.end(), object) !=
+          named_objects.end();
       continue;
     }
     ++tally->detected;
@@ -246,8 +250,10 @@ void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_ima
       t.deblended_max,
       t.named > t.deblended_named ? std::sqrt(t.err2 / (t.named - t.deblended_named))
                                   : 0.0);
-  std::printf("  visible, undetected: %lld inside another target's blob, %lld no blob",
-              t.undetected_in_blob, t.undetected_no_blob);
+  std::printf(
+      "  visible, undetected (%lld of named objects): %lld inside another target's "
+      "blob, %lld no blob",
+      t.undetected_of_named_object, t.undetected_in_blob, t.undetected_no_blob);
   for (int r = 1; r < 16; ++r) {
     if (t.undetected_rejected[r] > 0) {
       std::printf(", %lld rejected %s", t.undetected_rejected[r],
@@ -260,8 +266,11 @@ void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_ima
               detect_ms_per_image);
   if (t.images > 0) {
     std::printf(
-        "  of which tiles %.3f ms, poses %.3f ms; %.1f tile readings per image\n",
-        t.tiles_ms / t.images, t.pose_ms / t.images, double(t.seeds) / t.images);
+        "  of which tiles %.3f ms, poses %.3f ms, splitting %.3f ms; %.1f tile "
+        "readings per "
+        "image\n",
+        t.tiles_ms / t.images, t.pose_ms / t.images, t.split_ms / t.images,
+        double(t.seeds) / t.images);
   }
   std::printf("  view angle | visible | detected | named/visible | named/detected\n");
   for (int b = 0; b < 9; ++b) {
@@ -321,6 +330,7 @@ void NamingTally::Merge(const NamingTally& o, size_t max_examples) {
   deblended_max = std::max(deblended_max, o.deblended_max);
   err2 += o.err2;
   undetected_in_blob += o.undetected_in_blob;
+  undetected_of_named_object += o.undetected_of_named_object;
   undetected_no_blob += o.undetected_no_blob;
   for (int r = 0; r < 16; ++r) undetected_rejected[r] += o.undetected_rejected[r];
   for (int b = 0; b < 9; ++b) {
@@ -331,6 +341,7 @@ void NamingTally::Merge(const NamingTally& o, size_t max_examples) {
   naming_ms += o.naming_ms;
   tiles_ms += o.tiles_ms;
   pose_ms += o.pose_ms;
+  split_ms += o.split_ms;
   seeds += o.seeds;
   for (const std::string& s : o.wrong_examples) {
     if (wrong_examples.size() < max_examples) wrong_examples.push_back(s);
@@ -414,6 +425,7 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
           tally.deblended += stats.deblended;
           tally.tiles_ms += stats.tiles_ms + stats.apriltag_ms;
           tally.pose_ms += stats.pose_ms;
+          tally.split_ms += stats.split_ms;
           tally.seeds += stats.seeds;
           if (s == options.dump_scene) {
             std::lock_guard<std::mutex> lock(mutex);

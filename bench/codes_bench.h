@@ -48,6 +48,7 @@ struct NamingTally {
   double deblended_err2 = 0, deblended_max = 0;
   double err2 = 0;  // centre errors of the other correctly named blobs
   long long undetected_in_blob = 0;
+  long long undetected_of_named_object = 0;
   long long undetected_rejected[16] = {};
   long long undetected_no_blob = 0;
   long long by_angle_visible[9] = {};
@@ -56,6 +57,7 @@ struct NamingTally {
   double naming_ms = 0;  // summed over images
   double tiles_ms = 0;   // of which tile reading (IdentifyStats)
   double pose_ms = 0;    // and the pose stage
+  double split_ms = 0;   // and splitting merged blobs
   long long seeds = 0;
   std::vector<std::string> wrong_examples;
   std::vector<std::string> missed_examples;

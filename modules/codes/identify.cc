@@ -23,6 +23,11 @@ constexpr double kIppeAlternativePx = 0.5;  // see SeedPoses
 constexpr double kIppeFailurePx = 1.0;      // see SeedPoses
 constexpr double kMergeMarginPx = 1.0;      // images closer than this merge (PSF)
 constexpr int kFocalHistorySize = 64;
+// A target is sought only where the pose predicts it to within the final
+// gate over kPredictionSigmas sigmas, the sigmas from residuals of at least
+// kMinPredictionRmsPx (a few matches can fit better than they measure).
+constexpr double kPredictionSigmas = 4.0;
+constexpr double kMinPredictionRmsPx = 0.1;
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -58,6 +63,60 @@ Rigid3d FromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
                                           Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
 }
 
+// The usable blobs binned on a coarse grid of the image, for the gated
+// searches of the pose stage (images hold hundreds of rejected blobs: hot
+// pixels, noise specks).
+class BlobGrid {
+ public:
+  void Build(const std::vector<Eigen::Vector2d>& uv, const std::vector<char>& usable) {
+    double max_u = 0, max_v = 0;
+    for (size_t i = 0; i < uv.size(); ++i) {
+      if (!usable[i]) continue;
+      max_u = std::max(max_u, uv[i].x());
+      max_v = std::max(max_v, uv[i].y());
+    }
+    nx_ = static_cast<int>(max_u / kCell) + 1;
+    ny_ = static_cast<int>(max_v / kCell) + 1;
+    start_.assign(static_cast<size_t>(nx_) * ny_ + 1, 0);
+    auto cell = [&](const Eigen::Vector2d& p) {
+      const int cx = std::clamp(static_cast<int>(p.x() / kCell), 0, nx_ - 1);
+      const int cy = std::clamp(static_cast<int>(p.y() / kCell), 0, ny_ - 1);
+      return cy * nx_ + cx;
+    };
+    for (size_t i = 0; i < uv.size(); ++i) {
+      if (usable[i]) ++start_[cell(uv[i]) + 1];
+    }
+    for (size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+    items_.assign(start_.back(), 0);
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (size_t i = 0; i < uv.size(); ++i) {
+      if (usable[i]) items_[fill[cell(uv[i])]++] = static_cast<int>(i);
+    }
+  }
+
+  // Calls f(blob) for every usable blob in the cells that the square of
+  // half-width r about p touches.
+  template <typename F>
+  void ForEachNear(const Eigen::Vector2d& p, double r, F&& f) const {
+    if (nx_ == 0) return;
+    const int x0 = std::max(0, static_cast<int>(std::floor((p.x() - r) / kCell)));
+    const int x1 = std::min(nx_ - 1, static_cast<int>(std::floor((p.x() + r) / kCell)));
+    const int y0 = std::max(0, static_cast<int>(std::floor((p.y() - r) / kCell)));
+    const int y1 = std::min(ny_ - 1, static_cast<int>(std::floor((p.y() + r) / kCell)));
+    for (int cy = y0; cy <= y1; ++cy) {
+      for (int cx = x0; cx <= x1; ++cx) {
+        const int c = cy * nx_ + cx;
+        for (int k = start_[c]; k < start_[c + 1]; ++k) f(items_[k]);
+      }
+    }
+  }
+
+ private:
+  static constexpr double kCell = 32.0;
+  int nx_ = 0, ny_ = 0;
+  std::vector<int> start_, items_;
+};
+
 }  // namespace
 
 void IdentifyOptions::Check() const {
@@ -77,6 +136,7 @@ struct TargetIdentifier::Work {
   std::vector<Eigen::Vector2d> affine;  // where tiles are affine: undistorted pixels
   std::vector<Dot4Reading> dot4;
   std::vector<Seed> seeds;
+  BlobGrid grid;  // of the usable blobs
 };
 
 TargetIdentifier::TargetIdentifier(const std::vector<ObjectModel>& objects,
@@ -107,7 +167,8 @@ class PoseNamer {
   PoseNamer(const std::vector<ObjectModel>& objects, const CodeBook& book,
             const IdentifyOptions& options, const Camera& camera, bool intrinsics,
             double gate_px, double max_rms_px, const std::vector<Eigen::Vector2d>& uv,
-            const std::vector<char>& usable, const std::vector<Blob>& blobs)
+            const std::vector<char>& usable, const std::vector<Blob>& blobs,
+            const BlobGrid& grid)
       : objects_(objects),
         book_(book),
         options_(options),
@@ -118,7 +179,8 @@ class PoseNamer {
         max_rms_px_(max_rms_px),
         uv_(uv),
         usable_(usable),
-        blobs_(blobs) {
+        blobs_(blobs),
+        grid_(grid) {
     xn_.resize(uv.size());
     for (size_t i = 0; i < uv.size(); ++i) {
       if (usable[i]) xn_[i] = camera.ImageToNormalized(uv[i]);
@@ -232,6 +294,46 @@ class PoseNamer {
   const std::vector<Eigen::Vector2d>& size_px() const { return size_px_; }
   const std::vector<Eigen::Vector2d>& minor_dir() const { return minor_dir_; }
   const std::vector<char>& visible() const { return visible_; }
+  const std::vector<double>& prediction_sigma() const { return prediction_sigma_; }
+
+  // 1-sigma (px, larger axis) of each predicted target's image from the
+  // pose's covariance: the Gauss-Newton normal matrix of the matches with
+  // residuals of rms_px.
+  void PredictionSigmas(const ObjectModel& object, const Rigid3d& T,
+                        const std::vector<int>& blob_of_target, double rms_px) {
+    const Eigen::Matrix3d R = T.RotationMatrix();
+    auto jacobian = [&](const Eigen::Vector3d& xyz, Eigen::Matrix<double, 2, 6>* J) {
+      const Eigen::Vector3d X = R * xyz + T.translation;
+      const double iz = 1.0 / X.z();
+      Eigen::Matrix<double, 2, 3> dp;
+      dp << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
+      Eigen::Matrix3d skew;
+      skew << 0, X.z(), -X.y(), -X.z(), 0, X.x(), X.y(), -X.x(), 0;
+      J->leftCols<3>() = dp * skew;
+      J->rightCols<3>() = dp;
+      return X.z() > 1e-6;
+    };
+    Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 2, 6> J;
+    for (size_t t = 0; t < blob_of_target.size(); ++t) {
+      if (blob_of_target[t] < 0 || !jacobian(object.targets[t].xyz, &J)) continue;
+      JtJ += J.transpose() * J;
+    }
+    prediction_sigma_.assign(object.targets.size(),
+                             std::numeric_limits<double>::infinity());
+    const Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(JtJ);
+    if (!lu.isInvertible()) return;
+    const double f = 0.5 * (camera_.fx + camera_.fy);
+    const Eigen::Matrix<double, 6, 6> C = lu.inverse() * (rms_px * rms_px / (f * f));
+    for (size_t t = 0; t < object.targets.size(); ++t) {
+      if (!jacobian(object.targets[t].xyz, &J)) continue;
+      const Eigen::Matrix2d S = J * C * J.transpose();
+      const double trace = S.trace(), det = S.determinant();
+      const double largest =
+          0.5 * trace + std::sqrt(std::max(0.0, 0.25 * trace * trace - det));
+      prediction_sigma_[t] = f * std::sqrt(std::max(0.0, largest));
+    }
+  }
 
   // Gated, separated matching of the predictions (see identify.h).
   int MatchPredictions(double gate, double separation,
@@ -244,21 +346,20 @@ class PoseNamer {
       double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
       int best = -1;
       const Eigen::Vector2d& p = predicted_[t];
-      for (size_t b = 0; b < uv_.size(); ++b) {
-        if (!usable_[b]) continue;
+      grid_.ForEachNear(p, gate + separation, [&](int b) {
         const double dx = uv_[b].x() - p.x();
-        if (std::abs(dx) > gate + separation) continue;
+        if (std::abs(dx) > gate + separation) return;
         const double dy = uv_[b].y() - p.y();
-        if (std::abs(dy) > gate + separation) continue;
+        if (std::abs(dy) > gate + separation) return;
         const double d = std::sqrt(dx * dx + dy * dy);
         if (d < d1) {
           d2 = d1;
           d1 = d;
-          best = static_cast<int>(b);
+          best = b;
         } else if (d < d2) {
           d2 = d;
         }
-      }
+      });
       if (best >= 0 && d1 <= gate && d2 >= d1 + separation &&
           SizeAgrees(blobs_[best], size_px_[t])) {
         candidate_[t] = {best, d1};
@@ -381,6 +482,14 @@ class PoseNamer {
     const double gate =
         std::clamp(options_.rms_gate_factor * rms0, 0.25 * gate_px_, gate_px_);
     Predict(object, T);
+    // Targets the pose does not predict to within a third of the gate (far
+    // from the matched ones: an extrapolation) are not sought: a blob in
+    // their gate could be anything.
+    PredictionSigmas(object, T, match, std::max(rms0, kMinPredictionRmsPx));
+    for (size_t t = 0; t < visible_.size(); ++t) {
+      if (visible_[t] == 1 && kPredictionSigmas * prediction_sigma_[t] > gate)
+        visible_[t] = 3;
+    }
     result->count = MatchPredictions(gate, gate_px_, &match);
     if (result->count < 4) return false;
     result->T_camera_object = T;
@@ -394,7 +503,8 @@ class PoseNamer {
       }
     }
     result->sought = 0;
-    for (char v : visible_) result->sought += v == 1;
+    for (char v : visible_)
+      result->sought += v == 1 || v == 3;  // 3: imprecise, not sought
     result->blob_of_target = std::move(match);
     return true;
   }
@@ -496,12 +606,11 @@ class PoseNamer {
     const double g2 = gate * gate;
     for (size_t t = 0; t < predicted_.size(); ++t) {
       if (visible_[t] != 1) continue;
-      for (size_t b = 0; b < uv_.size(); ++b) {
-        if (usable_[b] && (uv_[b] - predicted_[t]).squaredNorm() <= g2) {
-          ++count;
-          break;
-        }
-      }
+      bool found = false;
+      grid_.ForEachNear(predicted_[t], gate, [&](int b) {
+        found = found || (uv_[b] - predicted_[t]).squaredNorm() <= g2;
+      });
+      count += found;
     }
     return count;
   }
@@ -553,12 +662,14 @@ class PoseNamer {
   const std::vector<Eigen::Vector2d>& uv_;
   const std::vector<char>& usable_;
   const std::vector<Blob>& blobs_;
+  const BlobGrid& grid_;
   std::vector<Eigen::Vector2d> xn_;
   double cos_max_view_ = 0;
   std::vector<Eigen::Vector2d> predicted_;
   std::vector<Eigen::Vector2d> size_px_;    // predicted major, minor axis
   std::vector<Eigen::Vector2d> minor_dir_;  // image direction of a disc's minor axis
   std::vector<char> visible_;
+  std::vector<double> prediction_sigma_;
   std::vector<std::pair<int, double>> candidate_;
 };
 
@@ -600,10 +711,12 @@ struct PredictedTarget {
   Eigen::Vector2d offset = Eigen::Vector2d::Zero();  // local residual of its object
 };
 
-// 4. Targets merged with a neighbour's image. A sought target of a named
-// object without a blob of its own whose prediction falls inside a blob that
-// carries no name, together with every other predicted image there, is
-// measured by fitting the predicted ellipses to the pixels (DeblendImages).
+// 4. Targets merged with a neighbour's image, or too thin and faint for the
+// detector's shape tests (film seen near grazing). A sought target of a
+// named object without a blob of its own whose prediction falls inside a
+// blob that carries no name, together with every other predicted image
+// there, is measured by fitting the predicted ellipses to the pixels
+// (DeblendImages).
 // The fit must explain the pixels (residuals near the noise), put every
 // sought image where it was predicted (within split_gate_px, after the local
 // offset of the object's matched targets nearby) with a plausible amplitude
@@ -616,17 +729,28 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
                        const IdentifyOptions& options, double min_contrast,
                        std::vector<Blob>* added, std::vector<std::string>* added_names,
                        std::vector<int>* split) {
+  const double split_min_contrast =
+      min_contrast * options.split_min_contrast_dn / options.min_contrast_dn;
   std::vector<PredictedTarget> preds;
   for (size_t o = 0; o < results.size(); ++o) {
     if (results[o].count == 0) continue;
     namer.Predict(objects[o], results[o].T_camera_object);
+    namer.PredictionSigmas(objects[o], results[o].T_camera_object,
+                           results[o].blob_of_target,
+                           std::max(results[o].rms_px, kMinPredictionRmsPx));
     const size_t first = preds.size();
     for (size_t t = 0; t < objects[o].targets.size(); ++t) {
       if (namer.visible()[t] == 0) continue;
+      // Not sought where the pose does not predict it precisely (kept in
+      // the blends as light, state 2).
       PredictedTarget p;
       p.object = static_cast<int>(o);
       p.target = static_cast<int>(t);
       p.state = namer.visible()[t];
+      if (p.state == 1 &&
+          kPredictionSigmas * namer.prediction_sigma()[t] > options.split_gate_px) {
+        p.state = 2;
+      }
       const int b = results[o].blob_of_target[t];
       p.blob = b >= 0 && owner[b] == static_cast<int>(o) ? b : -1;
       p.uv = namer.predicted()[t];
@@ -652,12 +776,15 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     }
   }
   // Hosts: unnamed blobs holding a sought, unmatched prediction.
-  std::vector<int> hosts;
+  std::vector<int> candidates, hosts;
+  for (size_t b = 0; b < blobs.size(); ++b) {
+    if (owner[b] == -1 && CanHostMerged(blobs[b]))
+      candidates.push_back(static_cast<int>(b));
+  }
   for (const PredictedTarget& p : preds) {
     if (p.state != 1 || p.blob >= 0) continue;
     const Eigen::Vector2d at = p.uv + p.offset;
-    for (size_t b = 0; b < blobs.size(); ++b) {
-      if (owner[b] != -1 || !CanHostMerged(blobs[b])) continue;
+    for (int b : candidates) {
       if (!InsideBlob(blobs[b], at, 0.5)) continue;
       if (std::find(hosts.begin(), hosts.end(), static_cast<int>(b)) == hosts.end())
         hosts.push_back(static_cast<int>(b));
@@ -672,7 +799,7 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       if (InsideBlob(host, preds[i].uv + preds[i].offset, 0.5))
         group.push_back(static_cast<int>(i));
     }
-    if (group.size() < 2) continue;
+    if (group.empty()) continue;
     bool clash = false;
     for (int i : group) clash = clash || used[i];
     if (clash) continue;
@@ -696,7 +823,8 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       y1 = std::max(y1, im.uv.y() + r);
     }
     for (size_t b = 0; b < blobs.size(); ++b) {
-      if (static_cast<int>(b) == h) continue;
+      if (static_cast<int>(b) == h || blobs[b].reject == RejectReason::kHotPixel)
+        continue;
       const Blob& o = blobs[b];
       const double r = 0.5 * o.major_px;
       if (o.u + r < x0 || o.u - r > x1 || o.v + r < y0 || o.v - r > y1) continue;
@@ -713,13 +841,14 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     if (!fit.ok) continue;
     double top = 0;
     for (size_t k = 0; k < group.size(); ++k) top = std::max(top, fit.amplitude[k]);
-    bool good = fit.rms <= options.split_max_rms_noise * fit.noise + 0.03 * top;
+    bool good = fit.rms <= options.split_max_rms_noise * fit.noise +
+                               options.split_max_rms_fraction * top;
     for (size_t k = 0; k < group.size() && good; ++k) {
       const PredictedTarget& p = preds[group[k]];
       if (p.state != 1) continue;
       good = (fit.uv[k] - images[k].uv).norm() <= options.split_gate_px &&
              fit.amplitude[k] >= options.split_min_amplitude * top &&
-             fit.amplitude[k] >= 6 * fit.noise && fit.peak[k] >= min_contrast &&
+             fit.amplitude[k] >= 6 * fit.noise && fit.peak[k] >= split_min_contrast &&
              fit.sigma_px[k] <= options.split_max_sigma_px;
     }
     if (!good) continue;
@@ -808,6 +937,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
                   std::isfinite(b.u) && std::isfinite(b.v);
     stats.usable_blobs += w.usable[i];
   }
+  w.grid.Build(w.uv, w.usable);
 
   // The camera the pose stage works with.
   Camera model;
@@ -870,7 +1000,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   if (!w.seeds.empty()) {
     if (intrinsics) {
       PoseNamer namer(objects_, codebook_, options_, model, true, options_.gate_px,
-                      options_.max_rms_px, w.uv, w.usable, blobs);
+                      options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
       results = NameAllObjects(namer, objects_.size(), w.seeds);
     } else {
       // Focal length search: for each f of a geometric grid, the number of
@@ -896,7 +1026,8 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
            !established && f <= options_.max_focal_widths * model.width; f *= step) {
         model.fx = model.fy = f;
         PoseNamer namer(objects_, codebook_, options_, model, false, gate,
-                        options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+                        options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
+                        w.grid);
         std::vector<int> per_object(objects_.size(), 0);
         for (const Seed& seed : w.seeds) {
           const int o = codebook_.tiles[seed.tile].object;
@@ -917,7 +1048,8 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
         model.fx = model.fy = best_f;
         {
           PoseNamer namer(objects_, codebook_, options_, model, established, gate,
-                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
+                          w.grid);
           results = NameAllObjects(namer, objects_.size(), w.seeds);
         }
         // Golden-section search of f on the reprojection error of the
@@ -926,7 +1058,8 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
           Camera c = model;
           c.fx = c.fy = f;
           PoseNamer namer(objects_, codebook_, options_, c, established, gate,
-                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
+                          w.grid);
           double sum = 0;
           for (size_t o = 0; o < results.size(); ++o) {
             if (results[o].count == 0) continue;
@@ -964,7 +1097,8 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
           }
           model.fx = model.fy = std::exp(0.5 * (a + b));
           PoseNamer namer(objects_, codebook_, options_, model, established, gate,
-                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs);
+                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
+                          w.grid);
           results = NameAllObjects(namer, objects_.size(), w.seeds);
         }
         // Confident images (an object confirmed by two tile readings, or
@@ -1022,6 +1156,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
       }
     }
   }
+  const Clock::time_point t_split = Clock::now();
   // 4. Merged images.
   if (split != nullptr && options_.split_merged && !image.empty()) {
     bool any = false;
@@ -1029,7 +1164,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
     if (any) {
       PoseNamer namer(objects_, codebook_, options_, model, intrinsics,
                       intrinsics ? options_.gate_px : options_.gate_no_intrinsics_px,
-                      options_.max_rms_px, w.uv, w.usable, blobs);
+                      options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
       SplitMergedImages(image, namer, objects_, results, blobs, owner, options_,
                         min_contrast, &split->blobs, &split->names, &split->parents);
       stats.deblended = static_cast<int>(split->blobs.size());
@@ -1071,7 +1206,8 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   for (const std::string& name : names) stats.named += !name.empty();
   stats.named += stats.deblended;
   const Clock::time_point t_end = Clock::now();
-  stats.pose_ms = Ms(t_pose, t_end);
+  stats.pose_ms = Ms(t_pose, t_split);
+  stats.split_ms = Ms(t_split, t_end);
   stats.total_ms = Ms(t_start, t_end);
   if (stats_out != nullptr) *stats_out = std::move(stats);
   return names;

@@ -89,13 +89,19 @@ struct IdentifyOptions {
   // its targets only if every sought image lands within split_gate_px of
   // its prediction, with an amplitude of at least split_min_amplitude of
   // the brightest in the blob, a centre sigma of at most split_max_sigma_px,
-  // and residuals of at most split_max_rms_noise noise sigmas (plus 3% of
-  // the amplitude for the model's own error).
+  // and residuals of at most split_max_rms_noise noise sigmas plus
+  // split_max_rms_fraction of the brightest amplitude (the model's own
+  // error: a first-order edge, no pixel integration, a flat top).
   bool split_merged = true;
   double split_gate_px = 1.0;
   double split_min_amplitude = 0.25;
   double split_max_sigma_px = 0.25;
   double split_max_rms_noise = 2.5;
+  double split_max_rms_fraction = 0.12;
+  // The fitted image's highest pixel above the background: the detector's
+  // blobs must rise min_contrast_dn, a predicted target less (the pose says
+  // it is there; the simulator's truth counts 10 DN as visible).
+  double split_min_contrast_dn = 14.0;
 
   // Without intrinsics: image size when `image` is empty, and the focal
   // length search range in image widths.
@@ -134,7 +140,8 @@ struct IdentifyStats {
   std::vector<ObjectSighting> sightings;
   double tiles_ms = 0;  // dot4 grouping and decoding
   double apriltag_ms = 0;
-  double pose_ms = 0;
+  double pose_ms = 0;   // poses and names (stage 2 and 3)
+  double split_ms = 0;  // stage 4
   double total_ms = 0;
 };
 

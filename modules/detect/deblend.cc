@@ -24,21 +24,26 @@ struct Shape {
   int x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // pixels it reaches (for speed)
 };
 
-EdgeTerm Edge(const Shape& shape, double scale, double u, double v, int x, int y) {
+// ia2, ib2: 1 / (c a)^2 and 1 / (c b)^2.
+inline EdgeTerm Edge(const Shape& shape, double ia2, double ib2, double inv_scale,
+                     double u, double v, int x, int y) {
   const double dx = x - u, dy = y - v;
   const double p = shape.major_dir.x() * dx + shape.major_dir.y() * dy;
   const double q = shape.minor_dir.x() * dx + shape.minor_dir.y() * dy;
-  const double ia2 = 1.0 / (scale * scale * shape.a * shape.a);
-  const double ib2 = 1.0 / (scale * scale * shape.b * shape.b);
   const double rho2 = p * p * ia2 + q * q * ib2;
   const double gp = 2 * p * ia2, gq = 2 * q * ib2;
-  const double gn = std::sqrt(gp * gp + gq * gq) + 1e-12;
+  const double inv_gn = 1.0 / (std::sqrt(gp * gp + gq * gq) + 1e-12);
   EdgeTerm e;
-  e.s = (1 - rho2) / gn;
-  e.nx = (gp * shape.major_dir.x() + gq * shape.minor_dir.x()) / gn;
-  e.ny = (gp * shape.major_dir.y() + gq * shape.minor_dir.y()) / gn;
-  e.ds_dscale = 2 * rho2 / (scale * gn);
+  e.s = (1 - rho2) * inv_gn;
+  e.nx = (gp * shape.major_dir.x() + gq * shape.minor_dir.x()) * inv_gn;
+  e.ny = (gp * shape.major_dir.y() + gq * shape.minor_dir.y()) * inv_gn;
+  e.ds_dscale = 2 * rho2 * inv_scale * inv_gn;
   return e;
+}
+
+inline void AxesTerms(const Shape& shape, double scale, double* ia2, double* ib2) {
+  *ia2 = 1.0 / (scale * scale * shape.a * shape.a);
+  *ib2 = 1.0 / (scale * scale * shape.b * shape.b);
 }
 
 template <typename Pixel>
@@ -63,15 +68,19 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     s.major_dir = Eigen::Vector2d(-s.minor_dir.y(), s.minor_dir.x());
     s.a = std::max(0.5, 0.5 * im.major_px);
     s.b = std::max(0.5, 0.5 * im.minor_px);
-    const double r = s.a + reach;
-    s.x0 = static_cast<int>(std::floor(im.uv.x() - r));
-    s.x1 = static_cast<int>(std::ceil(im.uv.x() + r));
-    s.y0 = static_cast<int>(std::floor(im.uv.y() - r));
-    s.y1 = static_cast<int>(std::ceil(im.uv.y() + r));
-    wx0 = std::min(wx0, im.uv.x() - r);
-    wx1 = std::max(wx1, im.uv.x() + r);
-    wy0 = std::min(wy0, im.uv.y() - r);
-    wy1 = std::max(wy1, im.uv.y() + r);
+    // Half extents of the ellipse along u and v (it may grow by 30% in the
+    // fit), plus the reach of the blurred edge.
+    const double a = 1.3 * s.a, bb = 1.3 * s.b;
+    const double hx = std::hypot(a * s.major_dir.x(), bb * s.minor_dir.x()) + reach;
+    const double hy = std::hypot(a * s.major_dir.y(), bb * s.minor_dir.y()) + reach;
+    s.x0 = static_cast<int>(std::floor(im.uv.x() - hx));
+    s.x1 = static_cast<int>(std::ceil(im.uv.x() + hx));
+    s.y0 = static_cast<int>(std::floor(im.uv.y() - hy));
+    s.y1 = static_cast<int>(std::ceil(im.uv.y() + hy));
+    wx0 = std::min(wx0, im.uv.x() - hx);
+    wx1 = std::max(wx1, im.uv.x() + hx);
+    wy0 = std::min(wy0, im.uv.y() - hy);
+    wy1 = std::max(wy1, im.uv.y() + hy);
   }
   const int x0 = std::max(0, static_cast<int>(std::floor(wx0)));
   const int y0 = std::max(0, static_cast<int>(std::floor(wy0)));
@@ -113,7 +122,10 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
         double c = 0, d = 0;
         if (x >= shapes[k].x0 && x <= shapes[k].x1 && y >= shapes[k].y0 &&
             y <= shapes[k].y1) {
-          const EdgeTerm e = Edge(shapes[k], 1.0, theta(3 * k), theta(3 * k + 1), x, y);
+          double ia2, ib2;
+          AxesTerms(shapes[k], 1.0, &ia2, &ib2);
+          const EdgeTerm e =
+              Edge(shapes[k], ia2, ib2, 1.0, theta(3 * k), theta(3 * k + 1), x, y);
           edges.Eval(e.s / theta(iS), &c, &d);
         }
         row(k) = c;
@@ -129,72 +141,104 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
   }
 
   Eigen::MatrixXd JtJ(P, P);
-  Eigen::VectorXd Jtr(P), J(P);
-  auto evaluate = [&](const Eigen::VectorXd& th, bool jacobian, int* n_pixels) {
+  Eigen::VectorXd Jtr(P);
+  // A pixel's Jacobian row is sparse (the images that reach it, and the
+  // shared B, sigma_e, c): kept as index/value pairs.
+  std::vector<int> nz_index(P);
+  std::vector<double> nz_value(P);
+  std::vector<double> ia2(K), ib2(K);
+  auto evaluate = [&](const Eigen::VectorXd& th, bool jacobian, int* n_pixels,
+                      Eigen::MatrixXd& JtJ, Eigen::VectorXd& Jtr) {
     double chi2 = 0;
     int n = 0;
     if (jacobian) {
       JtJ.setZero();
       Jtr.setZero();
     }
+    const double sigma = th(iS), scale = th(iC);
+    const double inv_sigma = 1.0 / sigma, inv_scale = 1.0 / scale;
+    for (int k = 0; k < K; ++k) AxesTerms(shapes[k], scale, &ia2[k], &ib2[k]);
     for_pixels([&](int x, int y, double obs) {
       double model = th(iB);
-      if (jacobian) {
-        J.setZero();
-        J(iB) = 1;
-      }
+      int nz = 0;
+      double d_sigma = 0, d_scale = 0;
       for (int k = 0; k < K; ++k) {
         const Shape& s = shapes[k];
         if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
-        const EdgeTerm e = Edge(s, th(iC), th(3 * k), th(3 * k + 1), x, y);
+        const EdgeTerm e =
+            Edge(s, ia2[k], ib2[k], inv_scale, th(3 * k), th(3 * k + 1), x, y);
         double c = 0, d = 0;
-        edges.Eval(e.s / th(iS), &c, &d);
+        edges.Eval(e.s * inv_sigma, &c, &d);
+        if (c == 0 && d == 0) continue;
         const double A = th(3 * k + 2);
         model += A * c;
-        if (jacobian && (c != 0 || d != 0)) {
-          const double slope = A * d / th(iS);
-          J(3 * k) = slope * e.nx;
-          J(3 * k + 1) = slope * e.ny;
-          J(3 * k + 2) = c;
-          J(iS) += -slope * e.s / th(iS);
-          J(iC) += slope * e.ds_dscale;
+        if (jacobian) {
+          const double slope = A * d * inv_sigma;
+          nz_index[nz] = 3 * k;
+          nz_value[nz++] = slope * e.nx;
+          nz_index[nz] = 3 * k + 1;
+          nz_value[nz++] = slope * e.ny;
+          nz_index[nz] = 3 * k + 2;
+          nz_value[nz++] = c;
+          d_sigma += -slope * e.s * inv_sigma;
+          d_scale += slope * e.ds_dscale;
         }
       }
       const double r = obs - model;
       chi2 += r * r;
       ++n;
       if (jacobian) {
-        JtJ.selfadjointView<Eigen::Lower>().rankUpdate(J);
-        Jtr += J * r;
+        nz_index[nz] = iB;
+        nz_value[nz++] = 1;
+        if (d_sigma != 0 || d_scale != 0) {
+          nz_index[nz] = iS;
+          nz_value[nz++] = d_sigma;
+          nz_index[nz] = iC;
+          nz_value[nz++] = d_scale;
+        }
+        for (int a = 0; a < nz; ++a) {
+          const int ia = nz_index[a];
+          const double va = nz_value[a];
+          Jtr(ia) += va * r;
+          for (int b = 0; b <= a; ++b) JtJ(ia, nz_index[b]) += va * nz_value[b];
+        }
       }
     });
     *n_pixels = n;
     return chi2;
   };
 
+  // Levenberg-Marquardt; each trial step is evaluated with its Jacobian,
+  // which is kept when the step is taken.
+  Eigen::MatrixXd JtJ_trial(P, P);
+  Eigen::VectorXd Jtr_trial(P);
   double lambda = 1e-3;
   int n = 0;
-  double chi2 = evaluate(theta, true, &n);
+  double chi2 = evaluate(theta, true, &n, JtJ, Jtr);
   if (n <= P) return result;
   int iter = 0;
+  Eigen::MatrixXd H(P, P), H0(P, P);
   for (; iter < options.max_iterations; ++iter) {
-    Eigen::MatrixXd H = JtJ.selfadjointView<Eigen::Lower>();
-    const Eigen::MatrixXd H0 = H;
-    const Eigen::VectorXd g = Jtr;
+    H0 = JtJ.selfadjointView<Eigen::Lower>();
     bool improved = false;
     Eigen::VectorXd delta;
+    const double previous = chi2;
     for (int tries = 0; tries < 8 && !improved; ++tries) {
       H = H0;
       for (int i = 0; i < P; ++i) H(i, i) += lambda * std::max(H0(i, i), 1e-9);
-      delta = H.ldlt().solve(g);
+      delta = H.ldlt().solve(Jtr);
       if (!delta.allFinite()) return result;
       Eigen::VectorXd trial = theta + delta;
       trial(iS) = std::clamp(trial(iS), 0.2, 4.0);
       trial(iC) = std::clamp(trial(iC), 0.5, 2.0);
       int m = 0;
-      const double c2 = evaluate(trial, false, &m);
+      const double c2 = evaluate(trial, true, &m, JtJ_trial, Jtr_trial);
       if (c2 < chi2) {
         theta = trial;
+        chi2 = c2;
+        n = m;
+        JtJ.swap(JtJ_trial);
+        Jtr.swap(Jtr_trial);
         lambda = std::max(1e-7, lambda * 0.2);
         improved = true;
       } else {
@@ -202,11 +246,9 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
       }
     }
     if (!improved) break;
-    const double previous = chi2;
-    chi2 = evaluate(theta, true, &n);
     double moved = 0;
     for (int k = 0; k < K; ++k) moved = std::max(moved, delta.segment<2>(3 * k).norm());
-    if (moved < 1e-4 && previous - chi2 < 1e-6 * previous) break;
+    if (moved < 1e-3 && previous - chi2 < 1e-4 * previous) break;
   }
 
   result.iterations = iter;
@@ -215,7 +257,7 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
   result.noise = noise;
   // Covariance: (J^T J)^-1 times the residual variance (or the noise
   // model's, whichever is larger: residuals of a wrong model are not noise).
-  const Eigen::MatrixXd H = JtJ.selfadjointView<Eigen::Lower>();
+  H = JtJ.selfadjointView<Eigen::Lower>();
   Eigen::FullPivLU<Eigen::MatrixXd> lu(H);
   if (!lu.isInvertible()) return result;
   const Eigen::MatrixXd cov = lu.inverse();
@@ -235,7 +277,10 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     for (int k = 0; k < K; ++k) {
       const Shape& s = shapes[k];
       if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
-      const EdgeTerm e = Edge(s, theta(iC), theta(3 * k), theta(3 * k + 1), x, y);
+      double a2, b2;
+      AxesTerms(s, theta(iC), &a2, &b2);
+      const EdgeTerm e =
+          Edge(s, a2, b2, 1.0 / theta(iC), theta(3 * k), theta(3 * k + 1), x, y);
       double c = 0, d = 0;
       edges.Eval(e.s / theta(iS), &c, &d);
       result.peak[k] = std::max(result.peak[k], theta(3 * k + 2) * c);

@@ -38,7 +38,7 @@ struct BlendImage {
 };
 
 struct DeblendOptions {
-  double margin_px = 2.5;  // window around the ellipses
+  double margin_px = 1.0;  // window around the ellipses (plus 3 blur sigmas)
   double initial_blur_px = 0.8;
   int max_iterations = 15;
   int max_pixels = 6000;  // larger windows are not fitted

@@ -509,8 +509,7 @@ TEST(AprilTagTile, NamesMixedDot4AndAprilTagTiles) {
         Facing("tilt 60", 60, Eigen::Vector3d::UnitX(), Eigen::Vector3d(-2, 6, 500))}) {
     SCOPED_TRACE(view.label);
     const Image image = RenderScene(scene, camera, view.T_camera_object);
-    const std::vector<Blob> blobs =
-        NamingBlobs(image, &workspace);
+    const std::vector<Blob> blobs = NamingBlobs(image, &workspace);
     IdentifyStats stats;
     const std::vector<std::string> names =
         identifier.Identify(image, blobs, &camera, &stats);

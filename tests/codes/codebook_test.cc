@@ -12,10 +12,12 @@ namespace retrotrack {
 namespace {
 
 ObjectModel Calib(const char* name) {
-  return ReadObjectFile(std::string(RETROTRACK_SOURCE_DIR) + "/calib/" + name + ".json");
+  return ReadObjectFile(std::string(RETROTRACK_SOURCE_DIR) + "/calib/" + name +
+                        ".json");
 }
 
-std::string Error(const std::vector<ObjectModel>& objects, const std::vector<std::string>& files) {
+std::string Error(const std::vector<ObjectModel>& objects,
+                  const std::vector<std::string>& files) {
   try {
     BuildCodeBook(objects, files);
   } catch (const FormatError& e) {
@@ -26,8 +28,8 @@ std::string Error(const std::vector<ObjectModel>& objects, const std::vector<std
 
 TEST(CodeBook, CalibObjectsPass) {
   const CodeBook book = BuildCodeBook({Calib("cube"), Calib("artefact")});
-  EXPECT_EQ(book.tiles.size(), 13u);
-  EXPECT_EQ(UnusedDot4Codes(book).size(), 11u);
+  EXPECT_EQ(book.tiles.size(), 15u);
+  EXPECT_EQ(UnusedDot4Codes(book).size(), 9u);
 }
 
 TEST(CodeBook, DuplicateCodeAcrossObjects) {

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 namespace retrotrack {
 namespace {
@@ -26,7 +26,8 @@ TEST(Dot4, DictionaryHasTheClaimedProperties) {
     for (int i = 0; i < 4; ++i) {
       EXPECT_LE(code.dots_mm[i].cwiseAbs().maxCoeff(), kDot4HalfSpanMm + 1e-12);
       for (int j = i + 1; j < 4; ++j) {
-        EXPECT_GE((code.dots_mm[i] - code.dots_mm[j]).norm(), kDot4MinDotSpacingMm - 1e-12);
+        EXPECT_GE((code.dots_mm[i] - code.dots_mm[j]).norm(),
+                  kDot4MinDotSpacingMm - 1e-12);
       }
     }
   }
@@ -61,7 +62,8 @@ TEST(Dot4, DescriptorIgnoresLabellingAndRotation) {
 TEST(Dot4, MirrorImageHasTheOtherOrientation) {
   const Dot4Code& code = Dot4Dictionary()[3];
   std::array<Eigen::Vector2d, 4> mirrored;
-  for (int k = 0; k < 4; ++k) mirrored[k] = Eigen::Vector2d(-code.dots_mm[k].x(), code.dots_mm[k].y());
+  for (int k = 0; k < 4; ++k)
+    mirrored[k] = Eigen::Vector2d(-code.dots_mm[k].x(), code.dots_mm[k].y());
   const Dot4Descriptor a = ComputeDot4Descriptor(Dots(code));
   const Dot4Descriptor b = ComputeDot4Descriptor(mirrored);
   EXPECT_EQ(a.orientation, -b.orientation);
@@ -69,8 +71,9 @@ TEST(Dot4, MirrorImageHasTheOtherOrientation) {
 }
 
 TEST(Dot4, CollinearPointsAreInvalid) {
-  const std::array<Eigen::Vector2d, 4> line = {Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1),
-                                               Eigen::Vector2d(2, 2), Eigen::Vector2d(5, 5)};
+  const std::array<Eigen::Vector2d, 4> line = {
+      Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1), Eigen::Vector2d(2, 2),
+      Eigen::Vector2d(5, 5)};
   EXPECT_FALSE(ComputeDot4Descriptor(line).valid);
 }
 

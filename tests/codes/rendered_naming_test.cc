@@ -1,7 +1,7 @@
 // Naming on rendered images (ImageRenderer + DetectBlobs, bench/codes_bench.h):
 // 100 scenes of the cube and the artefact, 4 cameras, glints; no wrong name
-// with intrinsics (without: see the bound below). `retrotrack bench codes` runs the same on more
-// views and prints the rates.
+// with intrinsics (without: see the bound below). `retrotrack bench codes` runs the
+// same on more views and prints the rates.
 #include "bench/codes_bench.h"
 
 #include <cstdio>
@@ -18,17 +18,19 @@ TEST(RenderedNaming, NoWrongNameWithAndWithoutIntrinsics) {
   options.threads = 2;
   const CodesBenchResult r = EvaluateRenderedNaming(options);
   for (const NamingTally* t : {&r.with_intrinsics, &r.without_intrinsics}) {
-    std::printf("%s: %lld images, named %.2f%% of visible, %.2f%% of detected, %lld wrong\n",
-                t == &r.with_intrinsics ? "with intrinsics" : "without intrinsics", t->images,
-                100 * t->RateVisible(), 100 * t->RateDetected(), t->wrong);
-    for (const std::string& w : t->wrong_examples) std::printf("  wrong: %s\n", w.c_str());
+    std::printf(
+        "%s: %lld images, named %.2f%% of visible, %.2f%% of detected, %lld wrong\n",
+        t == &r.with_intrinsics ? "with intrinsics" : "without intrinsics", t->images,
+        100 * t->RateVisible(), 100 * t->RateDetected(), t->wrong);
+    for (const std::string& w : t->wrong_examples)
+      std::printf("  wrong: %s\n", w.c_str());
     EXPECT_EQ(t->images, 400);
-    // With intrinsics no wrong name. Without, issue 4 is open: one distractor
-    // named in these 400 images; the bound guards against getting worse.
-    EXPECT_LE(t->wrong, t == &r.with_intrinsics ? 0 : 1);
-    // Measured 96.7% (with) and 96.5% (without) of detected targets on 1000 views.
-    EXPECT_GE(t->RateDetected(), 0.95);
-    EXPECT_GE(t->RateVisible(), 0.88);
+    // No wrong name, with or without intrinsics (merged blobs split too).
+    EXPECT_EQ(t->wrong, 0);
+    // Measured 95.2% (with) and 94.7% (without) of visible targets here,
+    // 97.6% and 97.1% of detected ones.
+    EXPECT_GE(t->RateDetected(), 0.965);
+    EXPECT_GE(t->RateVisible(), 0.94);
   }
 }
 

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
@@ -30,15 +31,14 @@ struct TruthPoint {
   double view_angle_deg = 0;
 };
 
-
 // The visibility rules of the renderer (modules/sim/render.cc): in front,
 // discs seen at less than max_view_deg, not behind a body box (discs not by
 // their own), inside the image.
-inline std::vector<TruthPoint> ProjectScene(const Camera& camera, const Rigid3d& T_camera_world,
-                                            const std::vector<const ObjectModel*>& objects,
-                                            const std::vector<Rigid3d>& T_world_object,
-                                            double max_view_deg = 85.0,
-                                            std::vector<TruthPoint>* all = nullptr) {
+inline std::vector<TruthPoint> ProjectScene(
+    const Camera& camera, const Rigid3d& T_camera_world,
+    const std::vector<const ObjectModel*>& objects,
+    const std::vector<Rigid3d>& T_world_object, double max_view_deg = 85.0,
+    std::vector<TruthPoint>* all = nullptr) {
   std::vector<TruthPoint> points;
   const Eigen::Vector3d centre_world = T_camera_world.Inverse().translation;
   const double f = 0.5 * (camera.fx + camera.fy);
@@ -66,7 +66,7 @@ inline std::vector<TruthPoint> ProjectScene(const Camera& camera, const Rigid3d&
         if (p == o && target.shape == TargetShape::kDisc) continue;
         const Rigid3d T_p_world = T_world_object[p].Inverse();
         hidden = objects[p]->body->Blocks(T_p_world * centre_world, T_p_world * X_world,
-                                0.3);
+                                          0.3);
       }
       if (hidden) continue;
       Eigen::Vector2d uv;
@@ -87,15 +87,16 @@ struct BlobNoise {
   double min_sigma_px = 0.02;
   double max_sigma_px = 0.1;
   double drop_probability = 0.03;
-  double distractors_mean = 8;     // uniform over the image
-  double near_distractors_mean = 2; // within 60 px of a target
-  double psf_px = 1.6;             // added in quadrature to sizes
+  double distractors_mean = 8;       // uniform over the image
+  double near_distractors_mean = 2;  // within 60 px of a target
+  double psf_px = 1.6;               // added in quadrature to sizes
 };
 
 // Blobs of the truth points; truth_of_blob[i] is the truth point of blob i or
 // -1 (distractor or merged pair).
-inline std::vector<Blob> MakeBlobs(const std::vector<TruthPoint>& truth, const Camera& camera,
-                                   const BlobNoise& noise, std::mt19937_64& rng,
+inline std::vector<Blob> MakeBlobs(const std::vector<TruthPoint>& truth,
+                                   const Camera& camera, const BlobNoise& noise,
+                                   std::mt19937_64& rng,
                                    std::vector<int>* truth_of_blob) {
   std::uniform_real_distribution<double> uni(0, 1);
   std::normal_distribution<double> gauss(0, 1);
@@ -111,7 +112,8 @@ inline std::vector<Blob> MakeBlobs(const std::vector<TruthPoint>& truth, const C
     for (size_t j = i + 1; j < truth.size(); ++j) {
       if (taken[j]) continue;
       const double gap = (truth[i].uv - truth[j].uv).norm();
-      if (gap < 0.5 * (truth[i].minor_px + truth[j].minor_px) + 1.0) merged = static_cast<int>(j);
+      if (gap < 0.5 * (truth[i].minor_px + truth[j].minor_px) + 1.0)
+        merged = static_cast<int>(j);
     }
     if (merged >= 0) {
       taken[i] = taken[merged] = 1;
@@ -156,11 +158,14 @@ inline std::vector<Blob> MakeBlobs(const std::vector<TruthPoint>& truth, const C
     blobs.push_back(b);
     truth_of_blob->push_back(-1);
   };
-  std::poisson_distribution<int> far(noise.distractors_mean), near(noise.near_distractors_mean);
-  for (int k = far(rng); k > 0; --k) distractor(camera.width * uni(rng), camera.height * uni(rng));
+  std::poisson_distribution<int> far(noise.distractors_mean),
+      near(noise.near_distractors_mean);
+  for (int k = far(rng); k > 0; --k)
+    distractor(camera.width * uni(rng), camera.height * uni(rng));
   if (!truth.empty()) {
     for (int k = near(rng); k > 0; --k) {
-      const TruthPoint& t = truth[static_cast<size_t>(uni(rng) * truth.size()) % truth.size()];
+      const TruthPoint& t =
+          truth[static_cast<size_t>(uni(rng) * truth.size()) % truth.size()];
       distractor(t.uv.x() + 120 * (uni(rng) - 0.5), t.uv.y() + 120 * (uni(rng) - 0.5));
     }
   }
@@ -193,10 +198,12 @@ inline std::vector<Rigid3d> RandomPoses(size_t count, std::mt19937_64& rng,
   const Eigen::Vector3d centre(900, 0, 600), half(550, 550, 350);
   std::vector<Rigid3d> poses;
   while (poses.size() < count) {
-    const Eigen::Vector3d t = centre + Eigen::Vector3d(half.x() * uni(rng), half.y() * uni(rng),
-                                                       half.z() * uni(rng));
+    const Eigen::Vector3d t =
+        centre +
+        Eigen::Vector3d(half.x() * uni(rng), half.y() * uni(rng), half.z() * uni(rng));
     bool clear = true;
-    for (const Rigid3d& p : poses) clear = clear && (p.translation - t).norm() >= min_gap_mm;
+    for (const Rigid3d& p : poses)
+      clear = clear && (p.translation - t).norm() >= min_gap_mm;
     if (clear) poses.emplace_back(RandomRotation(rng), t);
   }
   return poses;
@@ -206,9 +213,9 @@ inline std::vector<Rigid3d> RandomPoses(size_t count, std::mt19937_64& rng,
 // (10 degrees; spheres count as 0).
 struct Tally {
   long long truth_points = 0;  // visible per the truth (before drops and merges)
-  long long visible = 0;   // truth points that became a blob of their own
-  long long named = 0;     // named correctly
-  long long wrong = 0;     // named, but not their truth name (or a distractor named)
+  long long visible = 0;       // truth points that became a blob of their own
+  long long named = 0;         // named correctly
+  long long wrong = 0;  // named, but not their truth name (or a distractor named)
   long long by_angle_visible[9] = {};
   long long by_angle_named[9] = {};
   // Distractor blobs named as a target whose own image is missing (hidden,
@@ -219,7 +226,8 @@ struct Tally {
   std::vector<std::string> wrong_examples;
 
   void Add(const std::vector<TruthPoint>& truth, const std::vector<int>& truth_of_blob,
-           const std::vector<std::string>& names, const std::vector<Blob>* blobs = nullptr,
+           const std::vector<std::string>& names,
+           const std::vector<Blob>* blobs = nullptr,
            const std::vector<TruthPoint>* all = nullptr) {
     truth_points += static_cast<long long>(truth.size());
     for (size_t b = 0; b < names.size(); ++b) {
@@ -237,12 +245,15 @@ struct Tally {
         if (t < 0 && blobs != nullptr && all != nullptr) {
           bool own_blob = false;
           for (size_t o = 0; o < names.size(); ++o) {
-            own_blob = own_blob || (truth_of_blob[o] >= 0 && truth[truth_of_blob[o]].name == names[b]);
+            own_blob = own_blob || (truth_of_blob[o] >= 0 &&
+                                    truth[truth_of_blob[o]].name == names[b]);
           }
           bool near = false;
           for (const TruthPoint& a : *all) {
-            near = near || (a.name == names[b] &&
-                            (a.uv - Eigen::Vector2d((*blobs)[b].u, (*blobs)[b].v)).norm() <= coincident_px);
+            near = near ||
+                   (a.name == names[b] &&
+                    (a.uv - Eigen::Vector2d((*blobs)[b].u, (*blobs)[b].v)).norm() <=
+                        coincident_px);
           }
           if (!own_blob && near) {
             ++coincident;
@@ -251,12 +262,27 @@ struct Tally {
         }
         ++wrong;
         if (wrong_examples.size() < 10) {
-          wrong_examples.push_back(names[b] + " for " + (t < 0 ? "a distractor" : truth[t].name));
+          std::string where;
+          if (blobs != nullptr && all != nullptr) {
+            for (const TruthPoint& a : *all) {
+              if (a.name != names[b]) continue;
+              char text[96];
+              std::snprintf(
+                  text, sizeof(text), " %.2f px from its true image (%.1f px across)",
+                  (a.uv - Eigen::Vector2d((*blobs)[b].u, (*blobs)[b].v)).norm(),
+                  (*blobs)[b].diameter_px);
+              where = text;
+            }
+          }
+          wrong_examples.push_back(names[b] + " for " +
+                                   (t < 0 ? "a distractor" : truth[t].name) + where);
         }
       }
     }
   }
-  double Rate() const { return visible > 0 ? static_cast<double>(named) / visible : 0.0; }
+  double Rate() const {
+    return visible > 0 ? static_cast<double>(named) / visible : 0.0;
+  }
 };
 
 }  // namespace testing_codes
