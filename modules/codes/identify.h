@@ -98,10 +98,10 @@ struct IdentifyOptions {
   double split_max_sigma_px = 0.25;
   double split_max_rms_noise = 2.5;
   double split_max_rms_fraction = 0.12;
-  // The fitted image's highest pixel above the background: the detector's
-  // blobs must rise min_contrast_dn, a predicted target less (the pose says
-  // it is there; the simulator's truth counts 10 DN as visible).
-  double split_min_contrast_dn = 14.0;
+  // The fitted image's highest pixel above the background, as for the
+  // detector's blobs (min_contrast_dn): 12 and 14 DN named a few faint
+  // targets the truth does not list (below 10 DN without noise).
+  double split_min_contrast_dn = 16.0;
 
   // Without intrinsics: image size when `image` is empty, and the focal
   // length search range in image widths.

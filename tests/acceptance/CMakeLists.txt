@@ -33,7 +33,9 @@ if(TARGET retrotrack)
   # Naming on images rendered independently of `retrotrack simulate`
   # (render_views.py, written from the spec and the object files only).
   # NAMING_MIN_FRACTION (environment) is the least named fraction of the
-  # visible targets with the network; any wrong name fails.
+  # visible targets with the network; any wrong name fails. Measured on 60
+  # scenes (240 views): 89.9% with the network, 89.7% without, 0 wrong; the
+  # bounds leave room for the 20 scenes run here.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
@@ -44,7 +46,7 @@ if(TARGET retrotrack)
   set_tests_properties(acceptance_independent_naming PROPERTIES
     TIMEOUT 600
     LABELS acceptance
-    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.86;NAMING_MIN_FRACTION_NO_NETWORK=0.85")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
                  "acceptance tests not added")
