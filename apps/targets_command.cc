@@ -52,11 +52,14 @@ int RunTargets(int argc, char** argv) {
   std::string name = "object";
   double dot_diameter_mm = 6.0;
   double pitch_mm = 50.0;
-  app.add_option("--object", object_files,
-                 "object file(s): sheets of their tiles; with --new, codes already in use");
+  app.add_option(
+      "--object", object_files,
+      "object file(s): sheets of their tiles; with --new, codes already in use");
   app.add_option("--out", out_dir, "output folder")->required();
-  app.add_option("--new", new_tiles, "design this many new dot4 tiles with unused codes");
-  app.add_option("--name", name, "--new: name of the new object")->capture_default_str();
+  app.add_option("--new", new_tiles,
+                 "design this many new dot4 tiles with unused codes");
+  app.add_option("--name", name, "--new: name of the new object")
+      ->capture_default_str();
   app.add_option("--dot-diameter", dot_diameter_mm, "--new: dot diameter, mm")
       ->capture_default_str();
   app.add_option("--pitch", pitch_mm, "--new: spacing of the tiles in the template, mm")
@@ -71,7 +74,8 @@ int RunTargets(int argc, char** argv) {
       throw UsageError("--dot-diameter must be positive and --pitch at least 40 mm");
     }
     std::vector<ObjectModel> objects;
-    for (const std::string& file : object_files) objects.push_back(ReadObjectFile(file));
+    for (const std::string& file : object_files)
+      objects.push_back(ReadObjectFile(file));
     const CodeBook book = BuildCodeBook(objects, object_files);
     std::filesystem::create_directories(out_dir);
     if (new_tiles == 0) {
@@ -87,7 +91,8 @@ int RunTargets(int argc, char** argv) {
                        " dot4 codes are unused by the given objects");
     }
     const std::vector<int> codes(unused.begin(), unused.begin() + new_tiles);
-    const ObjectModel designed = DesignDot4Object(name, codes, dot_diameter_mm, pitch_mm);
+    const ObjectModel designed =
+        DesignDot4Object(name, codes, dot_diameter_mm, pitch_mm);
     const std::string object_path = out_dir + "/" + name + ".json";
     WriteObjectFile(object_path, designed);
     const CodeBook designed_book = BuildCodeBook({designed}, {object_path});
@@ -100,9 +105,10 @@ int RunTargets(int argc, char** argv) {
 }
 
 int RunBenchCodes(int argc, char** argv) {
-  CLI::App app("Target naming on rendered views: named rate over visible and detected targets, "
-               "wrong names, rate against viewing angle, naming time against detection time",
-               "retrotrack bench codes");
+  CLI::App app(
+      "Target naming on rendered views: named rate over visible and detected targets, "
+      "wrong names, rate against viewing angle, naming time against detection time",
+      "retrotrack bench codes");
   CodesBenchOptions o;
   bool intrinsics_only = false;
   app.add_option("--scenes", o.scenes, "random scenes, each seen by every camera")
@@ -111,7 +117,8 @@ int RunBenchCodes(int argc, char** argv) {
   app.add_option("--seed", o.seed)->capture_default_str();
   app.add_option("--threads", o.threads, "0: all cores")->capture_default_str();
   app.add_flag("--intrinsics-only", intrinsics_only, "skip naming without intrinsics");
-  app.add_option("--missed", o.print_missed, "print this many detected but unnamed targets")
+  app.add_option("--missed", o.print_missed,
+                 "print this many detected but unnamed targets")
       ->capture_default_str();
   app.add_option("--dump", o.dump_scene, "print truth, blobs and names of this scene");
   app.add_flag("--json", o.json, "last line: one JSON object");

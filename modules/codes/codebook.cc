@@ -33,14 +33,16 @@ void FitPlane(const std::vector<Eigen::Vector3d>& p, Eigen::Vector3d* centroid,
   basis->col(0) = es.eigenvectors().col(2);
   basis->col(1) = n.cross(basis->col(0));
   *flatness = 0;
-  for (const auto& x : p) *flatness = std::max(*flatness, std::abs(n.dot(x - *centroid)));
+  for (const auto& x : p)
+    *flatness = std::max(*flatness, std::abs(n.dot(x - *centroid)));
 }
 
 // Largest residual (mm) of the best similarity (rotation, translation,
 // scale when allow_scale) mapping `model` onto `points` (both 2D), keeping
 // handedness.
 double SimilarityResidual(const std::vector<Eigen::Vector2d>& model,
-                          const std::vector<Eigen::Vector2d>& points, bool allow_scale) {
+                          const std::vector<Eigen::Vector2d>& points,
+                          bool allow_scale) {
   const size_t n = model.size();
   Eigen::Vector2d cm = Eigen::Vector2d::Zero(), cp = Eigen::Vector2d::Zero();
   for (size_t i = 0; i < n; ++i) {
@@ -123,8 +125,9 @@ CodeBook BuildCodeBook(const std::vector<ObjectModel>& objects,
   std::map<std::string, std::string> seen;  // "family:id" -> where
   for (size_t o = 0; o < objects.size(); ++o) {
     const ObjectModel& object = objects[o];
-    const std::string source =
-        o < sources.size() && !sources[o].empty() ? sources[o] : "object " + object.name;
+    const std::string source = o < sources.size() && !sources[o].empty()
+                                   ? sources[o]
+                                   : "object " + object.name;
     for (size_t t = 0; t < object.tiles.size(); ++t) {
       const Tile& tile = object.tiles[t];
       const std::string where =
@@ -136,16 +139,19 @@ CodeBook BuildCodeBook(const std::vector<ObjectModel>& objects,
                           "\" (known: dot4, apriltag36h11, apriltag41h12)");
       }
       if (id >= CodeFamilySize(coded.family)) {
-        throw FormatError(where + ": id " + std::to_string(id) + " outside the family (0.." +
+        throw FormatError(where + ": id " + std::to_string(id) +
+                          " outside the family (0.." +
                           std::to_string(CodeFamilySize(coded.family) - 1) + ")");
       }
       coded.id = id;
       coded.object = static_cast<int>(o);
       coded.tile = static_cast<int>(t);
-      const std::string key = std::string(CodeFamilyName(coded.family)) + ":" + std::to_string(id);
+      const std::string key =
+          std::string(CodeFamilyName(coded.family)) + ":" + std::to_string(id);
       const auto [it, inserted] = seen.emplace(key, where);
       if (!inserted) {
-        throw FormatError(where + ": duplicate code " + key + " (also " + it->second + ")");
+        throw FormatError(where + ": duplicate code " + key + " (also " + it->second +
+                          ")");
       }
       if (tile.targets.size() != 4) {
         throw FormatError(where + ": a " + CodeFamilyName(coded.family) +
@@ -156,10 +162,12 @@ CodeBook BuildCodeBook(const std::vector<ObjectModel>& objects,
       double diameter = 0;
       for (const std::string& name : tile.targets) {
         const int index = object.FindTarget(name);
-        if (index < 0) throw FormatError(where + ": names a missing target \"" + name + "\"");
+        if (index < 0)
+          throw FormatError(where + ": names a missing target \"" + name + "\"");
         const Target& target = object.targets[index];
         if (target.shape != TargetShape::kDisc) {
-          throw FormatError(where + ": target \"" + name + "\" of a tile must be a disc");
+          throw FormatError(where + ": target \"" + name +
+                            "\" of a tile must be a disc");
         }
         coded.targets.push_back(index);
         xyz.push_back(target.xyz);
@@ -180,7 +188,8 @@ CodeBook BuildCodeBook(const std::vector<ObjectModel>& objects,
       Eigen::Vector3d e0 = basis.col(0);
       Eigen::Vector3d e1 = normal.cross(e0).normalized();
       std::vector<Eigen::Vector2d> plane;
-      for (const auto& x : xyz) plane.emplace_back(e0.dot(x - centroid), e1.dot(x - centroid));
+      for (const auto& x : xyz)
+        plane.emplace_back(e0.dot(x - centroid), e1.dot(x - centroid));
       std::vector<Eigen::Vector2d> layout;
       bool scale = false;
       if (coded.family == CodeFamily::kDot4) {
@@ -196,11 +205,13 @@ CodeBook BuildCodeBook(const std::vector<ObjectModel>& objects,
       }
       const double residual = SimilarityResidual(layout, plane, scale);
       if (residual > kLayoutToleranceMm) {
-        throw FormatError(where + ": the targets are not the " + CodeFamilyName(coded.family) +
+        throw FormatError(where + ": the targets are not the " +
+                          CodeFamilyName(coded.family) +
                           " layout of this code in the tile's order (off by " +
                           std::to_string(residual) + " mm)");
       }
-      if (coded.family == CodeFamily::kDot4) book.dot4[id] = static_cast<int>(book.tiles.size());
+      if (coded.family == CodeFamily::kDot4)
+        book.dot4[id] = static_cast<int>(book.tiles.size());
       if (coded.family == CodeFamily::kApriltag36h11) book.has_apriltag36h11 = true;
       if (coded.family == CodeFamily::kApriltag41h12) book.has_apriltag41h12 = true;
       book.tiles.push_back(std::move(coded));

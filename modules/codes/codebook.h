@@ -35,10 +35,10 @@ int CodeFamilySize(CodeFamily family);
 struct CodedTile {
   CodeFamily family = CodeFamily::kDot4;
   int id = 0;
-  int object = 0;               // index into the objects given to BuildCodeBook
-  int tile = 0;                 // index into that object's tiles
-  std::vector<int> targets;     // target indices, in the family's order
-  double dot_diameter_mm = 0;   // mean diameter of the tile's targets
+  int object = 0;              // index into the objects given to BuildCodeBook
+  int tile = 0;                // index into that object's tiles
+  std::vector<int> targets;    // target indices, in the family's order
+  double dot_diameter_mm = 0;  // mean diameter of the tile's targets
 };
 
 struct CodeBook {

@@ -41,15 +41,17 @@ void Dot4DecodeOptions::Check() const {
   if (max_neighbours < 3 || !(reach_diameters > 0) || !(max_size_ratio >= 1) ||
       !(accept_distance > 0) || accept_distance >= 0.5 * kDot4MinCodeDistance ||
       !(max_dot_size_ratio >= 1) || !(max_fit_residual > 0)) {
-    throw UsageError("dot4 decoding options out of range (accept_distance must be below half "
-                     "the dictionary's code distance)");
+    throw UsageError(
+        "dot4 decoding options out of range (accept_distance must be below half "
+        "the dictionary's code distance)");
   }
 }
 
 void DecodeDot4Tiles(const std::vector<Eigen::Vector2d>& points,
                      const std::vector<Blob>& blobs, const std::vector<char>& usable,
                      const std::vector<double>& dot_diameter_mm,
-                     const Dot4DecodeOptions& options, std::vector<Dot4Reading>* readings) {
+                     const Dot4DecodeOptions& options,
+                     std::vector<Dot4Reading>* readings) {
   const int n = static_cast<int>(points.size());
   const auto& dictionary = ImageDictionary();
   const size_t first_reading = readings->size();
@@ -69,22 +71,25 @@ void DecodeDot4Tiles(const std::vector<Eigen::Vector2d>& points,
     const double size_i = BlobSize(blobs[i]);
     const double reach = options.reach_diameters * std::max(size_i, 1.0);
     near.clear();
-    const auto lo = std::lower_bound(sorted_u.begin(), sorted_u.end(), points[i].x() - reach);
-    for (size_t k = lo - sorted_u.begin(); k < by_u.size() && sorted_u[k] <= points[i].x() + reach;
-         ++k) {
+    const auto lo =
+        std::lower_bound(sorted_u.begin(), sorted_u.end(), points[i].x() - reach);
+    for (size_t k = lo - sorted_u.begin();
+         k < by_u.size() && sorted_u[k] <= points[i].x() + reach; ++k) {
       const int j = by_u[k];
       if (j == i) continue;
       const double d2 = (points[j] - points[i]).squaredNorm();
       if (d2 > reach * reach) continue;
       const double size_j = BlobSize(blobs[j]);
-      if (size_j > options.max_size_ratio * size_i || size_i > options.max_size_ratio * size_j) {
+      if (size_j > options.max_size_ratio * size_i ||
+          size_i > options.max_size_ratio * size_j) {
         continue;
       }
       near.emplace_back(d2, j);
     }
     if (near.size() < 3) continue;
     if (static_cast<int>(near.size()) > options.max_neighbours) {
-      std::partial_sort(near.begin(), near.begin() + options.max_neighbours, near.end());
+      std::partial_sort(near.begin(), near.begin() + options.max_neighbours,
+                        near.end());
       near.resize(options.max_neighbours);
     }
     const int m = static_cast<int>(near.size());
@@ -137,12 +142,14 @@ void DecodeDot4Tiles(const std::vector<Eigen::Vector2d>& points,
             M.row(k) << code.dots_mm[k].x(), code.dots_mm[k].y(), 1.0;
             P.row(k) = points[r.blobs[k]].transpose();
           }
-          const Eigen::Matrix<double, 3, 2> X = (M.transpose() * M).ldlt().solve(M.transpose() * P);
+          const Eigen::Matrix<double, 3, 2> X =
+              (M.transpose() * M).ldlt().solve(M.transpose() * P);
           r.affine_image_tile = X.transpose();
           const Eigen::Matrix2d A = r.affine_image_tile.leftCols<2>();
           const double scale = std::sqrt(std::abs(A.determinant()));
           const double residual = (M * X - P).rowwise().norm().maxCoeff();
-          if (residual > options.max_fit_residual * scale * 2 * kDot4HalfSpanMm) continue;
+          if (residual > options.max_fit_residual * scale * 2 * kDot4HalfSpanMm)
+            continue;
           const Eigen::JacobiSVD<Eigen::Matrix2d> svd(A);
           const double dot = dot_diameter_mm[best];
           const double pred_major = dot * svd.singularValues()(0);
@@ -151,12 +158,14 @@ void DecodeDot4Tiles(const std::vector<Eigen::Vector2d>& points,
           for (int k = 0; k < 4 && sizes_agree; ++k) {
             const Blob& blob = blobs[r.blobs[k]];
             if (blob.major_px > 0) {
-              sizes_agree = SizeAgrees(blob.major_px, pred_major, options.dot_size_slack_px,
-                                       options.max_dot_size_ratio);
+              sizes_agree =
+                  SizeAgrees(blob.major_px, pred_major, options.dot_size_slack_px,
+                             options.max_dot_size_ratio);
             }
             if (sizes_agree && blob.diameter_px > 0) {
-              sizes_agree = SizeAgrees(blob.diameter_px, pred_diameter,
-                                       options.dot_size_slack_px, options.max_dot_size_ratio);
+              sizes_agree =
+                  SizeAgrees(blob.diameter_px, pred_diameter, options.dot_size_slack_px,
+                             options.max_dot_size_ratio);
             }
           }
           if (sizes_agree) readings->push_back(r);
@@ -165,7 +174,9 @@ void DecodeDot4Tiles(const std::vector<Eigen::Vector2d>& points,
     }
   }
   std::sort(readings->begin() + first_reading, readings->end(),
-            [](const Dot4Reading& a, const Dot4Reading& b) { return a.distance < b.distance; });
+            [](const Dot4Reading& a, const Dot4Reading& b) {
+              return a.distance < b.distance;
+            });
 }
 
 }  // namespace retrotrack

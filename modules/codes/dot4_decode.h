@@ -25,9 +25,9 @@ namespace retrotrack {
 
 struct Dot4DecodeOptions {
   int max_neighbours = 7;
-  double reach_diameters = 8.5;   // neighbour radius in blob major axes
-  double max_size_ratio = 1.8;    // of blob sizes in one tile
-  double accept_distance = 0.016; // max-norm descriptor distance to the code
+  double reach_diameters = 8.5;    // neighbour radius in blob major axes
+  double max_size_ratio = 1.8;     // of blob sizes in one tile
+  double accept_distance = 0.016;  // max-norm descriptor distance to the code
   // Measured dot image vs the one the affine fit predicts: the ratio of
   // (size + slack) must lie in [1 / max, max].
   double max_dot_size_ratio = 1.8;
@@ -51,6 +51,7 @@ struct Dot4Reading {
 void DecodeDot4Tiles(const std::vector<Eigen::Vector2d>& points,
                      const std::vector<Blob>& blobs, const std::vector<char>& usable,
                      const std::vector<double>& dot_diameter_mm,
-                     const Dot4DecodeOptions& options, std::vector<Dot4Reading>* readings);
+                     const Dot4DecodeOptions& options,
+                     std::vector<Dot4Reading>* readings);
 
 }  // namespace retrotrack
