@@ -52,17 +52,6 @@ constexpr double kImageGatePx = 1.0;
 
 int AngleBin(double deg) { return std::clamp(static_cast<int>(deg / 10.0), 0, 8); }
 
-// Whether the point (u, v) lies inside the blob's second-moment ellipse
-// (its full axes, with `slack` px added).
-bool InsideBlob(const Blob& blob, double u, double v, double slack) {
-  const double a = std::cos(blob.angle_deg * M_PI / 180.0);
-  const double s = std::sin(blob.angle_deg * M_PI / 180.0);
-  const double x = a * (u - blob.u) + s * (v - blob.v);
-  const double y = -s * (u - blob.u) + a * (v - blob.v);
-  const double ra = 0.5 * blob.major_px + slack, rb = 0.5 * blob.minor_px + slack;
-  return (x * x) / (ra * ra) + (y * y) / (rb * rb) <= 1.0;
-}
-
 void ClassifyUndetected(const TruthImagePoint& point, const std::vector<Blob>& blobs,
                         const std::vector<Blob>& rejected, NamingTally* tally) {
   const double u = point.u + point.centroid_du, v = point.v + point.centroid_dv;
@@ -378,6 +367,8 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
         without(objects, identify_options);
     Image image;
     std::vector<Blob> blobs, rejected, all_blobs, named_blobs;
+    DetectOptions keep_rejected;
+    keep_rejected.keep_rejected = true;
     std::vector<TruthImagePoint> truth;
     for (int s = thread; s < options.scenes; s += threads) {
       std::mt19937_64 rng(options.seed * 1000003ULL + static_cast<uint64_t>(s));
@@ -390,12 +381,10 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
                         {{&objects[0], poses[0]}, {&objects[1], poses[1]}}, s, rng(),
                         &image, &truth);
         const Clock::time_point t1 = Clock::now();
-        DetectBlobs(image, DetectOptions(), &workspace, &blobs);
+        // Naming gets the rejected blobs too (stage 4 splits merged ones),
+        // as in `retrotrack detect --object`.
+        DetectBlobs(image, keep_rejected, &workspace, &all_blobs);
         const Clock::time_point t2 = Clock::now();
-        // Naming gets the rejected blobs too (stage 4 splits merged ones).
-        DetectOptions keep;
-        keep.keep_rejected = true;
-        DetectBlobs(image, keep, &workspace, &all_blobs);
         local.render_ms += Ms(t0, t1);
         local.detect_ms += Ms(t1, t2);
         ++local.images;

@@ -63,6 +63,20 @@ Rigid3d FromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
                                           Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
 }
 
+// d(x/z, y/z) of X = R p + t for a left rotation update dR = exp([w]x)
+// (dX = w x X) and a translation update (dX = dt): columns w, then t.
+Eigen::Matrix<double, 2, 6> ProjectionJacobian(const Eigen::Vector3d& X) {
+  const double iz = 1.0 / X.z();
+  Eigen::Matrix<double, 2, 3> dp;
+  dp << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
+  Eigen::Matrix3d skew;
+  skew << 0, X.z(), -X.y(), -X.z(), 0, X.x(), X.y(), -X.x(), 0;
+  Eigen::Matrix<double, 2, 6> J;
+  J.leftCols<3>() = dp * skew;
+  J.rightCols<3>() = dp;
+  return J;
+}
+
 // The usable blobs binned on a coarse grid of the image, for the gated
 // searches of the pose stage (images hold hundreds of rejected blobs: hot
 // pixels, noise specks).
@@ -304,14 +318,9 @@ class PoseNamer {
     const Eigen::Matrix3d R = T.RotationMatrix();
     auto jacobian = [&](const Eigen::Vector3d& xyz, Eigen::Matrix<double, 2, 6>* J) {
       const Eigen::Vector3d X = R * xyz + T.translation;
-      const double iz = 1.0 / X.z();
-      Eigen::Matrix<double, 2, 3> dp;
-      dp << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
-      Eigen::Matrix3d skew;
-      skew << 0, X.z(), -X.y(), -X.z(), 0, X.x(), X.y(), -X.x(), 0;
-      J->leftCols<3>() = dp * skew;
-      J->rightCols<3>() = dp;
-      return X.z() > 1e-6;
+      if (!(X.z() > 1e-6)) return false;
+      *J = ProjectionJacobian(X);
+      return true;
     };
     Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 2, 6> J;
@@ -409,14 +418,7 @@ class PoseNamer {
         if (X.z() <= 1e-6) return false;
         const double iz = 1.0 / X.z();
         const Eigen::Vector2d r(X.x() * iz - xn_[b].x(), X.y() * iz - xn_[b].y());
-        // d(x/z, y/z)/dX, and dX = dw x X + dt for a left rotation update.
-        Eigen::Matrix<double, 2, 3> dp;
-        dp << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
-        Eigen::Matrix3d skew;
-        skew << 0, X.z(), -X.y(), -X.z(), 0, X.x(), X.y(), -X.x(), 0;
-        Eigen::Matrix<double, 2, 6> J;
-        J.leftCols<3>() = dp * skew;
-        J.rightCols<3>() = dp;
+        const Eigen::Matrix<double, 2, 6> J = ProjectionJacobian(X);
         JtJ += J.transpose() * J;
         Jtr += J.transpose() * r;
       }
@@ -685,17 +687,6 @@ std::vector<PoseResult> NameAllObjects(PoseNamer& namer, size_t num_objects,
   return results;
 }
 
-// Whether (u, v) lies inside the blob's moment ellipse (full axes) grown by
-// slack px.
-bool InsideBlob(const Blob& blob, const Eigen::Vector2d& p, double slack) {
-  const double c = std::cos(blob.angle_deg * M_PI / 180.0);
-  const double s = std::sin(blob.angle_deg * M_PI / 180.0);
-  const double dx = p.x() - blob.u, dy = p.y() - blob.v;
-  const double x = c * dx + s * dy, y = -s * dx + c * dy;
-  const double ra = 0.5 * blob.major_px + slack, rb = 0.5 * blob.minor_px + slack;
-  return (x * x) / (ra * ra) + (y * y) / (rb * rb) <= 1.0;
-}
-
 bool CanHostMerged(const Blob& blob) {
   return blob.reject == RejectReason::kNone || blob.reject == RejectReason::kMerged ||
          blob.reject == RejectReason::kLowFill ||
@@ -785,7 +776,7 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     if (p.state != 1 || p.blob >= 0) continue;
     const Eigen::Vector2d at = p.uv + p.offset;
     for (int b : candidates) {
-      if (!InsideBlob(blobs[b], at, 0.5)) continue;
+      if (!InsideBlob(blobs[b], at.x(), at.y(), 0.5)) continue;
       if (std::find(hosts.begin(), hosts.end(), static_cast<int>(b)) == hosts.end())
         hosts.push_back(static_cast<int>(b));
     }
@@ -796,7 +787,8 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     std::vector<int> group;
     for (size_t i = 0; i < preds.size(); ++i) {
       if (preds[i].blob >= 0) continue;
-      if (InsideBlob(host, preds[i].uv + preds[i].offset, 0.5))
+      if (InsideBlob(host, preds[i].uv.x() + preds[i].offset.x(),
+                     preds[i].uv.y() + preds[i].offset.y(), 0.5))
         group.push_back(static_cast<int>(i));
     }
     if (group.empty()) continue;

@@ -1,6 +1,7 @@
 // A detected blob: a candidate retro-reflective target in one image.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -40,5 +41,16 @@ struct Blob {
   bool deblended = false;  // measured by DeblendImages from a merged blob (naming)
   RejectReason reject = RejectReason::kNone;
 };
+
+// Whether the point (u, v) lies inside the blob's second-moment ellipse
+// (its full axes major_px, minor_px) grown by slack px.
+inline bool InsideBlob(const Blob& blob, double u, double v, double slack) {
+  const double c = std::cos(blob.angle_deg * M_PI / 180.0);
+  const double s = std::sin(blob.angle_deg * M_PI / 180.0);
+  const double dx = u - blob.u, dy = v - blob.v;
+  const double x = c * dx + s * dy, y = -s * dx + c * dy;
+  const double ra = 0.5 * blob.major_px + slack, rb = 0.5 * blob.minor_px + slack;
+  return (x * x) / (ra * ra) + (y * y) / (rb * rb) <= 1.0;
+}
 
 }  // namespace retrotrack
