@@ -23,11 +23,17 @@ constexpr double kIppeAlternativePx = 0.5;  // see SeedPoses
 constexpr double kIppeFailurePx = 1.0;      // see SeedPoses
 constexpr double kMergeMarginPx = 1.0;      // images closer than this merge (PSF)
 constexpr int kFocalHistorySize = 64;
-// A target is sought only where the pose predicts it to within the final
+// A target is sought only where the pose predicts it to within the stage's
 // gate over kPredictionSigmas sigmas, the sigmas from residuals of at least
-// kMinPredictionRmsPx (a few matches can fit better than they measure).
+// kMinPredictionRmsPx (a few matches can fit better than they measure); its
+// gate is the final gate and kPredictionSigmas sigmas in quadrature.
 constexpr double kPredictionSigmas = 4.0;
 constexpr double kMinPredictionRmsPx = 0.1;
+// A weaker pose's matches must fit it this many times worse than the best
+// pose fits them (rms, the best's at least kMinFitRmsPx, the detector's
+// centre noise) for it not to make the object ambiguous.
+constexpr double kRivalRmsRatio = 4.0;
+constexpr double kMinFitRmsPx = 0.03;
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -344,14 +350,42 @@ class PoseNamer {
     }
   }
 
-  // Gated, separated matching of the predictions (see identify.h).
-  int MatchPredictions(double gate, double separation,
-                       std::vector<int>* blob_of_target) {
+  // Predict, then PredictionSigmas from residuals of rms_px (at least
+  // kMinPredictionRmsPx) and each sought target's gate (target_gate_):
+  // `gate` and kPredictionSigmas sigmas in quadrature, at most the stage's.
+  // Targets the pose does not predict to within the stage's gate over
+  // kPredictionSigmas sigmas (far from the matched ones: an extrapolation)
+  // get state 3 and are not sought: a blob in their gate could be anything.
+  void PredictAndSigmas(const ObjectModel& object, const Rigid3d& T,
+                        const std::vector<int>& match, double rms_px, double gate) {
+    Predict(object, T);
+    PredictionSigmas(object, T, match, std::max(rms_px, kMinPredictionRmsPx));
+    target_gate_.assign(visible_.size(), gate);
+    for (size_t t = 0; t < visible_.size(); ++t) {
+      const double spread = kPredictionSigmas * prediction_sigma_[t];
+      if (visible_[t] == 1 && spread > gate_px_) visible_[t] = 3;
+      if (visible_[t] == 1) target_gate_[t] = std::min(std::hypot(spread, gate), gate_px_);
+    }
+  }
+
+  // True when `grown` keeps every match of `base`.
+  static bool Keeps(const std::vector<int>& grown, const std::vector<int>& base) {
+    for (size_t t = 0; t < base.size(); ++t) {
+      if (base[t] >= 0 && grown[t] != base[t]) return false;
+    }
+    return true;
+  }
+
+  // Gated, separated matching of the predictions (see identify.h); with
+  // per_target, each target's gate is target_gate_ (PredictAndSigmas).
+  int MatchPredictions(double gate_all, double separation,
+                       std::vector<int>* blob_of_target, bool per_target = false) {
     const size_t n = predicted_.size();
     blob_of_target->assign(n, -1);
     candidate_.assign(n, {-1, 0.0});
     for (size_t t = 0; t < n; ++t) {
       if (visible_[t] != 1) continue;
+      const double gate = per_target ? target_gate_[t] : gate_all;
       double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
       int best = -1;
       const Eigen::Vector2d& p = predicted_[t];
@@ -483,16 +517,8 @@ class PoseNamer {
     const double rms0 = Residuals(object, T, match);
     const double gate =
         std::clamp(options_.rms_gate_factor * rms0, 0.25 * gate_px_, gate_px_);
-    Predict(object, T);
-    // Targets the pose does not predict to within a third of the gate (far
-    // from the matched ones: an extrapolation) are not sought: a blob in
-    // their gate could be anything.
-    PredictionSigmas(object, T, match, std::max(rms0, kMinPredictionRmsPx));
-    for (size_t t = 0; t < visible_.size(); ++t) {
-      if (visible_[t] == 1 && kPredictionSigmas * prediction_sigma_[t] > gate)
-        visible_[t] = 3;
-    }
-    result->count = MatchPredictions(gate, gate_px_, &match);
+    PredictAndSigmas(object, T, match, rms0, gate);
+    result->count = MatchPredictions(gate, gate_px_, &match, true);
     if (result->count < 4) return false;
     result->T_camera_object = T;
     result->rms_px = Residuals(object, T, match);
@@ -589,6 +615,18 @@ class PoseNamer {
       // reproduce the best one's matches.
       if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target))
         return false;
+      // A pose that matches fewer targets, all matched by the best one too,
+      // and fits them much worse than the best pose does is the other
+      // branch of a planar pose ambiguity (a face of tiles seen at a
+      // moderate angle), not a rival.
+      if (accepted[i].count < accepted[top].count &&
+          Keeps(accepted[top].blob_of_target, accepted[i].blob_of_target)) {
+        const double rms_best = Residuals(objects_[object_index],
+                                          accepted[top].T_camera_object,
+                                          accepted[i].blob_of_target);
+        if (accepted[i].rms_px > kRivalRmsRatio * std::max(rms_best, kMinFitRmsPx))
+          continue;
+      }
       double worst_px = 0;
       Residuals(objects_[object_index], accepted[i].T_camera_object,
                 accepted[top].blob_of_target, nullptr, &worst_px);
@@ -672,6 +710,7 @@ class PoseNamer {
   std::vector<Eigen::Vector2d> minor_dir_;  // image direction of a disc's minor axis
   std::vector<char> visible_;
   std::vector<double> prediction_sigma_;
+  std::vector<double> target_gate_;
   std::vector<std::pair<int, double>> candidate_;
 };
 
