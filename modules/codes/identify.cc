@@ -29,6 +29,8 @@ constexpr int kFocalHistorySize = 64;
 // gate is the final gate and kPredictionSigmas sigmas in quadrature.
 constexpr double kPredictionSigmas = 4.0;
 constexpr double kMinPredictionRmsPx = 0.1;
+constexpr double kPriorRotationRad = 0.5;  // see PredictionSigmas
+constexpr double kPriorTranslationMm = 1e4;
 // A weaker pose's matches must fit it this many times worse than the best
 // pose fits them (rms, the best's at least kMinFitRmsPx, the detector's
 // centre noise) for it not to make the object ambiguous.
@@ -52,6 +54,10 @@ struct PoseResult {
   std::vector<int> blob_of_target;  // -1: not matched
   int count = 0;
   int confirming = 0;  // matched targets outside the seed tile
+  int seed_tile = -1;  // the tile reading the pose was grown from
+  // Another pose names the matched blobs alike but predicts other targets
+  // elsewhere (a face seen nearly frontally); only the agreed names remain.
+  bool ambiguous = false;
   int sought = 0;      // targets the pose predicts in view
   int tiles = 0;  // tile readings of the object whose four blobs the pose names alike
   bool accepted = false;
@@ -336,10 +342,21 @@ class PoseNamer {
     }
     prediction_sigma_.assign(object.targets.size(),
                              std::numeric_limits<double>::infinity());
-    const Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(JtJ);
-    if (!lu.isInvertible()) return;
+    // Information of the matches plus a weak prior (kPriorRotationRad,
+    // kPriorTranslationMm): a face seen frontally leaves its tilt about its
+    // own centre unmeasured to first order, and targets on that face are
+    // still predicted to a fraction of a pixel, targets off it not at all.
     const double f = 0.5 * (camera_.fx + camera_.fy);
-    const Eigen::Matrix<double, 6, 6> C = lu.inverse() * (rms_px * rms_px / (f * f));
+    const double noise = rms_px / f;  // normalized image units
+    Eigen::Matrix<double, 6, 6> information = JtJ / (noise * noise);
+    for (int k = 0; k < 3; ++k) {
+      information(k, k) += 1.0 / (kPriorRotationRad * kPriorRotationRad);
+      information(k + 3, k + 3) += 1.0 / (kPriorTranslationMm * kPriorTranslationMm);
+    }
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(information);
+    if (ldlt.info() != Eigen::Success) return;
+    const Eigen::Matrix<double, 6, 6> C =
+        ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity());
     for (size_t t = 0; t < object.targets.size(); ++t) {
       if (!jacobian(object.targets[t].xyz, &J)) continue;
       const Eigen::Matrix2d S = J * C * J.transpose();
@@ -522,19 +539,25 @@ class PoseNamer {
     if (result->count < 4) return false;
     result->T_camera_object = T;
     result->rms_px = Residuals(object, T, match);
-    result->confirming = 0;
-    for (size_t t = 0; t < match.size(); ++t) {
-      if (match[t] < 0) continue;
-      if (std::find(tile.targets.begin(), tile.targets.end(), static_cast<int>(t)) ==
-          tile.targets.end()) {
-        ++result->confirming;
-      }
-    }
+    result->seed_tile = seed.tile;
+    result->blob_of_target = std::move(match);
+    result->confirming = Confirming(*result);
     result->sought = 0;
     for (char v : visible_)
       result->sought += v == 1 || v == 3;  // 3: imprecise, not sought
-    result->blob_of_target = std::move(match);
     return true;
+  }
+
+  // Matched targets of r outside its seed tile.
+  int Confirming(const PoseResult& r) const {
+    const std::vector<int>& seed_targets = book_.tiles[r.seed_tile].targets;
+    int confirming = 0;
+    for (size_t t = 0; t < r.blob_of_target.size(); ++t) {
+      confirming += r.blob_of_target[t] >= 0 &&
+                    std::find(seed_targets.begin(), seed_targets.end(),
+                              static_cast<int>(t)) == seed_targets.end();
+    }
+    return confirming;
   }
 
   bool Accepted(const PoseResult& r) const {
@@ -606,6 +629,10 @@ class PoseNamer {
       }
     }
     if (top < 0) return false;
+    // Targets that a competing pose, agreeing on every name it gives, does
+    // not match where the best pose does.
+    std::vector<char> disputed(accepted[top].blob_of_target.size(), 0);
+    bool any_disputed = false;
     for (size_t i = 0; i < accepted.size(); ++i) {
       if (static_cast<int>(i) == top ||
           accepted[i].count < options_.ambiguity_fraction * accepted[top].count) {
@@ -631,8 +658,29 @@ class PoseNamer {
       Residuals(objects_[object_index], accepted[i].T_camera_object,
                 accepted[top].blob_of_target, nullptr, &worst_px);
       if (worst_px > 2 * gate_px_) {
-        return false;
+        for (size_t t = 0; t < disputed.size(); ++t) {
+          if (accepted[top].blob_of_target[t] >= 0 &&
+              accepted[i].blob_of_target[t] != accepted[top].blob_of_target[t]) {
+            disputed[t] = 1;
+            any_disputed = true;
+          }
+        }
       }
+    }
+    if (any_disputed) {
+      // Both poses name the remaining blobs alike: those names stand, on the
+      // best pose refitted to them, if they are still accepted on their own.
+      PoseResult& r = accepted[top];
+      for (size_t t = 0; t < disputed.size(); ++t) {
+        if (disputed[t]) r.blob_of_target[t] = -1;
+      }
+      const ObjectModel& object = objects_[object_index];
+      if (!Refine(object, r.blob_of_target, &r.T_camera_object)) return false;
+      r.rms_px = Residuals(object, r.T_camera_object, r.blob_of_target, &r.count);
+      r.confirming = Confirming(r);
+      r.tiles = TilesAgreeing(object_index, seeds, r.blob_of_target);
+      r.ambiguous = true;
+      if (!Accepted(r)) return false;
     }
     *best = std::move(accepted[top]);
     return true;
@@ -1207,6 +1255,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
     s.object = static_cast<int>(o);
     s.T_camera_object = results[o].T_camera_object;
     s.rms_px = results[o].rms_px;
+    s.ambiguous_pose = results[o].ambiguous;
     for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
       const int b = results[o].blob_of_target[t];
       if (b >= 0 && owner[b] == static_cast<int>(o)) ++s.targets;

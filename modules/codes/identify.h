@@ -123,6 +123,10 @@ struct ObjectSighting {
   int targets = 0;  // named
   double rms_px = 0;
   int tiles_confirmed = 0;
+  // A second pose names the same blobs alike but places the object's other
+  // targets elsewhere (a face of tiles seen nearly frontally, nothing off it
+  // in view): the names stand, the pose is one of the two.
+  bool ambiguous_pose = false;
 };
 
 struct IdentifyStats {
