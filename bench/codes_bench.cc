@@ -72,7 +72,8 @@ void ClassifyUndetected(const TruthImagePoint& point, const std::vector<Blob>& b
 
 // Scores the names of one image against its truth points.
 void Score(const std::vector<ObjectModel>& objects,
-           const std::vector<TruthImagePoint>& truth, const std::vector<Blob>& blobs,
+           const std::vector<TruthImagePoint>& truth,
+           const std::vector<TruthImagePoint>& faint, const std::vector<Blob>& blobs,
            const std::vector<Blob>& rejected, const std::vector<std::string>& names,
            const std::string& where, size_t max_examples, size_t max_missed,
            NamingTally* tally) {
@@ -183,6 +184,19 @@ void Score(const std::vector<ObjectModel>& objects,
     if (t >= 0 && blob_of_truth[t] == static_cast<int>(b) &&
         names[b] == truth[t].target)
       continue;
+    if (t < 0) {
+      bool faint_image = false;
+      for (const TruthImagePoint& p : faint) {
+        faint_image = faint_image ||
+                      (p.target == names[b] &&
+                       std::hypot(blobs[b].u - (p.u + p.centroid_du),
+                                  blobs[b].v - (p.v + p.centroid_dv)) <= kImageGatePx);
+      }
+      if (faint_image) {
+        ++tally->named_faint;
+        continue;
+      }
+    }
     ++tally->wrong;
     if (tally->wrong_examples.size() < max_examples) {
       char line[256];
@@ -222,6 +236,9 @@ void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_ima
   std::printf("  named / visible  %.2f%%\n", 100.0 * t.RateVisible());
   std::printf("  named / detected %.2f%%\n", 100.0 * t.RateDetected());
   std::printf("  wrong names      %lld\n", t.wrong);
+  std::printf("  named faint      %lld (images of their targets below the truth's "
+              "visibility threshold: not wrong, not counted)\n",
+              t.named_faint);
   std::printf(
       "  detected, unnamed: %lld with the object unnamed (%lld of them with no tile "
       "whose "
@@ -283,6 +300,7 @@ nlohmann::json TallyJson(const NamingTally& t, double detect_ms_per_image) {
   j["detected"] = t.detected;
   j["named"] = t.named;
   j["wrong"] = t.wrong;
+  j["named_faint"] = t.named_faint;
   j["deblended"] = t.deblended;
   j["named_over_visible"] = t.RateVisible();
   j["named_over_detected"] = t.RateDetected();
@@ -309,6 +327,7 @@ void NamingTally::Merge(const NamingTally& o, size_t max_examples) {
   detected += o.detected;
   named += o.named;
   wrong += o.wrong;
+  named_faint += o.named_faint;
   biased += o.biased;
   missed_object_unnamed += o.missed_object_unnamed;
   missed_no_tile += o.missed_no_tile;
@@ -426,7 +445,7 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
                 stats.tiles_confirmed, stats.tiles_dropped, stats.conflicts,
                 stats.focal_px, stats.named, stats.sightings.size());
           }
-          Score(objects, truth, blobs, rejected, names, where, options.print_wrong,
+          Score(objects, truth, renderer.faint(), blobs, rejected, names, where, options.print_wrong,
                 options.print_missed, &tally);
         }
       }

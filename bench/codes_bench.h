@@ -33,6 +33,9 @@ struct NamingTally {
   long long detected = 0;  // of those, with an accepted blob of their own
   long long named = 0;     // named correctly (their blob carries their name)
   long long wrong = 0;     // named blobs that are not the image of that target
+  // Named blobs that are the image of that target, drawn but too faint for
+  // the truth to list (ImageRenderer::faint): neither wrong nor visible.
+  long long named_faint = 0;
   long long biased = 0;    // named correctly but the blob centre is off (merged images)
   // Detected but unnamed, by cause: the object got no name in the image, or
   // it did and this target was not matched.

@@ -98,10 +98,14 @@ struct IdentifyOptions {
   double split_max_sigma_px = 0.25;
   double split_max_rms_noise = 2.5;
   double split_max_rms_fraction = 0.12;
-  // The fitted image's highest pixel above the background, as for the
-  // detector's blobs (min_contrast_dn): 12 and 14 DN named a few faint
-  // targets the truth does not list (below 10 DN without noise).
-  double split_min_contrast_dn = 16.0;
+  // The fitted image's highest pixel above the background. Lower than
+  // min_contrast_dn: a blob found without a prior must stand out from glints
+  // and noise, a fit at a predicted place and shape (within split_gate_px,
+  // with an amplitude of 6 noise sigmas or more) need only be significant.
+  // At 10 DN, the visibility threshold of the simulator's truth, the fits
+  // name a few targets whose noise-free image is fainter still: they are
+  // those targets (bench codes counts them as `named faint`).
+  double split_min_contrast_dn = 10.0;
 
   // Without intrinsics: image size when `image` is empty, and the focal
   // length search range in image widths.

@@ -178,6 +178,7 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
   if (signal_.size() != n_pixels) signal_.assign(n_pixels, 0.0f);
   rects_.clear();
   distractors_.clear();
+  faint_.clear();
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   gradient_x_ = options_.max_gradient_dn * (2 * uni(rng) - 1);
@@ -336,7 +337,7 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
   // Noise-free peaks, background included, before distractors and noise.
   // A target whose image rises less than min_visible_contrast_dn above the
   // background (film at its entrance-angle limit, far and dim) is drawn but
-  // not listed: it is not visible in the image.
+  // not listed: it is not visible in the image. Its row goes to faint_.
   {
     const double scale = options_.bits == 8 ? 1.0 : 256.0;
     std::vector<bool> keep(points->size(), true);
@@ -362,7 +363,11 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
     if (any_dropped) {
       size_t out = 0;
       for (size_t i = 0; i < points->size(); ++i) {
-        if (keep[i]) (*points)[out++] = (*points)[i];
+        if (keep[i]) {
+          (*points)[out++] = (*points)[i];
+        } else {
+          faint_.push_back((*points)[i]);
+        }
       }
       points->resize(out);
     }

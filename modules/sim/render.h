@@ -78,6 +78,11 @@ class ImageRenderer {
 
   // The distractors of the last Render().
   const std::vector<Distractor>& distractors() const { return distractors_; }
+  // Truth rows of the targets the last Render() drew but did not list: their
+  // image rises less than min_visible_contrast_dn above the background. A
+  // scorer may accept their names (they are those targets) without counting
+  // them as visible.
+  const std::vector<TruthImagePoint>& faint() const { return faint_; }
 
  private:
   struct Rect {
@@ -94,6 +99,7 @@ class ImageRenderer {
   std::vector<float> signal_;  // noise-free signal, DN, zero outside rects
   std::vector<Rect> rects_;
   std::vector<Distractor> distractors_;
+  std::vector<TruthImagePoint> faint_;
   double gradient_x_ = 0, gradient_y_ = 0;
   std::vector<double> wx_, wy_;  // scratch for Splat
 };
