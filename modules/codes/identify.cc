@@ -29,6 +29,9 @@ constexpr int kFocalHistorySize = 64;
 // gate is the final gate and kPredictionSigmas sigmas in quadrature.
 constexpr double kPredictionSigmas = 4.0;
 constexpr double kMinPredictionRmsPx = 0.1;
+// A fit without a blob (SplitMergedImages) keeps its common scale within
+// this factor of the predicted size.
+constexpr double kHostlessMaxScale = 1.3;
 constexpr double kPriorRotationRad = 0.5;  // see PredictionSigmas
 constexpr double kPriorTranslationMm = 1e4;
 // A weaker pose's matches must fit it this many times worse than the best
@@ -869,19 +872,10 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     }
   }
   std::vector<char> used(preds.size(), 0);
-  for (int h : hosts) {
-    const Blob& host = blobs[h];
-    std::vector<int> group;
-    for (size_t i = 0; i < preds.size(); ++i) {
-      if (preds[i].blob >= 0) continue;
-      if (InsideBlob(host, preds[i].uv.x() + preds[i].offset.x(),
-                     preds[i].uv.y() + preds[i].offset.y(), 0.5))
-        group.push_back(static_cast<int>(i));
-    }
-    if (group.empty()) continue;
-    bool clash = false;
-    for (int i : group) clash = clash || used[i];
-    if (clash) continue;
+  // Fits the predicted images of `group` (with the other blobs reaching into
+  // their window) and names them when the fit passes; true if it did.
+  auto fit_and_name = [&](const std::vector<int>& group, int host, double background,
+                          double noise, bool free_scale) {
     std::vector<BlendImage> images;
     for (int i : group) {
       BlendImage im;
@@ -902,9 +896,15 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       y1 = std::max(y1, im.uv.y() + r);
     }
     for (size_t b = 0; b < blobs.size(); ++b) {
-      if (static_cast<int>(b) == h || blobs[b].reject == RejectReason::kHotPixel)
+      if (static_cast<int>(b) == host || blobs[b].reject == RejectReason::kHotPixel)
         continue;
       const Blob& o = blobs[b];
+      // Without a host, fragments of the target's own faint image (rejected
+      // as too small or faint) are its light.
+      bool own = false;
+      for (size_t k = 0; host < 0 && k < group.size() && !own; ++k)
+        own = InsideBlob(o, images[k].uv.x(), images[k].uv.y(), 0.5);
+      if (own) continue;
       const double r = 0.5 * o.major_px;
       if (o.u + r < x0 || o.u - r > x1 || o.v + r < y0 || o.v - r > y1) continue;
       BlendImage im;
@@ -915,9 +915,12 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       im.minor_dir = Eigen::Vector2d(-std::sin(a), std::cos(a));
       images.push_back(im);
     }
-    const DeblendResult fit =
-        DeblendImages(image, images, host.background, std::max(host.noise, 0.5));
-    if (!fit.ok) continue;
+    const DeblendResult fit = DeblendImages(image, images, background, noise);
+    if (!fit.ok) return false;
+    // Without a blob, nothing but the fit says the light has the predicted
+    // shape: its common scale must stay near 1.
+    if (!free_scale && std::abs(std::log(fit.scale)) > std::log(kHostlessMaxScale))
+      return false;
     double top = 0;
     for (size_t k = 0; k < group.size(); ++k) top = std::max(top, fit.amplitude[k]);
     bool good = fit.rms <= options.split_max_rms_noise * fit.noise +
@@ -930,7 +933,7 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
              fit.amplitude[k] >= 6 * fit.noise && fit.peak[k] >= split_min_contrast &&
              fit.sigma_px[k] <= options.split_max_sigma_px;
     }
-    if (!good) continue;
+    if (!good) return false;
     for (size_t k = 0; k < group.size(); ++k) {
       const PredictedTarget& p = preds[group[k]];
       used[group[k]] = 1;
@@ -948,15 +951,86 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       b.background = fit.background;
       b.peak = fit.background + fit.peak[k];
       b.flux = fit.amplitude[k] * M_PI * 0.25 * b.major_px * b.minor_px;
-      b.noise = host.noise;
-      b.saturated = host.saturated;
+      b.noise = noise;
+      b.saturated = host >= 0 && blobs[host].saturated;
       b.quality = 0.5;
       b.deblended = true;
       added->push_back(b);
       added_names->push_back(objects[p.object].name + "/" +
                              objects[p.object].targets[p.target].name);
     }
-    split->push_back(h);
+    return true;
+  };
+  for (int h : hosts) {
+    const Blob& host = blobs[h];
+    std::vector<int> group;
+    for (size_t i = 0; i < preds.size(); ++i) {
+      if (preds[i].blob >= 0) continue;
+      if (InsideBlob(host, preds[i].uv.x() + preds[i].offset.x(),
+                     preds[i].uv.y() + preds[i].offset.y(), 0.5))
+        group.push_back(static_cast<int>(i));
+    }
+    if (group.empty()) continue;
+    bool clash = false;
+    for (int i : group) clash = clash || used[i];
+    if (clash) continue;
+    if (fit_and_name(group, h, host.background, std::max(host.noise, 0.5), true))
+      split->push_back(h);
+  }
+  // Sought images in no blob that could hold them, nor in a named one:
+  // film too faint (at a steep entrance angle) for the detector to make a
+  // component of it. The fit at the predicted place and shape, with the
+  // background and noise of the object's nearest matched target, decides.
+  if (!options.split_hostless) return;
+  auto in_some_blob = [&](const Eigen::Vector2d& at) {
+    for (size_t b = 0; b < blobs.size(); ++b) {
+      if ((owner[b] >= 0 || CanHostMerged(blobs[b])) &&
+          InsideBlob(blobs[b], at.x(), at.y(), 0.5))
+        return true;
+    }
+    for (const Blob& b : *added) {
+      if (InsideBlob(b, at.x(), at.y(), 0.5)) return true;
+    }
+    return false;
+  };
+  for (size_t i = 0; i < preds.size(); ++i) {
+    const PredictedTarget& p = preds[i];
+    if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset)) continue;
+    // Its neighbours' images that touch it are fitted with it.
+    std::vector<int> group = {static_cast<int>(i)};
+    for (size_t j = 0; j < preds.size(); ++j) {
+      if (j == i || preds[j].blob >= 0 || used[j]) continue;
+      const double reach = 0.5 * (p.size_px.x() + preds[j].size_px.x()) + kMergeMarginPx;
+      if ((preds[j].uv - p.uv).norm() <= reach) group.push_back(static_cast<int>(j));
+    }
+    int nearest = -1;
+    double nearest_d2 = 1e18;
+    for (const PredictedTarget& q : preds) {
+      if (q.object != p.object || q.blob < 0) continue;
+      const double d2 = (q.uv - p.uv).squaredNorm();
+      if (d2 < nearest_d2) {
+        nearest_d2 = d2;
+        nearest = q.blob;
+      }
+    }
+    if (nearest < 0) continue;
+    // A fit is worth trying only where some pixel of the predicted image
+    // rises the contrast a fit must reach above the background.
+    const double background = blobs[nearest].background;
+    const Eigen::Vector2d at = p.uv + p.offset;
+    const double r = 0.5 * p.size_px.x() + 1.0;
+    double brightest = 0;
+    for (int y = std::max(0, static_cast<int>(at.y() - r));
+         y <= std::min(image.height - 1, static_cast<int>(at.y() + r)); ++y) {
+      for (int x = std::max(0, static_cast<int>(at.x() - r));
+           x <= std::min(image.width - 1, static_cast<int>(at.x() + r)); ++x) {
+        const size_t k = static_cast<size_t>(y) * image.width + x;
+        brightest = std::max(brightest, image.bits == 8 ? double(image.data8[k])
+                                                        : double(image.data16[k]));
+      }
+    }
+    if (brightest - background < split_min_contrast) continue;
+    fit_and_name(group, -1, background, std::max(blobs[nearest].noise, 0.5), false);
   }
 }
 

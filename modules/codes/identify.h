@@ -93,6 +93,9 @@ struct IdentifyOptions {
   // split_max_rms_fraction of the brightest amplitude (the model's own
   // error: a first-order edge, no pixel integration, a flat top).
   bool split_merged = true;
+  // Also fit sought images that lie in no blob at all (film too faint for
+  // the detector at a steep entrance angle), at the predicted place and shape.
+  bool split_hostless = true;
   double split_gate_px = 1.0;
   double split_min_amplitude = 0.25;
   double split_max_sigma_px = 0.25;

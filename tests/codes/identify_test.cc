@@ -87,7 +87,7 @@ TEST(Identify, NamesCalibObjectsWithIntrinsics) {
   const Tally t = RunScenes(1500, 11, true, BlobNoise(), &ms);
   PrintTally("with intrinsics, 6000 images", t, ms);
   EXPECT_EQ(t.wrong, 0);
-  EXPECT_GE(t.Rate(), 0.97);
+  EXPECT_GE(t.Rate(), 0.98);
 }
 
 TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
