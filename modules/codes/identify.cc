@@ -812,6 +812,8 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
                        std::vector<int>* split) {
   const double split_min_contrast =
       min_contrast * options.split_min_contrast_dn / options.min_contrast_dn;
+  const double hostless_min_contrast =
+      min_contrast * options.split_hostless_min_contrast_dn / options.min_contrast_dn;
   std::vector<PredictedTarget> preds;
   for (size_t o = 0; o < results.size(); ++o) {
     if (results[o].count == 0) continue;
@@ -921,6 +923,10 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     // shape: its common scale must stay near 1.
     if (!free_scale && std::abs(std::log(fit.scale)) > std::log(kHostlessMaxScale))
       return false;
+    const double min_snr = host >= 0 ? 6.0 : options.split_hostless_min_amplitude_noise;
+    const double min_peak = host >= 0 ? split_min_contrast : hostless_min_contrast;
+    const double max_sigma =
+        host >= 0 ? options.split_max_sigma_px : options.split_hostless_max_sigma_px;
     double top = 0;
     for (size_t k = 0; k < group.size(); ++k) top = std::max(top, fit.amplitude[k]);
     bool good = fit.rms <= options.split_max_rms_noise * fit.noise +
@@ -930,8 +936,8 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       if (p.state != 1) continue;
       good = (fit.uv[k] - images[k].uv).norm() <= options.split_gate_px &&
              fit.amplitude[k] >= options.split_min_amplitude * top &&
-             fit.amplitude[k] >= 6 * fit.noise && fit.peak[k] >= split_min_contrast &&
-             fit.sigma_px[k] <= options.split_max_sigma_px;
+             fit.amplitude[k] >= min_snr * fit.noise && fit.peak[k] >= min_peak &&
+             fit.sigma_px[k] <= max_sigma;
     }
     if (!good) return false;
     for (size_t k = 0; k < group.size(); ++k) {
@@ -1029,7 +1035,7 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
                                                         : double(image.data16[k]));
       }
     }
-    if (brightest - background < split_min_contrast) continue;
+    if (brightest - background < hostless_min_contrast) continue;
     fit_and_name(group, -1, background, std::max(blobs[nearest].noise, 0.5), false);
   }
 }

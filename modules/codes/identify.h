@@ -94,8 +94,17 @@ struct IdentifyOptions {
   // error: a first-order edge, no pixel integration, a flat top).
   bool split_merged = true;
   // Also fit sought images that lie in no blob at all (film too faint for
-  // the detector at a steep entrance angle), at the predicted place and shape.
+  // the detector at a steep entrance angle), at the predicted place and shape
+  // (common scale within 1.3). Such a fit names its target with an amplitude
+  // of split_hostless_min_amplitude_noise noise sigmas (summed over its
+  // pixels, that is 15 sigmas of the amplitude or more), a model peak of
+  // split_hostless_min_contrast_dn, and a centre sigma of at most
+  // split_hostless_max_sigma_px: an imprecise centre, carried in sigma_px,
+  // but the right name.
   bool split_hostless = true;
+  double split_hostless_min_amplitude_noise = 3.0;
+  double split_hostless_min_contrast_dn = 6.0;
+  double split_hostless_max_sigma_px = 0.5;
   double split_gate_px = 1.0;
   double split_min_amplitude = 0.25;
   double split_max_sigma_px = 0.25;
