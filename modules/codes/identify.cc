@@ -925,8 +925,6 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       return false;
     const double min_snr = host >= 0 ? 6.0 : options.split_hostless_min_amplitude_noise;
     const double min_peak = host >= 0 ? split_min_contrast : hostless_min_contrast;
-    const double max_sigma =
-        host >= 0 ? options.split_max_sigma_px : options.split_hostless_max_sigma_px;
     double top = 0;
     for (size_t k = 0; k < group.size(); ++k) top = std::max(top, fit.amplitude[k]);
     bool good = fit.rms <= options.split_max_rms_noise * fit.noise +
@@ -937,7 +935,7 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       good = (fit.uv[k] - images[k].uv).norm() <= options.split_gate_px &&
              fit.amplitude[k] >= options.split_min_amplitude * top &&
              fit.amplitude[k] >= min_snr * fit.noise && fit.peak[k] >= min_peak &&
-             fit.sigma_px[k] <= max_sigma;
+             fit.sigma_px[k] <= options.split_max_sigma_px;
     }
     if (!good) return false;
     for (size_t k = 0; k < group.size(); ++k) {
@@ -1002,10 +1000,13 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
   for (size_t i = 0; i < preds.size(); ++i) {
     const PredictedTarget& p = preds[i];
     if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset)) continue;
-    // Its neighbours' images that touch it are fitted with it.
+    // Its neighbours' images that touch it, and lie in no blob either, are
+    // fitted with it (a blob's light is fitted as that blob).
     std::vector<int> group = {static_cast<int>(i)};
     for (size_t j = 0; j < preds.size(); ++j) {
-      if (j == i || preds[j].blob >= 0 || used[j]) continue;
+      if (j == i || preds[j].blob >= 0 || used[j] ||
+          in_some_blob(preds[j].uv + preds[j].offset))
+        continue;
       const double reach = 0.5 * (p.size_px.x() + preds[j].size_px.x()) + kMergeMarginPx;
       if ((preds[j].uv - p.uv).norm() <= reach) group.push_back(static_cast<int>(j));
     }

@@ -72,6 +72,8 @@ struct IdentifyOptions {
   int min_confirming_no_intrinsics = 8;
   // Matched targets against those the pose predicts in view (self-occlusion
   // by the object's body box is predicted, occlusion by other objects not).
+  // Grazing targets count too: left out (beyond 65 degrees), wrong poses of
+  // the artefact named cube targets in the clutter test.
   double min_coverage = 0.5;
   // A blob's axes against the target's predicted image: ratio of
   // (size + slack) within [1 / max_size_ratio, max_size_ratio].
@@ -97,14 +99,16 @@ struct IdentifyOptions {
   // the detector at a steep entrance angle), at the predicted place and shape
   // (common scale within 1.3). Such a fit names its target with an amplitude
   // of split_hostless_min_amplitude_noise noise sigmas (summed over its
-  // pixels, that is 15 sigmas of the amplitude or more), a model peak of
-  // split_hostless_min_contrast_dn, and a centre sigma of at most
-  // split_hostless_max_sigma_px: an imprecise centre, carried in sigma_px,
-  // but the right name.
+  // pixels, that is 15 sigmas of the amplitude or more) and a model peak of
+  // split_hostless_min_contrast_dn (a pixel there must reach it before a fit
+  // is tried; at 6 DN naming took 50% longer for 0.1% more names of the
+  // independent renders); the centre sigma is bounded as for
+  // split fits (split_max_sigma_px: 4 sigmas within split_gate_px). With a
+  // bound of 0.5 px, one fit in a thousand was centred more than 1 px from
+  // its target's image.
   bool split_hostless = true;
   double split_hostless_min_amplitude_noise = 3.0;
-  double split_hostless_min_contrast_dn = 6.0;
-  double split_hostless_max_sigma_px = 0.5;
+  double split_hostless_min_contrast_dn = 10.0;
   double split_gate_px = 1.0;
   double split_min_amplitude = 0.25;
   double split_max_sigma_px = 0.25;
