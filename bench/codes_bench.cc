@@ -236,9 +236,10 @@ void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_ima
   std::printf("  named / visible  %.2f%%\n", 100.0 * t.RateVisible());
   std::printf("  named / detected %.2f%%\n", 100.0 * t.RateDetected());
   std::printf("  wrong names      %lld\n", t.wrong);
-  std::printf("  named faint      %lld (images of their targets below the truth's "
-              "visibility threshold: not wrong, not counted)\n",
-              t.named_faint);
+  std::printf(
+      "  named faint      %lld (images of their targets below the truth's "
+      "visibility threshold: not wrong, not counted)\n",
+      t.named_faint);
   std::printf(
       "  detected, unnamed: %lld with the object unnamed (%lld of them with no tile "
       "whose "
@@ -445,8 +446,8 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
                 stats.tiles_confirmed, stats.tiles_dropped, stats.conflicts,
                 stats.focal_px, stats.named, stats.sightings.size());
           }
-          Score(objects, truth, renderer.faint(), blobs, rejected, names, where, options.print_wrong,
-                options.print_missed, &tally);
+          Score(objects, truth, renderer.faint(), blobs, rejected, names, where,
+                options.print_wrong, options.print_missed, &tally);
         }
       }
     }

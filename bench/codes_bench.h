@@ -36,7 +36,7 @@ struct NamingTally {
   // Named blobs that are the image of that target, drawn but too faint for
   // the truth to list (ImageRenderer::faint): neither wrong nor visible.
   long long named_faint = 0;
-  long long biased = 0;    // named correctly but the blob centre is off (merged images)
+  long long biased = 0;  // named correctly but the blob centre is off (merged images)
   // Detected but unnamed, by cause: the object got no name in the image, or
   // it did and this target was not matched.
   long long missed_object_unnamed = 0;

@@ -61,8 +61,8 @@ struct PoseResult {
   // Another pose names the matched blobs alike but predicts other targets
   // elsewhere (a face seen nearly frontally); only the agreed names remain.
   bool ambiguous = false;
-  int sought = 0;      // targets the pose predicts in view
-  int tiles = 0;  // tile readings of the object whose four blobs the pose names alike
+  int sought = 0;  // targets the pose predicts in view
+  int tiles = 0;   // tile readings of the object whose four blobs the pose names alike
   bool accepted = false;
   double rms_px = 0;
 };
@@ -384,7 +384,8 @@ class PoseNamer {
     for (size_t t = 0; t < visible_.size(); ++t) {
       const double spread = kPredictionSigmas * prediction_sigma_[t];
       if (visible_[t] == 1 && spread > gate_px_) visible_[t] = 3;
-      if (visible_[t] == 1) target_gate_[t] = std::min(std::hypot(spread, gate), gate_px_);
+      if (visible_[t] == 1)
+        target_gate_[t] = std::min(std::hypot(spread, gate), gate_px_);
     }
   }
 
@@ -651,9 +652,9 @@ class PoseNamer {
       // moderate angle), not a rival.
       if (accepted[i].count < accepted[top].count &&
           Keeps(accepted[top].blob_of_target, accepted[i].blob_of_target)) {
-        const double rms_best = Residuals(objects_[object_index],
-                                          accepted[top].T_camera_object,
-                                          accepted[i].blob_of_target);
+        const double rms_best =
+            Residuals(objects_[object_index], accepted[top].T_camera_object,
+                      accepted[i].blob_of_target);
         if (accepted[i].rms_px > kRivalRmsRatio * std::max(rms_best, kMinFitRmsPx))
           continue;
       }
@@ -999,7 +1000,8 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
   };
   for (size_t i = 0; i < preds.size(); ++i) {
     const PredictedTarget& p = preds[i];
-    if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset)) continue;
+    if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset))
+      continue;
     // Its neighbours' images that touch it, and lie in no blob either, are
     // fitted with it (a blob's light is fitted as that blob).
     std::vector<int> group = {static_cast<int>(i)};
@@ -1007,7 +1009,8 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       if (j == i || preds[j].blob >= 0 || used[j] ||
           in_some_blob(preds[j].uv + preds[j].offset))
         continue;
-      const double reach = 0.5 * (p.size_px.x() + preds[j].size_px.x()) + kMergeMarginPx;
+      const double reach =
+          0.5 * (p.size_px.x() + preds[j].size_px.x()) + kMergeMarginPx;
       if ((preds[j].uv - p.uv).norm() <= reach) group.push_back(static_cast<int>(j));
     }
     int nearest = -1;

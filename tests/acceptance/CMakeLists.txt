@@ -34,8 +34,8 @@ if(TARGET retrotrack)
   # (render_views.py, written from the spec and the object files only).
   # NAMING_MIN_FRACTION (environment) is the least named fraction of the
   # visible targets with the network; any wrong name fails. Measured on 60
-  # scenes (240 views): 89.9% with the network, 89.7% without, 0 wrong; the
-  # bounds leave room for the 20 scenes run here.
+  # scenes (240 views): 91.6% with the network, 91.4% without, 0 wrong; on
+  # the 20 scenes run here 90.9% and 89.8%.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
@@ -46,7 +46,7 @@ if(TARGET retrotrack)
   set_tests_properties(acceptance_independent_naming PROPERTIES
     TIMEOUT 600
     LABELS acceptance
-    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.86;NAMING_MIN_FRACTION_NO_NETWORK=0.85")
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.89;NAMING_MIN_FRACTION_NO_NETWORK=0.88")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
                  "acceptance tests not added")

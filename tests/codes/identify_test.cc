@@ -105,6 +105,63 @@ TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
   EXPECT_GE(t.Rate(), 0.80);
 }
 
+// The artefact's top face (tiles A5 and A6, eight coplanar dots) seen
+// frontally, nothing else of it in view but grazing side faces: its two pose
+// branches fit the face alike and differ off it (the tilt about the face's
+// own centre is not measured to first order). Both name the face's dots
+// alike, so those names stand and nothing off the face is named.
+TEST(Identify, NamesAFaceOfTilesSeenFrontally) {
+  const std::vector<ObjectModel> objects = CalibObjects();
+  CellOptions cell;
+  cell.seed = 21;
+  const Network network = MakeCell(cell);
+  const NetworkCamera& node = network.cameras[0];
+  IdentifyOptions options;
+  TargetIdentifier identifier(objects, options);
+  BlobNoise noise;
+  noise.drop_probability = 0;
+  noise.distractors_mean = 0;
+  noise.near_distractors_mean = 0;
+  std::mt19937_64 rng(21);
+  const Eigen::Matrix3d face_to_camera = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  int images = 0, ambiguous = 0;
+  for (double tilt_deg : {0.0, 2.0, 5.0, 10.0}) {
+    for (double spin_deg : {0.0, 40.0, 90.0}) {
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(tilt_deg * M_PI / 180, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(spin_deg * M_PI / 180, Eigen::Vector3d::UnitZ()) *
+          face_to_camera;
+      const Rigid3d T_camera_object =
+          Rigid3d::FromRotationTranslation(R, Eigen::Vector3d(40, -30, 1800));
+      const Rigid3d T_world_object = node.T_camera_world.Inverse() * T_camera_object;
+      const std::vector<TruthPoint> truth = ProjectScene(
+          node.camera, node.T_camera_world, {&objects[1]}, {T_world_object});
+      std::vector<int> truth_of_blob;
+      const std::vector<Blob> blobs =
+          MakeBlobs(truth, node.camera, noise, rng, &truth_of_blob);
+      IdentifyStats stats;
+      const std::vector<std::string> names =
+          identifier.Identify(Image(), blobs, &node.camera, &stats);
+      int face = 0, named = 0;
+      for (size_t b = 0; b < blobs.size(); ++b) {
+        const int t = truth_of_blob[b];
+        ASSERT_TRUE(names[b].empty() || (t >= 0 && names[b] == truth[t].name))
+            << "tilt " << tilt_deg << " spin " << spin_deg << ": " << names[b];
+        const bool on_face = t >= 0 && (truth[t].name.rfind("artefact/A5", 0) == 0 ||
+                                        truth[t].name.rfind("artefact/A6", 0) == 0);
+        face += on_face;
+        named += on_face && !names[b].empty();
+      }
+      EXPECT_EQ(face, 8) << "tilt " << tilt_deg << " spin " << spin_deg;
+      EXPECT_EQ(named, face) << "tilt " << tilt_deg << " spin " << spin_deg;
+      ++images;
+      for (const ObjectSighting& s : stats.sightings) ambiguous += s.ambiguous_pose;
+    }
+  }
+  std::printf("frontal face: %d images, %d with an ambiguous pose\n", images,
+              ambiguous);
+}
+
 TEST(Identify, HeavyClutterNeverNamesWrongly) {
   BlobNoise noise;
   noise.distractors_mean = 40;
