@@ -106,10 +106,12 @@ TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
 }
 
 // The artefact's top face (tiles A5 and A6, eight coplanar dots) seen
-// frontally, nothing else of it in view but grazing side faces: its two pose
-// branches fit the face alike and differ off it (the tilt about the face's
-// own centre is not measured to first order). Both name the face's dots
-// alike, so those names stand and nothing off the face is named.
+// frontally, nothing else of it in view but grazing side faces: the tilt
+// about the face's own centre is not measured to first order and the two
+// pose branches fit the face alike. Every dot of the face must be named,
+// and nothing wrongly. (On rendered views, bench codes, such faces were
+// left unnamed before the pose prior of PredictionSigmas; these truth-point
+// blobs name them either way, so this guards the case, not that fix.)
 TEST(Identify, NamesAFaceOfTilesSeenFrontally) {
   const std::vector<ObjectModel> objects = CalibObjects();
   CellOptions cell;
