@@ -29,6 +29,8 @@ constexpr int kFocalHistorySize = 64;
 // gate is the final gate and kPredictionSigmas sigmas in quadrature.
 constexpr double kPredictionSigmas = 4.0;
 constexpr double kMinPredictionRmsPx = 0.1;
+constexpr int kLocalNeighbours = 3;  // see DropLocalOutliers
+constexpr double kLocalGatePx = 1.0;
 // A fit without a blob (SplitMergedImages) keeps its common scale within
 // this factor of the predicted size.
 constexpr double kHostlessMaxScale = 1.3;
@@ -195,14 +197,15 @@ class PoseNamer {
  public:
   PoseNamer(const std::vector<ObjectModel>& objects, const CodeBook& book,
             const IdentifyOptions& options, const Camera& camera, bool intrinsics,
-            double gate_px, double max_rms_px, const std::vector<Eigen::Vector2d>& uv,
-            const std::vector<char>& usable, const std::vector<Blob>& blobs,
-            const BlobGrid& grid)
+            bool lens_known, double gate_px, double max_rms_px,
+            const std::vector<Eigen::Vector2d>& uv, const std::vector<char>& usable,
+            const std::vector<Blob>& blobs, const BlobGrid& grid)
       : objects_(objects),
         book_(book),
         options_(options),
         camera_(camera),
         intrinsics_(intrinsics),
+        lens_known_(lens_known),
         params_(camera.Params()),
         gate_px_(gate_px),
         max_rms_px_(max_rms_px),
@@ -540,6 +543,7 @@ class PoseNamer {
         std::clamp(options_.rms_gate_factor * rms0, 0.25 * gate_px_, gate_px_);
     PredictAndSigmas(object, T, match, rms0, gate);
     result->count = MatchPredictions(gate, gate_px_, &match, true);
+    if (!lens_known_) result->count -= DropLocalOutliers(&match);
     if (result->count < 4) return false;
     result->T_camera_object = T;
     result->rms_px = Residuals(object, T, match);
@@ -550,6 +554,36 @@ class PoseNamer {
     for (char v : visible_)
       result->sought += v == 1 || v == 3;  // 3: imprecise, not sought
     return true;
+  }
+
+  // Without intrinsics the gate is wide for the unmodelled distortion, which
+  // varies smoothly across the image: a match whose residual departs from
+  // the mean residual of its kLocalNeighbours nearest matched targets by more
+  // than kLocalGatePx (a glint on a dot, a distractor where a target is
+  // missing) is dropped. Returns how many were.
+  int DropLocalOutliers(std::vector<int>* match) const {
+    std::vector<int> matched;
+    for (size_t t = 0; t < match->size(); ++t) {
+      if ((*match)[t] >= 0) matched.push_back(static_cast<int>(t));
+    }
+    if (static_cast<int>(matched.size()) <= kLocalNeighbours) return 0;
+    std::vector<Eigen::Vector2d> residual(match->size(), Eigen::Vector2d::Zero());
+    for (int t : matched) residual[t] = uv_[(*match)[t]] - predicted_[t];
+    std::vector<int> outliers;
+    std::vector<std::pair<double, int>> near;
+    for (int t : matched) {
+      near.clear();
+      for (int o : matched) {
+        if (o != t) near.emplace_back((predicted_[o] - predicted_[t]).squaredNorm(), o);
+      }
+      std::partial_sort(near.begin(), near.begin() + kLocalNeighbours, near.end());
+      Eigen::Vector2d local = Eigen::Vector2d::Zero();
+      for (int k = 0; k < kLocalNeighbours; ++k) local += residual[near[k].second];
+      local /= kLocalNeighbours;
+      if ((residual[t] - local).norm() > kLocalGatePx) outliers.push_back(t);
+    }
+    for (int t : outliers) (*match)[t] = -1;
+    return static_cast<int>(outliers.size());
   }
 
   // Matched targets of r outside its seed tile.
@@ -748,7 +782,8 @@ class PoseNamer {
   const CodeBook& book_;
   const IdentifyOptions& options_;
   const Camera& camera_;
-  bool intrinsics_;
+  bool intrinsics_;  // accepted as with intrinsics (given, or focal established)
+  bool lens_known_;  // the camera's intrinsics were given (distortion modelled)
   std::array<double, Camera::kNumParams> params_;
   double gate_px_, max_rms_px_;
   const std::vector<Eigen::Vector2d>& uv_;
@@ -1162,8 +1197,9 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   std::vector<PoseResult> results;
   if (!w.seeds.empty()) {
     if (intrinsics) {
-      PoseNamer namer(objects_, codebook_, options_, model, true, options_.gate_px,
-                      options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
+      PoseNamer namer(objects_, codebook_, options_, model, true, true,
+                      options_.gate_px, options_.max_rms_px, w.uv, w.usable, blobs,
+                      w.grid);
       results = NameAllObjects(namer, objects_.size(), w.seeds);
     } else {
       // Focal length search: for each f of a geometric grid, the number of
@@ -1188,7 +1224,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
       for (double f = options_.min_focal_widths * model.width;
            !established && f <= options_.max_focal_widths * model.width; f *= step) {
         model.fx = model.fy = f;
-        PoseNamer namer(objects_, codebook_, options_, model, false, gate,
+        PoseNamer namer(objects_, codebook_, options_, model, false, false, gate,
                         options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
                         w.grid);
         std::vector<int> per_object(objects_.size(), 0);
@@ -1210,9 +1246,9 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
       if (best_f > 0) {
         model.fx = model.fy = best_f;
         {
-          PoseNamer namer(objects_, codebook_, options_, model, established, gate,
-                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
-                          w.grid);
+          PoseNamer namer(objects_, codebook_, options_, model, established, false,
+                          gate, options_.max_rms_no_intrinsics_px, w.uv, w.usable,
+                          blobs, w.grid);
           results = NameAllObjects(namer, objects_.size(), w.seeds);
         }
         // Golden-section search of f on the reprojection error of the
@@ -1220,7 +1256,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
         auto cost = [&](double f) {
           Camera c = model;
           c.fx = c.fy = f;
-          PoseNamer namer(objects_, codebook_, options_, c, established, gate,
+          PoseNamer namer(objects_, codebook_, options_, c, established, false, gate,
                           options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
                           w.grid);
           double sum = 0;
@@ -1259,9 +1295,9 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
             }
           }
           model.fx = model.fy = std::exp(0.5 * (a + b));
-          PoseNamer namer(objects_, codebook_, options_, model, established, gate,
-                          options_.max_rms_no_intrinsics_px, w.uv, w.usable, blobs,
-                          w.grid);
+          PoseNamer namer(objects_, codebook_, options_, model, established, false,
+                          gate, options_.max_rms_no_intrinsics_px, w.uv, w.usable,
+                          blobs, w.grid);
           results = NameAllObjects(namer, objects_.size(), w.seeds);
         }
         // Confident images (an object confirmed by two tile readings, or
@@ -1325,7 +1361,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
     bool any = false;
     for (const PoseResult& r : results) any = any || r.count > 0;
     if (any) {
-      PoseNamer namer(objects_, codebook_, options_, model, intrinsics,
+      PoseNamer namer(objects_, codebook_, options_, model, intrinsics, intrinsics,
                       intrinsics ? options_.gate_px : options_.gate_no_intrinsics_px,
                       options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
       SplitMergedImages(image, namer, objects_, results, blobs, owner, options_,

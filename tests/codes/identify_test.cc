@@ -95,12 +95,13 @@ TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
   const Tally t = RunScenes(600, 12, false, BlobNoise(), &ms);
   PrintTally("without intrinsics, 2400 images", t, ms);
   // Issue 4 is open on this: the goal is no wrong name, and this mode still
-  // names a distractor for a dropped target 3 times in 2400 images (the
-  // cube's uncoded spheres, a dot of the artefact's end tile), each 3-4 px
-  // from the true image: inside the wider gate this mode needs for the lens
-  // distortion it does not model. The bound guards against getting worse;
-  // the detect command warns when it names without intrinsics.
-  constexpr int kKnownWrongNamesWithoutIntrinsics = 3;
+  // names a distractor for a dropped target once in 2400 images (a sphere of
+  // the cube, 3.2 px from its true image): inside the wider gate this mode
+  // needs for the lens distortion it does not model, and consistent with
+  // the residuals of its neighbours (DropLocalOutliers took the count from
+  // 3 to 1). The bound guards against getting worse; the detect command
+  // warns when it names without intrinsics.
+  constexpr int kKnownWrongNamesWithoutIntrinsics = 1;
   EXPECT_LE(t.wrong, kKnownWrongNamesWithoutIntrinsics);
   EXPECT_GE(t.Rate(), 0.80);
 }
