@@ -31,6 +31,7 @@ constexpr double kPredictionSigmas = 4.0;
 constexpr double kMinPredictionRmsPx = 0.1;
 constexpr int kLocalNeighbours = 3;  // see DropLocalOutliers
 constexpr double kLocalGatePx = 1.0;
+constexpr double kLocalGatePerPx = 0.01;  // and this per pixel to the neighbours
 // A fit without a blob (SplitMergedImages) keeps its common scale within
 // this factor of the predicted size.
 constexpr double kHostlessMaxScale = 1.3;
@@ -63,8 +64,8 @@ struct PoseResult {
   // Another pose names the matched blobs alike but predicts other targets
   // elsewhere (a face seen nearly frontally); only the agreed names remain.
   bool ambiguous = false;
-  int sought = 0;  // targets the pose predicts in view
-  int tiles = 0;   // tile readings of the object whose four blobs the pose names alike
+  double sought = 0;  // targets the pose predicts in view (CoverageWeight)
+  int tiles = 0;  // tile readings of the object whose four blobs the pose names alike
   bool accepted = false;
   double rms_px = 0;
 };
@@ -156,7 +157,9 @@ void IdentifyOptions::Check() const {
       !(max_rms_px > 0) || !(max_rms_no_intrinsics_px > 0) ||
       min_confirming_targets < 0 || !(ambiguity_fraction > 0) ||
       !(max_view_angle_deg > 0 && max_view_angle_deg <= 90) ||
-      !(min_focal_widths > 0) || !(max_focal_widths > min_focal_widths)) {
+      !(min_focal_widths > 0) || !(max_focal_widths > min_focal_widths) ||
+      !(coverage_grazing_view_deg > coverage_full_view_deg) ||
+      !(coverage_grazing_weight > 0 && coverage_grazing_weight <= 1)) {
     throw UsageError("identify options out of range");
   }
 }
@@ -286,6 +289,7 @@ class PoseNamer {
     size_px_.resize(n);
     minor_dir_.resize(n);
     visible_.assign(n, 0);
+    view_cos_.assign(n, 1.0);
     const Eigen::Matrix3d R = T.RotationMatrix();
     const Eigen::Vector3d eye_object = -(R.transpose() * T.translation);
     for (size_t t = 0; t < n; ++t) {
@@ -298,6 +302,7 @@ class PoseNamer {
         c = -(R * target.normal).dot(X) / X.norm();
         if (c <= 0.02) continue;
         if (c < cos_max_view_) state = 2;
+        view_cos_[t] = c;
       } else if (object.body &&
                  object.body->Blocks(eye_object, target.xyz, kBodyShrinkMm)) {
         continue;
@@ -550,17 +555,24 @@ class PoseNamer {
     result->seed_tile = seed.tile;
     result->blob_of_target = std::move(match);
     result->confirming = Confirming(*result);
+    // Targets in view, weighted by how surely they would be detected (see
+    // IdentifyOptions::coverage_grazing_weight); state 3, imprecise and not
+    // sought, counts too.
     result->sought = 0;
-    for (char v : visible_)
-      result->sought += v == 1 || v == 3;  // 3: imprecise, not sought
+    for (size_t t = 0; t < visible_.size(); ++t) {
+      if (visible_[t] != 1 && visible_[t] != 3) continue;
+      result->sought += lens_known_ ? CoverageWeight(view_cos_[t]) : 1.0;
+    }
     return true;
   }
 
   // Without intrinsics the gate is wide for the unmodelled distortion, which
   // varies smoothly across the image: a match whose residual departs from
   // the mean residual of its kLocalNeighbours nearest matched targets by more
-  // than kLocalGatePx (a glint on a dot, a distractor where a target is
-  // missing) is dropped. Returns how many were.
+  // than kLocalGatePx, plus kLocalGatePerPx times their mean distance (a
+  // glint on a dot, a distractor where a target is missing) is dropped. (A
+  // fixed 1 px dropped spheres of the cube far from its tiles in the
+  // independent renders.) Returns how many were.
   int DropLocalOutliers(std::vector<int>* match) const {
     std::vector<int> matched;
     for (size_t t = 0; t < match->size(); ++t) {
@@ -578,12 +590,30 @@ class PoseNamer {
       }
       std::partial_sort(near.begin(), near.begin() + kLocalNeighbours, near.end());
       Eigen::Vector2d local = Eigen::Vector2d::Zero();
-      for (int k = 0; k < kLocalNeighbours; ++k) local += residual[near[k].second];
+      double reach = 0;
+      for (int k = 0; k < kLocalNeighbours; ++k) {
+        local += residual[near[k].second];
+        reach += std::sqrt(near[k].first);
+      }
       local /= kLocalNeighbours;
-      if ((residual[t] - local).norm() > kLocalGatePx) outliers.push_back(t);
+      reach /= kLocalNeighbours;
+      if ((residual[t] - local).norm() > kLocalGatePx + kLocalGatePerPx * reach)
+        outliers.push_back(t);
     }
     for (int t : outliers) (*match)[t] = -1;
     return static_cast<int>(outliers.size());
+  }
+
+  // Weight of a target seen at acos(cos_view) in the coverage: 1 up to
+  // coverage_full_view_deg, falling linearly to coverage_grazing_weight at
+  // coverage_grazing_view_deg and beyond.
+  double CoverageWeight(double cos_view) const {
+    const double deg = std::acos(std::clamp(cos_view, -1.0, 1.0)) * 180.0 / M_PI;
+    const double w = options_.coverage_grazing_weight;
+    const double x =
+        (deg - options_.coverage_full_view_deg) /
+        (options_.coverage_grazing_view_deg - options_.coverage_full_view_deg);
+    return 1.0 - (1.0 - w) * std::clamp(x, 0.0, 1.0);
   }
 
   // Matched targets of r outside its seed tile.
@@ -796,6 +826,7 @@ class PoseNamer {
   std::vector<Eigen::Vector2d> size_px_;    // predicted major, minor axis
   std::vector<Eigen::Vector2d> minor_dir_;  // image direction of a disc's minor axis
   std::vector<char> visible_;
+  std::vector<double> view_cos_;  // cosine of each target's view angle (1: spheres)
   std::vector<double> prediction_sigma_;
   std::vector<double> target_gate_;
   std::vector<std::pair<int, double>> candidate_;

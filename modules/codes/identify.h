@@ -72,9 +72,16 @@ struct IdentifyOptions {
   int min_confirming_no_intrinsics = 8;
   // Matched targets against those the pose predicts in view (self-occlusion
   // by the object's body box is predicted, occlusion by other objects not).
-  // Grazing targets count too: left out (beyond 65 degrees), wrong poses of
-  // the artefact named cube targets in the clutter test.
+  // With intrinsics, film seen obliquely counts less, as it is less surely
+  // detected (its brightness falls steeply with the entrance angle): weight
+  // 1 up to coverage_full_view_deg, falling linearly to
+  // coverage_grazing_weight at coverage_grazing_view_deg. Left out entirely
+  // (or at weights of 0.25-0.35), wrong poses of the artefact named cube
+  // targets in the clutter test; at 0.5 and 0.6 none did.
   double min_coverage = 0.5;
+  double coverage_full_view_deg = 60.0;
+  double coverage_grazing_view_deg = 75.0;
+  double coverage_grazing_weight = 0.6;
   // A blob's axes against the target's predicted image: ratio of
   // (size + slack) within [1 / max_size_ratio, max_size_ratio].
   double max_size_ratio = 1.8;
