@@ -60,37 +60,59 @@ bool AllFinite(const TruthImagePoint& p) {
          std::isfinite(p.peak_dn) && std::isfinite(p.view_angle_deg);
 }
 
-// The end of the document: closes the poses, then copies the image points from
-// the side file. Returns false on an I/O error.
-bool WriteTail(std::FILE* file, std::FILE* points) {
+// Copies a side file into `file`. Returns false on an I/O error.
+bool CopySideFile(std::FILE* side, std::FILE* file) {
+  bool ok = std::fflush(side) == 0 && std::fseek(side, 0, SEEK_SET) == 0;
+  char buffer[1 << 16];
+  while (ok) {
+    const size_t n = std::fread(buffer, 1, sizeof(buffer), side);
+    if (n > 0 && std::fwrite(buffer, 1, n, file) != n) ok = false;
+    if (n < sizeof(buffer)) break;
+  }
+  return ok && std::ferror(side) == 0;
+}
+
+// The end of the document: closes the poses, then copies the image points and
+// the faint ones from their side files. Returns false on an I/O error.
+bool WriteTail(std::FILE* file, std::FILE* points, std::FILE* faint) {
   std::fputs("\n  ],\n  \"image_point_columns\": [", file);
   for (int i = 0; i < 10; ++i) {
     std::fprintf(file, "%s\"%s\"", i == 0 ? "" : ", ", kImagePointColumns[i]);
   }
   std::fputs("],\n  \"image_points\": [", file);
-  bool ok = std::fflush(points) == 0 && std::fseek(points, 0, SEEK_SET) == 0;
-  char buffer[1 << 16];
-  while (ok) {
-    const size_t n = std::fread(buffer, 1, sizeof(buffer), points);
-    if (n > 0 && std::fwrite(buffer, 1, n, file) != n) ok = false;
-    if (n < sizeof(buffer)) break;
-  }
-  ok = ok && std::ferror(points) == 0;
+  bool ok = CopySideFile(points, file);
+  std::fputs("\n  ],\n  \"faint_image_points\": [", file);
+  ok = CopySideFile(faint, file) && ok;
   std::fputs("\n  ]\n}\n", file);
   return ok && std::ferror(file) == 0;
 }
 
-// Writes the tail, closes both files and removes the side file. Returns false
+// Writes the tail, closes the files and removes the side files. Returns false
 // on an I/O error.
-bool Finish(std::FILE** file, std::FILE** points, const std::string& points_path) {
+bool Finish(std::FILE** file, std::FILE** points, const std::string& points_path,
+            std::FILE** faint, const std::string& faint_path) {
   if (*file == nullptr) return true;
-  bool ok = WriteTail(*file, *points);
+  bool ok = WriteTail(*file, *points, *faint);
   ok = std::fclose(*file) == 0 && ok;
   std::fclose(*points);
+  std::fclose(*faint);
   std::remove(points_path.c_str());
+  std::remove(faint_path.c_str());
   *file = nullptr;
   *points = nullptr;
+  *faint = nullptr;
   return ok;
+}
+
+// One image point row, as the spec's array, to a side file.
+void WritePointRow(std::FILE* side, const TruthImagePoint& p, bool first) {
+  std::fputs(first ? "\n    [" : ",\n    [", side);
+  WriteJsonString(side, p.camera);
+  std::fprintf(side, ", %d, ", p.frame);
+  WriteJsonString(side, p.target);
+  std::fprintf(side, ", %.6f, %.6f, %.3f, %.6f, %.6f, %.1f, %.2f]", p.u, p.v,
+               p.diameter_px, p.centroid_du, p.centroid_dv, p.peak_dn,
+               p.view_angle_deg);
 }
 
 }  // namespace
@@ -98,7 +120,9 @@ bool Finish(std::FILE** file, std::FILE** points, const std::string& points_path
 TruthWriter::TruthWriter(const std::string& path, const Network& network,
                          const std::map<std::string, ObjectModel>& objects,
                          const std::optional<TruthTcp>& tcp)
-    : path_(path), points_path_(path + ".points.tmp") {
+    : path_(path),
+      points_path_(path + ".points.tmp"),
+      faint_path_(path + ".faint.tmp") {
   nlohmann::json objects_json = nlohmann::json::object();
   for (const auto& [name, object] : objects) {
     if (object.name != name) {
@@ -119,11 +143,18 @@ TruthWriter::TruthWriter(const std::string& path, const Network& network,
     throw IoError(path + ": cannot create: " + std::strerror(errno));
   }
   points_ = std::fopen(points_path_.c_str(), "w+b");
-  if (points_ == nullptr) {
+  faint_ = points_ != nullptr ? std::fopen(faint_path_.c_str(), "w+b") : nullptr;
+  if (faint_ == nullptr) {
     const int error = errno;
+    const std::string side = points_ == nullptr ? points_path_ : faint_path_;
+    if (points_ != nullptr) {
+      std::fclose(points_);
+      std::remove(points_path_.c_str());
+      points_ = nullptr;
+    }
     std::fclose(file_);
     file_ = nullptr;
-    throw IoError(points_path_ + ": cannot create: " + std::strerror(error));
+    throw IoError(side + ": cannot create: " + std::strerror(error));
   }
   std::fprintf(file_, "{\n  \"format\": \"%s\",\n", kTruthFormat);
   std::fprintf(file_, "  \"network\": %s,\n", network_json.c_str());
@@ -135,7 +166,7 @@ TruthWriter::TruthWriter(const std::string& path, const Network& network,
 TruthWriter::~TruthWriter() {
   // A destructor cannot report an error; Close() is the call that does. The
   // document is still finished so that what was written stays readable.
-  Finish(&file_, &points_, points_path_);
+  Finish(&file_, &points_, points_path_, &faint_, faint_path_);
 }
 
 void TruthWriter::AddPose(const TruthPose& pose) {
@@ -162,20 +193,27 @@ void TruthWriter::AddImagePoints(const std::vector<TruthImagePoint>& points) {
                         std::to_string(p.frame) + " " + p.target +
                         ": non-finite value");
     }
-    std::fputs(first_point_ ? "\n    [" : ",\n    [", points_);
-    WriteJsonString(points_, p.camera);
-    std::fprintf(points_, ", %d, ", p.frame);
-    WriteJsonString(points_, p.target);
-    std::fprintf(points_, ", %.6f, %.6f, %.3f, %.6f, %.6f, %.1f, %.2f]", p.u, p.v,
-                 p.diameter_px, p.centroid_du, p.centroid_dv, p.peak_dn,
-                 p.view_angle_deg);
+    WritePointRow(points_, p, first_point_);
     first_point_ = false;
+  }
+}
+
+void TruthWriter::AddFaintImagePoints(const std::vector<TruthImagePoint>& points) {
+  if (faint_ == nullptr) throw IoError(path_ + ": AddFaintImagePoints after Close");
+  for (const TruthImagePoint& p : points) {
+    if (!AllFinite(p)) {
+      throw FormatError(path_ + ": faint_image_points: " + p.camera + " frame " +
+                        std::to_string(p.frame) + " " + p.target +
+                        ": non-finite value");
+    }
+    WritePointRow(faint_, p, first_faint_);
+    first_faint_ = false;
   }
 }
 
 void TruthWriter::Close() {
   if (file_ == nullptr) return;
-  if (!Finish(&file_, &points_, points_path_)) {
+  if (!Finish(&file_, &points_, points_path_, &faint_, faint_path_)) {
     throw IoError(path_ + ": cannot write: " + std::strerror(errno));
   }
 }
@@ -243,31 +281,41 @@ Truth ReadTruthFile(const std::string& path) {
       }
     }
   }
-  const nlohmann::json& rows = r.Array(r.Member(j, "", "image_points"), "image_points");
-  truth.image_points.reserve(rows.size());
-  for (size_t i = 0; i < rows.size(); ++i) {
-    const std::string row_path = JsonPath("image_points", i);
-    const nlohmann::json& row = r.Array(rows[i], row_path);
-    if (row.size() < kMinImagePointValues) {
-      r.Fail(row_path,
-             "expected at least 6 values [camera, frame, target, u, v, "
-             "diameter_px], got " +
-                 std::to_string(row.size()));
-    }
-    TruthImagePoint p;
-    p.camera = r.String(row[0], JsonPath(row_path, 0));
-    p.frame = r.FrameNumber(row[1], JsonPath(row_path, 1));
-    p.target = r.String(row[2], JsonPath(row_path, 2));
-    p.u = r.Number(row[3], JsonPath(row_path, 3));
-    p.v = r.Number(row[4], JsonPath(row_path, 4));
-    p.diameter_px = r.Number(row[5], JsonPath(row_path, 5));
-    double* extras[4] = {&p.centroid_du, &p.centroid_dv, &p.peak_dn, &p.view_angle_deg};
-    for (size_t e = 0; e < 4; ++e) {
-      if (extra_index[e] < row.size()) {
-        *extras[e] = r.Number(row[extra_index[e]], JsonPath(row_path, extra_index[e]));
+  auto read_points = [&](const nlohmann::json& rows, const std::string& key,
+                         std::vector<TruthImagePoint>* points) {
+    points->reserve(rows.size());
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const std::string row_path = JsonPath(key, i);
+      const nlohmann::json& row = r.Array(rows[i], row_path);
+      if (row.size() < kMinImagePointValues) {
+        r.Fail(row_path,
+               "expected at least 6 values [camera, frame, target, u, v, "
+               "diameter_px], got " +
+                   std::to_string(row.size()));
       }
+      TruthImagePoint p;
+      p.camera = r.String(row[0], JsonPath(row_path, 0));
+      p.frame = r.FrameNumber(row[1], JsonPath(row_path, 1));
+      p.target = r.String(row[2], JsonPath(row_path, 2));
+      p.u = r.Number(row[3], JsonPath(row_path, 3));
+      p.v = r.Number(row[4], JsonPath(row_path, 4));
+      p.diameter_px = r.Number(row[5], JsonPath(row_path, 5));
+      double* extras[4] = {&p.centroid_du, &p.centroid_dv, &p.peak_dn,
+                           &p.view_angle_deg};
+      for (size_t e = 0; e < 4; ++e) {
+        if (extra_index[e] < row.size()) {
+          *extras[e] =
+              r.Number(row[extra_index[e]], JsonPath(row_path, extra_index[e]));
+        }
+      }
+      points->push_back(std::move(p));
     }
-    truth.image_points.push_back(std::move(p));
+  };
+  read_points(r.Array(r.Member(j, "", "image_points"), "image_points"), "image_points",
+              &truth.image_points);
+  if (r.Has(j, "faint_image_points")) {
+    read_points(r.Array(j.at("faint_image_points"), "faint_image_points"),
+                "faint_image_points", &truth.faint_image_points);
   }
   return truth;
 }

@@ -55,6 +55,10 @@ struct Truth {
   std::vector<TruthPose> poses;
   std::optional<TruthTcp> tcp;
   std::vector<TruthImagePoint> image_points;
+  // Extension of spec section 5: targets drawn in an image but too faint to
+  // count as visible (the simulator's visibility threshold), same columns.
+  // A scorer may accept their names without counting them as visible.
+  std::vector<TruthImagePoint> faint_image_points;
 };
 
 Truth ReadTruthFile(const std::string& path);
@@ -76,15 +80,18 @@ class TruthWriter {
 
   void AddPose(const TruthPose& pose);
   void AddImagePoints(const std::vector<TruthImagePoint>& points);
+  void AddFaintImagePoints(const std::vector<TruthImagePoint>& points);
   void Close();
 
  private:
   std::string path_;
-  std::string points_path_;
+  std::string points_path_, faint_path_;
   std::FILE* file_ = nullptr;
   std::FILE* points_ = nullptr;
+  std::FILE* faint_ = nullptr;
   bool first_pose_ = true;
   bool first_point_ = true;
+  bool first_faint_ = true;
   std::string tcp_json_;
 };
 

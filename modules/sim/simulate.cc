@@ -123,7 +123,7 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
     workers.push_back(std::make_unique<Worker>(render));
 
   SimulateSummary summary;
-  std::vector<std::vector<TruthImagePoint>> points(n_cameras);
+  std::vector<std::vector<TruthImagePoint>> points(n_cameras), faint(n_cameras);
   std::vector<std::string> errors(n_threads);
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     const SimFrame& frame = frames[fi];
@@ -144,6 +144,7 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
           w.renderer.Render(network.cameras[c].camera,
                             network.cameras[c].T_camera_world, scene, frame.info.frame,
                             seed, &w.image, &points[c]);
+          faint[c] = w.renderer.faint();
           w.render_seconds +=
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
                   .count();
@@ -168,6 +169,7 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
     std::map<std::string, std::pair<int, int>> seen;  // object: targets, cameras
     for (int c = 0; c < n_cameras; ++c) {
       truth.AddImagePoints(points[c]);
+      truth.AddFaintImagePoints(faint[c]);
       summary.image_points += static_cast<long long>(points[c].size());
       std::map<std::string, int> in_camera;
       for (const TruthImagePoint& p : points[c])

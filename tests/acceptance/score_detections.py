@@ -16,6 +16,10 @@ its image diameter) of its projected centre. --min-peak-dn X restricts the
 whose noise-free peak_dn >= X; the rows below X still count when judging
 names: a named blob is wrong unless a truth target of that name (any row of
 the image, whatever its peak) lies within the same distance of it.
+
+retrotrack's simulator also writes "faint_image_points" (same columns): targets
+it drew too faint to list as visible. A name on one of those is counted as
+"named faint", neither visible nor wrong.
 """
 import argparse
 import csv
@@ -56,6 +60,9 @@ def main(argv):
     by_image = defaultdict(list)
     for row in truth["image_points"]:
         by_image[(row[0], int(row[1]))].append(row)
+    faint_by_image = defaultdict(dict)
+    for row in truth.get("faint_image_points", []):
+        faint_by_image[(row[0], int(row[1]))][row[2]] = (row[3], row[4], row[5])
     det = defaultdict(list)
     with open(a.detections) as f:
         for r in csv.DictReader(f):
@@ -66,7 +73,7 @@ def main(argv):
             return True
         return p[i_peak] >= a.min_peak_dn
 
-    listed = visible = found = named_right = named_wrong = 0
+    listed = visible = found = named_right = named_wrong = named_faint = 0
     named_right_below = 0
     named_total = 0
     errors = []
@@ -118,6 +125,10 @@ def main(argv):
                 t = next((v for k, v in truth_at.items() if k.split("/", 1)[1] == b["name"]), None)
             u, v = coords[i]
             if t is None or math.hypot(u - t[0], v - t[1]) > max(1.0, 0.25 * t[2]):
+                f = faint_by_image[key].get(b["name"])
+                if f is not None and math.hypot(u - f[0], v - f[1]) <= max(1.0, 0.25 * f[2]):
+                    named_faint += 1
+                    continue
                 named_wrong += 1
                 if len(wrong_examples) < a.examples:
                     # the nearest truth target, to tell a swap from a ghost
@@ -136,6 +147,9 @@ def main(argv):
     print("named right %d (%.2f%% of visible, %.2f%% of found), wrong names %d" % (
         named_right, 100.0 * named_right / max(1, visible), 100.0 * named_right / max(1, found),
         named_wrong))
+    if "faint_image_points" in truth:
+        print("named faint %d (targets drawn below the visibility threshold: not wrong, "
+              "not visible)" % named_faint)
     print("named by viewing angle (deg): " + ", ".join(
         "%d-%d %.1f%% (%d)" % (10 * k, 10 * k + 10, 100.0 * n[1] / max(1, n[0]), n[0])
         for k, n in sorted(angle_bins.items())))
@@ -145,6 +159,7 @@ def main(argv):
         print(json.dumps({
             "visible": visible, "found": found, "rms_px": rms,
             "named_right": named_right, "named_wrong": named_wrong,
+            "named_faint": named_faint,
             "named_fraction": named_right / max(1, visible),
             "listed": listed, "min_peak_dn": a.min_peak_dn if i_peak is not None else None,
             "named_right_below_min_peak": named_right_below, "named_blobs": named_total,

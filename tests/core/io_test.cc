@@ -423,10 +423,19 @@ TEST_F(IoTest, TruthStreamingRoundTrip) {
       }
       writer.AddImagePoints(frame_points);
       points.insert(points.end(), frame_points.begin(), frame_points.end());
+      // One target drawn too faint to be visible, in frame 1 only.
+      if (frame == 1) {
+        TruthImagePoint faint = frame_points[0];
+        faint.target = "cube/T4.2";
+        faint.peak_dn = 7.5;
+        faint.view_angle_deg = 82.25;
+        writer.AddFaintImagePoints({faint});
+      }
     }
     writer.Close();
   }
   EXPECT_FALSE(fs::exists(path + ".points.tmp"));
+  EXPECT_FALSE(fs::exists(path + ".faint.tmp"));
 
   // Valid JSON with the spec's layout.
   const json j = json::parse(ReadText(path));
@@ -453,6 +462,11 @@ TEST_F(IoTest, TruthStreamingRoundTrip) {
       EXPECT_EQ(back.translation, T.translation);
     }
   }
+  ASSERT_EQ(truth.faint_image_points.size(), 1u);
+  EXPECT_EQ(truth.faint_image_points[0].target, "cube/T4.2");
+  EXPECT_EQ(truth.faint_image_points[0].frame, 1);
+  EXPECT_NEAR(truth.faint_image_points[0].peak_dn, 7.5, 0.05);
+  EXPECT_NEAR(truth.faint_image_points[0].view_angle_deg, 82.25, 0.005);
   ASSERT_EQ(truth.image_points.size(), points.size());
   for (size_t i = 0; i < points.size(); ++i) {
     const TruthImagePoint& a = truth.image_points[i];
