@@ -64,7 +64,8 @@ struct PoseResult {
   // Another pose names the matched blobs alike but predicts other targets
   // elsewhere (a face seen nearly frontally); only the agreed names remain.
   bool ambiguous = false;
-  double sought = 0;  // targets the pose predicts in view (CoverageWeight)
+  std::vector<char> disputed;  // per target, when ambiguous: not to be named
+  double sought = 0;           // targets the pose predicts in view (CoverageWeight)
   int tiles = 0;  // tile readings of the object whose four blobs the pose names alike
   bool accepted = false;
   double rms_px = 0;
@@ -290,6 +291,7 @@ class PoseNamer {
     minor_dir_.resize(n);
     visible_.assign(n, 0);
     view_cos_.assign(n, 1.0);
+    target_gate_.assign(n, gate_px_);  // PredictAndSigmas sets each
     const Eigen::Matrix3d R = T.RotationMatrix();
     const Eigen::Vector3d eye_object = -(R.transpose() * T.translation);
     for (size_t t = 0; t < n; ++t) {
@@ -748,6 +750,7 @@ class PoseNamer {
       r.confirming = Confirming(r);
       r.tiles = TilesAgreeing(object_index, seeds, r.blob_of_target);
       r.ambiguous = true;
+      r.disputed = std::move(disputed);
       if (!Accepted(r)) return false;
     }
     *best = std::move(accepted[top]);
@@ -901,6 +904,9 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
           kPredictionSigmas * namer.prediction_sigma()[t] > options.split_gate_px) {
         p.state = 2;
       }
+      // Targets a rival pose places elsewhere are not named here either.
+      if (p.state == 1 && !results[o].disputed.empty() && results[o].disputed[t])
+        p.state = 2;
       const int b = results[o].blob_of_target[t];
       p.blob = b >= 0 && owner[b] == static_cast<int>(o) ? b : -1;
       p.uv = namer.predicted()[t];
@@ -1096,10 +1102,12 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     const Eigen::Vector2d at = p.uv + p.offset;
     const double r = 0.5 * p.size_px.x() + 1.0;
     double brightest = 0;
-    for (int y = std::max(0, static_cast<int>(at.y() - r));
-         y <= std::min(image.height - 1, static_cast<int>(at.y() + r)); ++y) {
-      for (int x = std::max(0, static_cast<int>(at.x() - r));
-           x <= std::min(image.width - 1, static_cast<int>(at.x() + r)); ++x) {
+    const int y0 = std::max(0, static_cast<int>(std::floor(at.y() - r)));
+    const int y1 = std::min(image.height - 1, static_cast<int>(std::ceil(at.y() + r)));
+    const int x0 = std::max(0, static_cast<int>(std::floor(at.x() - r)));
+    const int x1 = std::min(image.width - 1, static_cast<int>(std::ceil(at.x() + r)));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
         const size_t k = static_cast<size_t>(y) * image.width + x;
         brightest = std::max(brightest, image.bits == 8 ? double(image.data8[k])
                                                         : double(image.data16[k]));

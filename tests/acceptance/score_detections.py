@@ -125,7 +125,10 @@ def main(argv):
                 t = next((v for k, v in truth_at.items() if k.split("/", 1)[1] == b["name"]), None)
             u, v = coords[i]
             if t is None or math.hypot(u - t[0], v - t[1]) > max(1.0, 0.25 * t[2]):
-                f = faint_by_image[key].get(b["name"])
+                faint = faint_by_image[key]
+                f = faint.get(b["name"])
+                if f is None:
+                    f = next((v for k, v in faint.items() if k.split("/", 1)[1] == b["name"]), None)
                 if f is not None and math.hypot(u - f[0], v - f[1]) <= max(1.0, 0.25 * f[2]):
                     named_faint += 1
                     continue
