@@ -34,8 +34,8 @@ if(TARGET retrotrack)
   # (render_views.py, written from the spec and the object files only).
   # NAMING_MIN_FRACTION (environment) is the least named fraction of the
   # visible targets with the network; any wrong name fails. Measured on 60
-  # scenes (240 views): 91.6% with the network, 91.4% without, 0 wrong; on
-  # the 20 scenes run here 90.9% and 89.8%.
+  # scenes (240 views): 92.2% with the network, 91.4% without, 0 wrong; on
+  # the 20 scenes run here 91.8% and 89.7%.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
