@@ -63,8 +63,7 @@ struct PoseResult {
   int seed_tile = -1;  // the tile reading the pose was grown from
   // Another pose names the matched blobs alike but predicts other targets
   // elsewhere (a face seen nearly frontally); only the agreed names remain.
-  bool ambiguous = false;
-  std::vector<char> disputed;  // per target, when ambiguous: not to be named
+  std::vector<char> disputed;  // per target; empty when no rival disputes any
   double sought = 0;           // targets the pose predicts in view (CoverageWeight)
   int tiles = 0;  // tile readings of the object whose four blobs the pose names alike
   bool accepted = false;
@@ -749,7 +748,6 @@ class PoseNamer {
       r.rms_px = Residuals(object, r.T_camera_object, r.blob_of_target, &r.count);
       r.confirming = Confirming(r);
       r.tiles = TilesAgreeing(object_index, seeds, r.blob_of_target);
-      r.ambiguous = true;
       r.disputed = std::move(disputed);
       if (!Accepted(r)) return false;
     }
@@ -1414,7 +1412,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
     s.object = static_cast<int>(o);
     s.T_camera_object = results[o].T_camera_object;
     s.rms_px = results[o].rms_px;
-    s.ambiguous_pose = results[o].ambiguous;
+    s.ambiguous_pose = !results[o].disputed.empty();
     for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
       const int b = results[o].blob_of_target[t];
       if (b >= 0 && owner[b] == static_cast<int>(o)) ++s.targets;

@@ -186,28 +186,24 @@ void TruthWriter::AddPose(const TruthPose& pose) {
 }
 
 void TruthWriter::AddImagePoints(const std::vector<TruthImagePoint>& points) {
-  if (points_ == nullptr) throw IoError(path_ + ": AddImagePoints after Close");
-  for (const TruthImagePoint& p : points) {
-    if (!AllFinite(p)) {
-      throw FormatError(path_ + ": image_points: " + p.camera + " frame " +
-                        std::to_string(p.frame) + " " + p.target +
-                        ": non-finite value");
-    }
-    WritePointRow(points_, p, first_point_);
-    first_point_ = false;
-  }
+  AddRows(points, "image_points", points_, &first_point_);
 }
 
 void TruthWriter::AddFaintImagePoints(const std::vector<TruthImagePoint>& points) {
-  if (faint_ == nullptr) throw IoError(path_ + ": AddFaintImagePoints after Close");
+  AddRows(points, "faint_image_points", faint_, &first_faint_);
+}
+
+void TruthWriter::AddRows(const std::vector<TruthImagePoint>& points, const char* key,
+                          std::FILE* side, bool* first) {
+  if (side == nullptr) throw IoError(path_ + ": " + key + " added after Close");
   for (const TruthImagePoint& p : points) {
     if (!AllFinite(p)) {
-      throw FormatError(path_ + ": faint_image_points: " + p.camera + " frame " +
+      throw FormatError(path_ + ": " + key + ": " + p.camera + " frame " +
                         std::to_string(p.frame) + " " + p.target +
                         ": non-finite value");
     }
-    WritePointRow(faint_, p, first_faint_);
-    first_faint_ = false;
+    WritePointRow(side, p, *first);
+    *first = false;
   }
 }
 

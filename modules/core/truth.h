@@ -84,6 +84,10 @@ class TruthWriter {
   void Close();
 
  private:
+  // Rows of `key` to its side file.
+  void AddRows(const std::vector<TruthImagePoint>& points, const char* key,
+               std::FILE* side, bool* first);
+
   std::string path_;
   std::string points_path_, faint_path_;
   std::FILE* file_ = nullptr;
