@@ -159,7 +159,9 @@ void IdentifyOptions::Check() const {
       !(max_view_angle_deg > 0 && max_view_angle_deg <= 90) ||
       !(min_focal_widths > 0) || !(max_focal_widths > min_focal_widths) ||
       !(coverage_grazing_view_deg > coverage_full_view_deg) ||
-      !(coverage_grazing_weight > 0 && coverage_grazing_weight <= 1)) {
+      !(coverage_grazing_weight > 0 && coverage_grazing_weight <= 1) ||
+      !(split_gate_px > 0) || !(split_max_gate_px >= split_gate_px) ||
+      !(split_max_sigma_px > 0) || !(split_min_amplitude_noise >= 0)) {
     throw UsageError("identify options out of range");
   }
 }
@@ -709,8 +711,9 @@ class PoseNamer {
       }
       // A competing pose: names that conflict, or a pose that does not
       // reproduce the best one's matches.
-      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target))
+      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) {
         return false;
+      }
       // A pose that matches fewer targets, all matched by the best one too,
       // and fits them much worse than the best pose does is the other
       // branch of a planar pose ambiguity (a face of tiles seen at a
@@ -858,6 +861,7 @@ struct PredictedTarget {
   int blob = -1;   // the blob named after it, -1 when none
   Eigen::Vector2d uv, size_px, minor_dir;
   Eigen::Vector2d offset = Eigen::Vector2d::Zero();  // local residual of its object
+  double gate = 0;
 };
 
 // 4. Targets merged with a neighbour's image, or too thin and faint for the
@@ -866,11 +870,11 @@ struct PredictedTarget {
 // blob that carries no name, together with every other predicted image
 // there, is measured by fitting the predicted ellipses to the pixels
 // (DeblendImages).
-// The fit must explain the pixels (residuals near the noise), put every
-// sought image where it was predicted (within split_gate_px, after the local
-// offset of the object's matched targets nearby) with a plausible amplitude
-// and a precise centre, or nothing in that blob is named. The new blobs go
-// to *added with their names; the blobs they split, to *split.
+// The fit must explain the pixels (residuals near the noise) and put every
+// image it measures (a plausible amplitude, a precise centre) where it was
+// predicted (within its gate, after the local offset of the object's
+// matched targets nearby), or nothing in that blob is named. The new blobs
+// go to *added with their names; the blobs they split, to *split.
 void SplitMergedImages(const Image& image, PoseNamer& namer,
                        const std::vector<ObjectModel>& objects,
                        const std::vector<PoseResult>& results,
@@ -898,8 +902,10 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       p.object = static_cast<int>(o);
       p.target = static_cast<int>(t);
       p.state = namer.visible()[t];
+      p.gate = std::hypot(options.split_gate_px,
+                          kPredictionSigmas * namer.prediction_sigma()[t]);
       if (p.state == 1 &&
-          kPredictionSigmas * namer.prediction_sigma()[t] > options.split_gate_px) {
+          kPredictionSigmas * namer.prediction_sigma()[t] > options.split_max_gate_px) {
         p.state = 2;
       }
       // Targets a rival pose places elsewhere are not named here either.
@@ -986,33 +992,40 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       im.minor_px = std::max(1.0, o.minor_px - 1.5);
       const double a = o.angle_deg * M_PI / 180.0;
       im.minor_dir = Eigen::Vector2d(-std::sin(a), std::cos(a));
+      im.context = true;
       images.push_back(im);
     }
     const DeblendResult fit = DeblendImages(image, images, background, noise);
     if (!fit.ok) return false;
     // Without a blob, nothing but the fit says the light has the predicted
     // shape: its common scale must stay near 1.
-    if (!free_scale && std::abs(std::log(fit.scale)) > std::log(kHostlessMaxScale))
-      return false;
-    const double min_snr = host >= 0 ? 6.0 : options.split_hostless_min_amplitude_noise;
-    const double min_peak = host >= 0 ? split_min_contrast : hostless_min_contrast;
+    const bool scale_bad =
+        !free_scale && std::abs(std::log(fit.scale)) > std::log(kHostlessMaxScale);
     double top = 0;
     for (size_t k = 0; k < group.size(); ++k) top = std::max(top, fit.amplitude[k]);
-    bool good = fit.rms <= options.split_max_rms_noise * fit.noise +
-                               options.split_max_rms_fraction * top;
+    bool good = !scale_bad && fit.rms <= options.split_max_rms_noise * fit.noise +
+                                             options.split_max_rms_fraction * top;
+    // Each sought image is measured when its light is clear enough; one
+    // measured away from its prediction means the model is wrong, and
+    // nothing is named.
+    std::vector<char> measured(group.size(), 0);
+    int n_measured = 0;
     for (size_t k = 0; k < group.size() && good; ++k) {
       const PredictedTarget& p = preds[group[k]];
       if (p.state != 1) continue;
-      good = (fit.uv[k] - images[k].uv).norm() <= options.split_gate_px &&
-             fit.amplitude[k] >= options.split_min_amplitude * top &&
-             fit.amplitude[k] >= min_snr * fit.noise && fit.peak[k] >= min_peak &&
-             fit.sigma_px[k] <= options.split_max_sigma_px;
+      measured[k] = fit.amplitude[k] >= options.split_min_amplitude * top &&
+                    fit.amplitude[k] >= options.split_min_amplitude_noise * fit.noise &&
+                    fit.peak[k] >= split_min_contrast &&
+                    fit.sigma_px[k] <= options.split_max_sigma_px;
+      n_measured += measured[k];
+      if (measured[k]) good = (fit.uv[k] - images[k].uv).norm() <= p.gate;
     }
+    good = good && n_measured > 0;
     if (!good) return false;
     for (size_t k = 0; k < group.size(); ++k) {
       const PredictedTarget& p = preds[group[k]];
       used[group[k]] = 1;
-      if (p.state != 1) continue;
+      if (!measured[k]) continue;
       Blob b;
       b.u = fit.uv[k].x();
       b.v = fit.uv[k].y();
@@ -1070,8 +1083,9 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
   };
   for (size_t i = 0; i < preds.size(); ++i) {
     const PredictedTarget& p = preds[i];
-    if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset))
+    if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset)) {
       continue;
+    }
     // Its neighbours' images that touch it, and lie in no blob either, are
     // fitted with it (a blob's light is fitted as that blob).
     std::vector<int> group = {static_cast<int>(i)};

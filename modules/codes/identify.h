@@ -94,41 +94,43 @@ struct IdentifyOptions {
 
   // Stage 4 (Identify with a blob list it may extend, and an image): targets
   // of named objects merged into one blob with a neighbour are measured by
-  // fitting their predicted images (modules/detect/deblend.h). A fit names
-  // its targets only if every sought image lands within split_gate_px of
-  // its prediction, with an amplitude of at least split_min_amplitude of
-  // the brightest in the blob, a centre sigma of at most split_max_sigma_px,
-  // and residuals of at most split_max_rms_noise noise sigmas plus
-  // split_max_rms_fraction of the brightest amplitude (the model's own
-  // error: a first-order edge, no pixel integration, a flat top).
+  // fitting their predicted images (modules/detect/deblend.h), with the
+  // other blobs reaching into the window as context. A target is sought when
+  // its pose predicts it to split_max_gate_px over 4 sigmas; its gate is
+  // split_gate_px and those 4 sigmas in quadrature. An image is measured when
+  // its amplitude reaches split_min_amplitude of the brightest in the fit and
+  // split_min_amplitude_noise noise sigmas (summed over its pixels, 15 sigmas
+  // of the amplitude or more), its model's highest pixel split_min_contrast_dn
+  // over the background, and its centre sigma is at most split_max_sigma_px.
+  // The fit names its measured images only if the residuals are at most
+  // split_max_rms_noise noise sigmas plus split_max_rms_fraction of the
+  // brightest amplitude (the model's own error: a first-order edge, no pixel
+  // integration, a flat top) and every measured image lies within its gate;
+  // an image that is not measured (a target too faint to see) is left
+  // unnamed and does not block its neighbours.
   bool split_merged = true;
   // Also fit sought images that lie in no blob at all (film too faint for
   // the detector at a steep entrance angle), at the predicted place and shape
-  // (common scale within 1.3). Such a fit names its target with an amplitude
-  // of split_hostless_min_amplitude_noise noise sigmas (summed over its
-  // pixels, that is 15 sigmas of the amplitude or more) and a model peak of
-  // split_hostless_min_contrast_dn (a pixel there must reach it before a fit
-  // is tried; at 6 DN naming took 50% longer for 0.1% more names of the
-  // independent renders); the centre sigma is bounded as for
-  // split fits (split_max_sigma_px: 4 sigmas within split_gate_px). With a
-  // bound of 0.5 px, one fit in a thousand was centred more than 1 px from
-  // its target's image.
+  // (common scale within 1.3), where some pixel of the predicted image rises
+  // split_hostless_min_contrast_dn over the background (at 6 DN naming took
+  // 50% longer for 0.1% more names).
   bool split_hostless = true;
-  double split_hostless_min_amplitude_noise = 3.0;
   double split_hostless_min_contrast_dn = 10.0;
   double split_gate_px = 1.0;
+  double split_max_gate_px = 2.0;
   double split_min_amplitude = 0.25;
-  double split_max_sigma_px = 0.25;
+  double split_min_amplitude_noise = 3.0;
+  // Faint film at 70-80 degrees fits with sigmas of 0.25-0.4 px (5-8 noise
+  // sigmas of peak); its sigma_px carries that to the solvers.
+  double split_max_sigma_px = 0.4;
   double split_max_rms_noise = 2.5;
   double split_max_rms_fraction = 0.12;
-  // The fitted image's highest pixel above the background. Lower than
-  // min_contrast_dn: a blob found without a prior must stand out from glints
-  // and noise, a fit at a predicted place and shape (within split_gate_px,
-  // with an amplitude of 6 noise sigmas or more) need only be significant.
-  // At 10 DN, the visibility threshold of the simulator's truth, the fits
-  // name a few targets whose noise-free image is fainter still: they are
-  // those targets (bench codes counts them as `named faint`).
-  double split_min_contrast_dn = 10.0;
+  // Lower than min_contrast_dn: a blob found without a prior must stand out
+  // from glints and noise, a fit at a predicted place and shape need only be
+  // significant. The fits name some targets whose noise-free image is
+  // fainter than the truth's 10 DN visibility threshold: they are those
+  // targets (bench codes counts them as `named faint`).
+  double split_min_contrast_dn = 7.0;
 
   // Without intrinsics: image size when `image` is empty, and the focal
   // length search range in image widths.

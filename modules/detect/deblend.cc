@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Dense>
 
@@ -41,6 +42,18 @@ inline EdgeTerm Edge(const Shape& shape, double ia2, double ib2, double inv_scal
   return e;
 }
 
+// Half extents along u and v of image `im`'s ellipse with its axes scaled
+// by `grow`.
+void HalfExtents(const BlendImage& im, double grow, double* hx, double* hy) {
+  const Eigen::Vector2d minor = im.minor_dir.norm() > 1e-9
+                                    ? Eigen::Vector2d(im.minor_dir.normalized())
+                                    : Eigen::Vector2d(0, 1);
+  const double a = grow * std::max(0.5, 0.5 * im.major_px);
+  const double b = grow * std::max(0.5, 0.5 * im.minor_px);
+  *hx = std::hypot(a * minor.y(), b * minor.x());
+  *hy = std::hypot(a * minor.x(), b * minor.y());
+}
+
 inline void AxesTerms(const Shape& shape, double scale, double* ia2, double* ib2) {
   *ia2 = 1.0 / (scale * scale * shape.a * shape.a);
   *ib2 = 1.0 / (scale * scale * shape.b * shape.b);
@@ -70,18 +83,21 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     s.b = std::max(0.5, 0.5 * im.minor_px);
     // Half extents of the ellipse along u and v (it may grow by 30% in the
     // fit), plus the reach of the blurred edge.
-    const double a = 1.3 * s.a, bb = 1.3 * s.b;
-    const double hx = std::hypot(a * s.major_dir.x(), bb * s.minor_dir.x()) + reach;
-    const double hy = std::hypot(a * s.major_dir.y(), bb * s.minor_dir.y()) + reach;
+    double hx, hy;
+    HalfExtents(im, 1.3, &hx, &hy);
+    hx += reach;
+    hy += reach;
     s.x0 = static_cast<int>(std::floor(im.uv.x() - hx));
     s.x1 = static_cast<int>(std::ceil(im.uv.x() + hx));
     s.y0 = static_cast<int>(std::floor(im.uv.y() - hy));
     s.y1 = static_cast<int>(std::ceil(im.uv.y() + hy));
+    if (im.context) continue;
     wx0 = std::min(wx0, im.uv.x() - hx);
     wx1 = std::max(wx1, im.uv.x() + hx);
     wy0 = std::min(wy0, im.uv.y() - hy);
     wy1 = std::max(wy1, im.uv.y() + hy);
   }
+  if (wx1 < wx0) return result;  // context images only
   const int x0 = std::max(0, static_cast<int>(std::floor(wx0)));
   const int y0 = std::max(0, static_cast<int>(std::floor(wy0)));
   const int x1 = std::min(width - 1, static_cast<int>(std::ceil(wx1)));
@@ -136,10 +152,12 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     });
     const Eigen::VectorXd sol = AtA.ldlt().solve(Atb);
     if (!sol.allFinite()) return result;
-    for (int k = 0; k < K; ++k) theta(3 * k + 2) = sol(k);
+    for (int k = 0; k < K; ++k) theta(3 * k + 2) = std::max(0.0, sol(k));
     theta(iB) = sol(K);
   }
 
+  const Eigen::VectorXd th0 = theta;
+  const double prior_weight = std::max(noise, 1e-3) / options.centre_prior_px;
   Eigen::MatrixXd JtJ(P, P);
   Eigen::VectorXd Jtr(P);
   // A pixel's Jacobian row is sparse (the images that reach it, and the
@@ -204,6 +222,18 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
         }
       }
     });
+    // The centres' prior, in the pixels' units.
+    for (int k = 0; k < K; ++k) {
+      for (int i = 0; i < 2; ++i) {
+        const int ip = 3 * k + i;
+        const double r = prior_weight * (th0(ip) - th(ip));
+        chi2 += r * r;
+        if (jacobian) {
+          JtJ(ip, ip) += prior_weight * prior_weight;
+          Jtr(ip) += prior_weight * r;
+        }
+      }
+    }
     *n_pixels = n;
     return chi2;
   };
@@ -231,6 +261,7 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
       Eigen::VectorXd trial = theta + delta;
       trial(iS) = std::clamp(trial(iS), 0.2, 4.0);
       trial(iC) = std::clamp(trial(iC), 0.5, 2.0);
+      for (int k = 0; k < K; ++k) trial(3 * k + 2) = std::max(0.0, trial(3 * k + 2));
       int m = 0;
       const double c2 = evaluate(trial, true, &m, JtJ_trial, Jtr_trial);
       if (c2 < chi2) {
@@ -253,6 +284,12 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
 
   result.iterations = iter;
   result.pixels = n;
+  // The pixels' part of the objective, without the centres' prior.
+  for (int k = 0; k < K; ++k) {
+    chi2 -= std::pow(prior_weight * (th0(3 * k) - theta(3 * k)), 2) +
+            std::pow(prior_weight * (th0(3 * k + 1) - theta(3 * k + 1)), 2);
+  }
+  chi2 = std::max(0.0, chi2);
   result.rms = std::sqrt(chi2 / n);
   result.noise = noise;
   // Covariance: (J^T J)^-1 times the residual variance (or the noise
@@ -299,12 +336,53 @@ DeblendResult DeblendImages(const Image& image, const std::vector<BlendImage>& i
                             double background, double noise,
                             const DeblendOptions& options) {
   if (image.empty()) return DeblendResult();
-  if (image.bits == 16) {
-    return Fit(image.data16.data(), image.width, image.height, image.MaxValue(), images,
-               background, noise, options);
+  // Context images whose ellipse does not reach into the window of the
+  // others (only a blurred tail would) are left out: nothing there could
+  // measure them.
+  double wx0 = 1e18, wy0 = 1e18, wx1 = -1e18, wy1 = -1e18;
+  const double reach = options.margin_px + 3 * options.initial_blur_px;
+  for (const BlendImage& im : images) {
+    if (im.context) continue;
+    double hx, hy;
+    HalfExtents(im, 1.3, &hx, &hy);
+    wx0 = std::min(wx0, im.uv.x() - hx - reach);
+    wx1 = std::max(wx1, im.uv.x() + hx + reach);
+    wy0 = std::min(wy0, im.uv.y() - hy - reach);
+    wy1 = std::max(wy1, im.uv.y() + hy + reach);
   }
-  return Fit(image.data8.data(), image.width, image.height, image.MaxValue(), images,
-             background, noise, options);
+  std::vector<int> kept;
+  for (size_t k = 0; k < images.size(); ++k) {
+    const BlendImage& im = images[k];
+    double hx = 0, hy = 0;
+    if (im.context) HalfExtents(im, 1.0, &hx, &hy);
+    if (!im.context || (im.uv.x() + hx >= wx0 && im.uv.x() - hx <= wx1 &&
+                        im.uv.y() + hy >= wy0 && im.uv.y() - hy <= wy1)) {
+      kept.push_back(static_cast<int>(k));
+    }
+  }
+  std::vector<BlendImage> subset;
+  for (int k : kept) subset.push_back(images[k]);
+  DeblendResult fit = image.bits == 16
+                          ? Fit(image.data16.data(), image.width, image.height,
+                                image.MaxValue(), subset, background, noise, options)
+                          : Fit(image.data8.data(), image.width, image.height,
+                                image.MaxValue(), subset, background, noise, options);
+  if (!fit.ok || kept.size() == images.size()) return fit;
+  // Back to the caller's order; a left-out image keeps its place, unmeasured.
+  DeblendResult result = fit;
+  const size_t K = images.size();
+  result.uv.assign(K, Eigen::Vector2d::Zero());
+  result.sigma_px.assign(K, std::numeric_limits<double>::infinity());
+  result.amplitude.assign(K, 0.0);
+  result.peak.assign(K, 0.0);
+  for (size_t k = 0; k < K; ++k) result.uv[k] = images[k].uv;
+  for (size_t i = 0; i < kept.size(); ++i) {
+    result.uv[kept[i]] = fit.uv[i];
+    result.sigma_px[kept[i]] = fit.sigma_px[i];
+    result.amplitude[kept[i]] = fit.amplitude[i];
+    result.peak[kept[i]] = fit.peak[i];
+  }
+  return result;
 }
 
 }  // namespace retrotrack

@@ -15,9 +15,10 @@
 // so s_k is the signed distance to the rim of image k to first order. The
 // unknowns are every centre and amplitude, B, sigma_e and c, by
 // Levenberg-Marquardt with the analytic Jacobian; saturated pixels are left
-// out. The centres' standard deviations come from the covariance scaled by
-// the residuals. This is the crowded-field photometry of astronomy (PSF
-// fitting of blended stars, DAOPHOT) with the shapes fixed by geometry.
+// out; amplitudes are kept non-negative. The centres' standard deviations
+// come from the covariance scaled by the residuals. This is the crowded-field
+// photometry of astronomy (PSF fitting of blended stars, DAOPHOT) with the shapes fixed
+// by geometry.
 #pragma once
 
 #include <vector>
@@ -35,6 +36,10 @@ struct BlendImage {
   double major_px = 0;
   double minor_px = 0;
   Eigen::Vector2d minor_dir = Eigen::Vector2d(0, 1);  // unit
+  // Another source's light reaching into the window (a neighbouring blob):
+  // fitted like the others, but it does not widen the window, so a long
+  // streak or a large glint nearby does not make the fit huge.
+  bool context = false;
 };
 
 struct DeblendOptions {
@@ -42,6 +47,11 @@ struct DeblendOptions {
   double initial_blur_px = 0.8;
   int max_iterations = 15;
   int max_pixels = 6000;  // larger windows are not fitted
+  // A weak Gaussian prior on every centre about its starting place (1-sigma,
+  // px): an image that receives no light (a predicted target that is not
+  // there, a context blob cut by the window) then keeps its place with a
+  // sigma near this, instead of making the whole fit singular.
+  double centre_prior_px = 3.0;
 };
 
 struct DeblendResult {

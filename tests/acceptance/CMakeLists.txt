@@ -34,8 +34,8 @@ if(TARGET retrotrack)
   # (render_views.py, written from the spec and the object files only).
   # NAMING_MIN_FRACTION (environment) is the least named fraction of the
   # visible targets with the network; any wrong name fails. Measured on 60
-  # scenes (240 views): 92.2% with the network, 91.4% without, 0 wrong; on
-  # the 20 scenes run here 91.8% and 89.7%.
+  # scenes (240 views): 97.1% with the network, 95.7% without (seed 2:
+  # 97.5%, 95.5%), 0 wrong; on the 20 scenes run here 96.7% and 94.0%.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
@@ -46,7 +46,7 @@ if(TARGET retrotrack)
   set_tests_properties(acceptance_independent_naming PROPERTIES
     TIMEOUT 600
     LABELS acceptance
-    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.89;NAMING_MIN_FRACTION_NO_NETWORK=0.88")
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.96;NAMING_MIN_FRACTION_NO_NETWORK=0.935")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
                  "acceptance tests not added")

@@ -1,2 +1,3 @@
 retrotrack_add_test(detect_test SRCS detect_test.cc DEPS retrotrack_detect retrotrack_sim)
 retrotrack_add_test(detect_command_test SRCS detect_command_test.cc DEPS retrotrack_commands)
+retrotrack_add_test(deblend_test SRCS deblend_test.cc DEPS retrotrack_detect retrotrack_sim)
