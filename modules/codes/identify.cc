@@ -29,7 +29,9 @@ constexpr int kFocalHistorySize = 64;
 // gate is the final gate and kPredictionSigmas sigmas in quadrature.
 constexpr double kPredictionSigmas = 4.0;
 constexpr double kMinPredictionRmsPx = 0.1;
-constexpr int kLocalNeighbours = 3;  // see DropLocalOutliers
+constexpr int kLocalNeighbours = 3;         // see DropLocalOutliers
+constexpr double kLeaveOneOutSigmas = 4.0;  // see DropLeveragedOutliers
+constexpr int kLeaveOneOutRounds = 3;
 constexpr double kLocalGatePx = 1.0;
 constexpr double kLocalGatePerPx = 0.01;  // and this per pixel to the neighbours
 // A fit without a blob (SplitMergedImages) keeps its common scale within
@@ -552,6 +554,19 @@ class PoseNamer {
     PredictAndSigmas(object, T, match, rms0, gate);
     result->count = MatchPredictions(gate, gate_px_, &match, true);
     if (!lens_known_) result->count -= DropLocalOutliers(&match);
+    // With the lens modelled, matches that their own leverage hides are
+    // dropped (without it, the distortion the pose ignores makes correct
+    // targets far from the rest look the same: 2% of the names went).
+    Rigid3d T_loo = T;
+    std::vector<int> dropped;
+    if (lens_known_ && result->count > 4 &&
+        DropLeveragedOutliers(object, &T_loo, &match, &dropped)) {
+      // Matched again from the pose without them, at the usual gates (a
+      // target they pulled away from its image is matched again).
+      T = T_loo;
+      PredictAndSigmas(object, T, match, Residuals(object, T, match), gate);
+      result->count = MatchPredictions(gate, gate_px_, &match, true);
+    }
     if (result->count < 4) return false;
     result->T_camera_object = T;
     result->rms_px = Residuals(object, T, match);
@@ -567,6 +582,92 @@ class PoseNamer {
       result->sought += lens_known_ ? CoverageWeight(view_cos_[t]) : 1.0;
     }
     return true;
+  }
+
+  // A match of much leverage (a sphere far from the tiles) pulls the pose
+  // towards itself, so a distractor where its target's image is missing can
+  // sit inside its gate with a small residual, and inflate the others'. The
+  // match whose leave-one-out residual ((I - H_ii)^-1 e_i, H_ii = J_i
+  // (J^T J)^-1 J_i^T: what the pose fitted without it predicts) is largest
+  // against its own spread is refitted without: it is dropped when its
+  // residual from that pose exceeds kLeaveOneOutSigmas robust sigmas of the
+  // other residuals (their median), widened by its prediction's spread
+  // sqrt(1 + J_i C J_i^T). Repeats while one is dropped; *T is the pose
+  // without them, *dropped their targets. False when none was.
+  bool DropLeveragedOutliers(const ObjectModel& object, Rigid3d* T,
+                             std::vector<int>* match, std::vector<int>* dropped) {
+    const double f = 0.5 * (camera_.fx + camera_.fy);
+    const double min_sigma = kMinPredictionRmsPx / std::sqrt(2.0) / f;
+    // Residuals and Jacobians of the matches at pose T, their normal matrix.
+    struct Fit {
+      std::vector<int> matched;
+      std::vector<Eigen::Matrix<double, 2, 6>> J;
+      std::vector<Eigen::Vector2d> e;
+      Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt;
+      double sigma = 0;  // robust, per axis, normalized units
+    };
+    auto linearize = [&](const Rigid3d& pose, const std::vector<int>& m, Fit* fit) {
+      const Eigen::Matrix3d R = pose.RotationMatrix();
+      Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
+      std::vector<double> norms;
+      for (size_t t = 0; t < m.size(); ++t) {
+        if (m[t] < 0) continue;
+        const Eigen::Vector3d X = R * object.targets[t].xyz + pose.translation;
+        if (!(X.z() > 1e-6)) return false;
+        fit->matched.push_back(static_cast<int>(t));
+        fit->J.push_back(ProjectionJacobian(X));
+        fit->e.push_back(xn_[m[t]] - X.head<2>() / X.z());
+        JtJ += fit->J.back().transpose() * fit->J.back();
+        norms.push_back(fit->e.back().norm());
+      }
+      if (norms.size() <= 4) return false;
+      fit->ldlt.compute(JtJ);
+      if (fit->ldlt.info() != Eigen::Success) return false;
+      std::nth_element(norms.begin(), norms.begin() + norms.size() / 2, norms.end());
+      // The median length of a 2-D Gaussian residual is 1.1774 sigmas.
+      fit->sigma = std::max(norms[norms.size() / 2] / 1.1774, min_sigma);
+      return true;
+    };
+    auto largest = [](const Eigen::Matrix2d& S) {
+      const double tr = S.trace(), det = S.determinant();
+      return 0.5 * tr + std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+    };
+    dropped->clear();
+    for (int round = 0; round < kLeaveOneOutRounds; ++round) {
+      Fit fit;
+      if (!Refine(object, *match, T) || !linearize(*T, *match, &fit)) break;
+      int worst = -1;
+      double worst_score = 0;
+      for (size_t i = 0; i < fit.matched.size(); ++i) {
+        const Eigen::Matrix2d H = fit.J[i] * fit.ldlt.solve(fit.J[i].transpose());
+        const double h = std::clamp(largest(H), 0.0, 0.99);
+        const Eigen::Vector2d loo =
+            (Eigen::Matrix2d::Identity() - H).inverse() * fit.e[i];
+        const double score = loo.norm() * std::sqrt(1.0 - h);
+        if (score > worst_score) {
+          worst_score = score;
+          worst = fit.matched[i];
+        }
+      }
+      if (worst < 0) break;
+      std::vector<int> without = *match;
+      without[worst] = -1;
+      Rigid3d T_without = *T;
+      Fit rest;
+      if (!Refine(object, without, &T_without) || !linearize(T_without, without, &rest))
+        break;
+      const Eigen::Vector3d X = T_without * object.targets[worst].xyz;
+      if (!(X.z() > 1e-6)) break;
+      const Eigen::Matrix<double, 2, 6> J = ProjectionJacobian(X);
+      const double spread =
+          std::sqrt(1.0 + std::max(0.0, largest(J * rest.ldlt.solve(J.transpose()))));
+      const Eigen::Vector2d e = xn_[(*match)[worst]] - X.head<2>() / X.z();
+      if (e.norm() <= kLeaveOneOutSigmas * rest.sigma * spread) break;
+      *match = std::move(without);
+      *T = T_without;
+      dropped->push_back(worst);
+    }
+    return !dropped->empty();
   }
 
   // Without intrinsics the gate is wide for the unmodelled distortion, which

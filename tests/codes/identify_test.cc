@@ -174,13 +174,11 @@ TEST(Identify, HeavyClutterNeverNamesWrongly) {
   const Tally t = RunScenes(400, 13, true, noise, &ms, 2.0);
   PrintTally("clutter, 1600 images", t, ms);
   // Adversarial clutter: 55 distractors an image, 15 within 60 px of a
-  // target, 15% of dots dropped. Issue 4 is open on this: the goal is no
-  // wrong name; 3 in 1600 images remain (two distractors 2.2-2.6 px from a
-  // dropped target's image, and one dot of the artefact's end tile named
-  // 45 px away: a wrong pose accepted among the distractors). The bound
-  // guards against getting worse.
-  constexpr int kKnownWrongNamesInClutter = 3;
-  EXPECT_LE(t.wrong, kKnownWrongNamesInClutter);
+  // target, 15% of dots dropped. Three wrong names were left before the
+  // leave-one-out residuals (DropLeveragedOutliers): distractors 2.2-2.6 px
+  // from a dropped target's image, matched by poses their leverage pulled
+  // onto them, and one dot named 45 px away; none is now.
+  EXPECT_EQ(t.wrong, 0);
   EXPECT_GE(t.Rate(), 0.80);
 }
 

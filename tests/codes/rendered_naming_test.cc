@@ -27,10 +27,10 @@ TEST(RenderedNaming, NoWrongNameWithAndWithoutIntrinsics) {
     EXPECT_EQ(t->images, 400);
     // No wrong name, with or without intrinsics (merged blobs split too).
     EXPECT_EQ(t->wrong, 0);
-    // Measured 96.9% (with) and 96.2% (without) of visible targets here,
-    // 98.3% and 97.7% of detected ones.
-    EXPECT_GE(t->RateDetected(), 0.97);
-    EXPECT_GE(t->RateVisible(), 0.955);
+    // Measured 98.3% (with) and 96.7% (without) of visible targets here,
+    // 99.0% and 97.8% of detected ones.
+    EXPECT_GE(t->RateDetected(), 0.975);
+    EXPECT_GE(t->RateVisible(), 0.96);
   }
 }
 
