@@ -29,6 +29,12 @@ constexpr int kFocalHistorySize = 64;
 // gate is the final gate and kPredictionSigmas sigmas in quadrature.
 constexpr double kPredictionSigmas = 4.0;
 constexpr double kMinPredictionRmsPx = 0.1;
+// The same floor in stage 4, where a fit's own light decides and every gate
+// is at least split_gate_px: lower, so the faces a few precise matches
+// predict (a lone tile's neighbours at grazing angles) are sought. At 0.1,
+// 0.5% fewer targets of the independent renders were named; 0.05 is about
+// the reprojection error of a calibrated network.
+constexpr double kMinSplitPredictionRmsPx = 0.05;
 constexpr int kLocalNeighbours = 3;         // see DropLocalOutliers
 constexpr double kLeaveOneOutSigmas = 4.0;  // see DropLeveragedOutliers
 constexpr int kLeaveOneOutRounds = 3;
@@ -763,8 +769,10 @@ class PoseNamer {
   }
 
   // Best accepted pose of an object from its seeds; false when there is none
-  // or it is ambiguous.
-  bool NameObject(int object_index, const std::vector<Seed>& seeds, PoseResult* best) {
+  // or it is ambiguous. When none is accepted, the poses that fit their
+  // matches but lack confirmation or coverage go to *unconfirmed (if given).
+  bool NameObject(int object_index, const std::vector<Seed>& seeds, PoseResult* best,
+                  std::vector<PoseResult>* unconfirmed = nullptr) {
     std::vector<PoseResult> accepted;
     for (const Seed& seed : seeds) {
       if (book_.tiles[seed.tile].object != object_index) continue;
@@ -800,7 +808,10 @@ class PoseNamer {
         top = static_cast<int>(i);
       }
     }
-    if (top < 0) return false;
+    if (top < 0) {
+      if (unconfirmed != nullptr) *unconfirmed = std::move(accepted);
+      return false;
+    }
     // Targets that a competing pose, agreeing on every name it gives, does
     // not match where the best pose does.
     std::vector<char> disputed(accepted[top].blob_of_target.size(), 0);
@@ -938,13 +949,19 @@ class PoseNamer {
 };
 
 // Runs the pose stage for every object; results[o].count == 0 when object o
-// is not named.
-std::vector<PoseResult> NameAllObjects(PoseNamer& namer, size_t num_objects,
-                                       const std::vector<Seed>& seeds) {
+// is not named, and then (*unconfirmed)[o] holds its poses that fit but
+// lack confirmation (if unconfirmed is given).
+std::vector<PoseResult> NameAllObjects(
+    PoseNamer& namer, size_t num_objects, const std::vector<Seed>& seeds,
+    std::vector<std::vector<PoseResult>>* unconfirmed = nullptr) {
   std::vector<PoseResult> results(num_objects);
+  if (unconfirmed != nullptr) unconfirmed->assign(num_objects, {});
   for (size_t o = 0; o < num_objects; ++o) {
     PoseResult r;
-    if (namer.NameObject(static_cast<int>(o), seeds, &r)) results[o] = std::move(r);
+    if (namer.NameObject(static_cast<int>(o), seeds, &r,
+                         unconfirmed != nullptr ? &(*unconfirmed)[o] : nullptr)) {
+      results[o] = std::move(r);
+    }
   }
   return results;
 }
@@ -993,7 +1010,7 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
     namer.Predict(objects[o], results[o].T_camera_object);
     namer.PredictionSigmas(objects[o], results[o].T_camera_object,
                            results[o].blob_of_target,
-                           std::max(results[o].rms_px, kMinPredictionRmsPx));
+                           std::max(results[o].rms_px, kMinSplitPredictionRmsPx));
     const size_t first = preds.size();
     for (size_t t = 0; t < objects[o].targets.size(); ++t) {
       if (namer.visible()[t] == 0) continue;
@@ -1347,12 +1364,13 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
 
   // 2. Poses.
   std::vector<PoseResult> results;
+  std::vector<std::vector<PoseResult>> unconfirmed;
   if (!w.seeds.empty()) {
     if (intrinsics) {
       PoseNamer namer(objects_, codebook_, options_, model, true, true,
                       options_.gate_px, options_.max_rms_px, w.uv, w.usable, blobs,
                       w.grid);
-      results = NameAllObjects(namer, objects_.size(), w.seeds);
+      results = NameAllObjects(namer, objects_.size(), w.seeds, &unconfirmed);
     } else {
       // Focal length search: for each f of a geometric grid, the number of
       // targets that agree with the best seed pose of each object.
@@ -1469,6 +1487,54 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
     }
   }
   stats.focal_px = model.fx;
+
+  // 2a. With intrinsics given, an object whose pose fits its matches but
+  // lacks confirmation or coverage (a lone tile in view, the other faces at
+  // grazing angles, too faint for the detector) may be confirmed by fits of
+  // its predicted images (stage 4): with the targets those measure it must
+  // meet the same confirmation and coverage as any pose, and only one of
+  // its poses may.
+  if (intrinsics && !unconfirmed.empty() && split != nullptr && options_.split_merged &&
+      options_.confirm_by_fits && !image.empty()) {
+    std::vector<int> owner(n, -1);  // of the named objects' blobs
+    for (size_t o = 0; o < results.size(); ++o) {
+      for (int b : results[o].blob_of_target) {
+        if (b >= 0) owner[b] = owner[b] == -1 ? static_cast<int>(o) : -2;
+      }
+    }
+    PoseNamer namer(objects_, codebook_, options_, model, true, true, options_.gate_px,
+                    options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
+    for (size_t o = 0; o < results.size(); ++o) {
+      if (results[o].count > 0) continue;
+      int passed = -1, n_passed = 0;
+      for (size_t c = 0; c < unconfirmed[o].size(); ++c) {
+        const PoseResult& candidate = unconfirmed[o][c];
+        std::vector<int> with = owner;
+        bool free = true;
+        for (int b : candidate.blob_of_target) {
+          if (b < 0) continue;
+          free = free && owner[b] == -1;
+          with[b] = static_cast<int>(o);
+        }
+        if (!free) continue;
+        std::vector<PoseResult> only(results.size());
+        only[o] = candidate;
+        Split fits;
+        SplitMergedImages(image, namer, objects_, only, blobs, with, options_,
+                          min_contrast, &fits.blobs, &fits.names, &fits.parents);
+        const int measured = static_cast<int>(fits.blobs.size());
+        if (candidate.confirming + measured >= options_.min_confirming_targets &&
+            candidate.count + measured >= options_.min_coverage * candidate.sought) {
+          passed = static_cast<int>(c);
+          ++n_passed;
+        }
+      }
+      if (n_passed == 1) {
+        results[o] = std::move(unconfirmed[o][passed]);
+        ++stats.confirmed_by_fits;
+      }
+    }
+  }
 
   // 2b. A target that another named object's body hides from the camera
   // cannot be seen, so a blob where it would be is something else (a glint,

@@ -109,6 +109,12 @@ struct IdentifyOptions {
   // an image that is not measured (a target too faint to see) is left
   // unnamed and does not block its neighbours.
   bool split_merged = true;
+  // With intrinsics given, an object whose pose fits its matches but lacks
+  // confirmation (min_confirming_targets) or coverage (min_coverage) is
+  // named when the fits of its predicted images make up for it, and only
+  // one of its poses' do: a lone tile in view whose neighbours are film at
+  // grazing angles, too faint for the detector.
+  bool confirm_by_fits = true;
   // Also fit sought images that lie in no blob at all (film too faint for
   // the detector at a steep entrance angle), at the predicted place and shape
   // (common scale within 1.3), where some pixel of the predicted image rises
@@ -168,7 +174,9 @@ struct IdentifyStats {
   int tiles_dropped = 0;    // readings the pose disagreed with
   int conflicts = 0;        // blobs claimed by two objects (unnamed)
   int named = 0;
-  int deblended = 0;    // targets measured by splitting merged blobs (stage 4)
+  int deblended = 0;  // targets measured by splitting merged blobs (stage 4)
+  int confirmed_by_fits =
+      0;                // objects named on the fits of their images (confirm_by_fits)
   double focal_px = 0;  // the camera's, or the estimate without intrinsics
   std::vector<ObjectSighting> sightings;
   double tiles_ms = 0;  // dot4 grouping and decoding
