@@ -38,6 +38,7 @@ constexpr double kMinSplitPredictionRmsPx = 0.05;
 constexpr int kLocalNeighbours = 3;         // see DropLocalOutliers
 constexpr double kLeaveOneOutSigmas = 4.0;  // see DropLeveragedOutliers
 constexpr int kLeaveOneOutRounds = 3;
+constexpr double kElongationBlurPx = 2.0;  // see SizeAgrees
 constexpr double kLocalGatePx = 1.0;
 constexpr double kLocalGatePerPx = 0.01;  // and this per pixel to the neighbours
 // A fit without a blob (SplitMergedImages) keeps its common scale within
@@ -906,7 +907,16 @@ class PoseNamer {
     };
     const double major = blob.major_px > 0 ? blob.major_px : blob.diameter_px;
     const double minor = blob.minor_px > 0 ? blob.minor_px : blob.diameter_px;
-    return agrees(major, predicted.x()) && agrees(minor, predicted.y());
+    if (!agrees(major, predicted.x()) || !agrees(minor, predicted.y())) return false;
+    if (!(major > 0) || !(minor > 0)) return true;
+    // The prediction blurred (kElongationBlurPx in quadrature): thin
+    // images are measured wider than their geometric width.
+    const double b2 = kElongationBlurPx * kElongationBlurPx;
+    const double q = ((minor + s) / (major + s)) /
+                     ((std::sqrt(predicted.y() * predicted.y() + b2) + s) /
+                      (std::sqrt(predicted.x() * predicted.x() + b2) + s));
+    return q <= options_.max_elongation_ratio &&
+           q * options_.max_elongation_ratio >= 1.0;
   }
 
   static bool Conflicts(const std::vector<int>& a, const std::vector<int>& b) {

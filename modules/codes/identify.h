@@ -83,9 +83,13 @@ struct IdentifyOptions {
   double coverage_grazing_view_deg = 75.0;
   double coverage_grazing_weight = 0.6;
   // A blob's axes against the target's predicted image: ratio of
-  // (size + slack) within [1 / max_size_ratio, max_size_ratio].
+  // (size + slack) within [1 / max_size_ratio, max_size_ratio]; and its
+  // elongation, (minor + slack) / (major + slack), within a factor
+  // max_elongation_ratio of the prediction's (a blob of two merged images,
+  // centred between them, is elongated where a sphere's image is round).
   double max_size_ratio = 1.8;
   double size_slack_px = 1.5;
+  double max_elongation_ratio = 1.55;
   // A competing pose with conflicting names and this fraction of the best
   // pose's matches makes the object ambiguous: nothing is named.
   double ambiguity_fraction = 0.7;

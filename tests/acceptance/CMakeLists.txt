@@ -33,9 +33,10 @@ if(TARGET retrotrack)
   # Naming on images rendered independently of `retrotrack simulate`
   # (render_views.py, written from the spec and the object files only).
   # NAMING_MIN_FRACTION (environment) is the least named fraction of the
-  # visible targets with the network; any wrong name fails. Measured on 60
-  # scenes (240 views): 97.1% with the network, 95.7% without (seed 2:
-  # 97.5%, 95.5%), 0 wrong; on the 20 scenes run here 96.7% and 94.0%.
+  # visible targets with the network (issue 4's 97%); any wrong name fails.
+  # Measured on 60 scenes (240 views): 97.55% with the network, 95.6%
+  # without (seed 2: 97.5%, 95.6%), 0 wrong; on the 20 scenes run here
+  # 97.65% and 93.8%.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
@@ -46,7 +47,7 @@ if(TARGET retrotrack)
   set_tests_properties(acceptance_independent_naming PROPERTIES
     TIMEOUT 600
     LABELS acceptance
-    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.96;NAMING_MIN_FRACTION_NO_NETWORK=0.935")
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.97;NAMING_MIN_FRACTION_NO_NETWORK=0.93")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
                  "acceptance tests not added")

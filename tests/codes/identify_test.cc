@@ -94,15 +94,11 @@ TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
   double ms;
   const Tally t = RunScenes(600, 12, false, BlobNoise(), &ms);
   PrintTally("without intrinsics, 2400 images", t, ms);
-  // Issue 4 is open on this: the goal is no wrong name, and this mode still
-  // names a distractor for a dropped target once in 2400 images (a sphere of
-  // the cube, 3.2 px from its true image): inside the wider gate this mode
-  // needs for the lens distortion it does not model, and consistent with
-  // the residuals of its neighbours (DropLocalOutliers took the count from
-  // 3 to 1). The bound guards against getting worse; the detect command
-  // warns when it names without intrinsics.
-  constexpr int kKnownWrongNamesWithoutIntrinsics = 1;
-  EXPECT_LE(t.wrong, kKnownWrongNamesWithoutIntrinsics);
+  // No wrong name here either. The last one (the cube's sphere B4 merged
+  // with a dot of the artefact into one blob centred 3.2 px from the
+  // sphere, 21.5 x 12.6 px, named B4) went with the elongation check of
+  // SizeAgrees: the sphere's image is round.
+  EXPECT_EQ(t.wrong, 0);
   EXPECT_GE(t.Rate(), 0.80);
 }
 
