@@ -97,7 +97,7 @@ int RunDetect(int argc, char** argv) {
       std::fprintf(
           stderr,
           "retrotrack detect: naming without --network: each image's pinhole is "
-          "estimated, and in simulation about 1 image in 400 gets a wrong name\n");
+          "estimated, its distortion ignored; about 2%% fewer targets are named\n");
     }
     const int n_cameras = static_cast<int>(dataset.cameras.size());
     int n_threads =
