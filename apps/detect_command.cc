@@ -169,7 +169,6 @@ int RunDetect(int argc, char** argv) {
             auto it = cameras_by_id.find(dataset.cameras[c]);
             const Camera* camera =
                 it != cameras_by_id.end() ? &it->second->camera : nullptr;
-            if (getenv("RT_DBG")) fprintf(stderr, "RTDBG IMG %s\n", path.c_str());
             r.names = w.identifier->Identify(w.image, &r.blobs, camera);
           }
         }

@@ -92,6 +92,12 @@ Rigid3d FromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
 
 // d(x/z, y/z) of X = R p + t for a left rotation update dR = exp([w]x)
 // (dX = w x X) and a translation update (dX = dt): columns w, then t.
+// Largest eigenvalue of a symmetric 2x2 matrix.
+double LargestEigenvalue(const Eigen::Matrix2d& S) {
+  const double tr = S.trace(), det = S.determinant();
+  return 0.5 * tr + std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+}
+
 Eigen::Matrix<double, 2, 6> ProjectionJacobian(const Eigen::Vector3d& X) {
   const double iz = 1.0 / X.z();
   Eigen::Matrix<double, 2, 3> dp;
@@ -170,7 +176,8 @@ void IdentifyOptions::Check() const {
       !(coverage_grazing_view_deg > coverage_full_view_deg) ||
       !(coverage_grazing_weight > 0 && coverage_grazing_weight <= 1) ||
       !(split_gate_px > 0) || !(split_max_gate_px >= split_gate_px) ||
-      !(split_max_sigma_px > 0) || !(split_min_amplitude_noise >= 0)) {
+      !(split_max_sigma_px > 0) || !(split_min_amplitude_noise >= 0) ||
+      !(max_size_ratio >= 1) || !(max_elongation_ratio >= 1)) {
     throw UsageError("identify options out of range");
   }
 }
@@ -382,11 +389,8 @@ class PoseNamer {
         ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity());
     for (size_t t = 0; t < object.targets.size(); ++t) {
       if (!jacobian(object.targets[t].xyz, &J)) continue;
-      const Eigen::Matrix2d S = J * C * J.transpose();
-      const double trace = S.trace(), det = S.determinant();
-      const double largest =
-          0.5 * trace + std::sqrt(std::max(0.0, 0.25 * trace * trace - det));
-      prediction_sigma_[t] = f * std::sqrt(std::max(0.0, largest));
+      prediction_sigma_[t] =
+          f * std::sqrt(std::max(0.0, LargestEigenvalue(J * C * J.transpose())));
     }
   }
 
@@ -565,14 +569,20 @@ class PoseNamer {
     // dropped (without it, the distortion the pose ignores makes correct
     // targets far from the rest look the same: 2% of the names went).
     Rigid3d T_loo = T;
-    std::vector<int> dropped;
+    std::vector<std::pair<int, int>> dropped;
     if (lens_known_ && result->count > 4 &&
         DropLeveragedOutliers(object, &T_loo, &match, &dropped)) {
-      // Matched again from the pose without them, at the usual gates (a
-      // target they pulled away from its image is matched again).
+      // Matched again from the pose without them, at the usual gates: a
+      // target they pulled away from its image finds it again, a dropped
+      // match may not come back.
       T = T_loo;
       PredictAndSigmas(object, T, match, Residuals(object, T, match), gate);
       result->count = MatchPredictions(gate, gate_px_, &match, true);
+      for (const auto& [t, b] : dropped) {
+        if (match[t] != b) continue;
+        match[t] = -1;
+        --result->count;
+      }
     }
     if (result->count < 4) return false;
     result->T_camera_object = T;
@@ -599,10 +609,12 @@ class PoseNamer {
   // against its own spread is refitted without: it is dropped when its
   // residual from that pose exceeds kLeaveOneOutSigmas robust sigmas of the
   // other residuals (their median), widened by its prediction's spread
-  // sqrt(1 + J_i C J_i^T). Repeats while one is dropped; *T is the pose
-  // without them, *dropped their targets. False when none was.
+  // sqrt(1 + J_i C J_i^T). Repeats while one is dropped, up to
+  // kLeaveOneOutRounds times; *T is the pose without them, *dropped their
+  // targets and blobs. False when none was.
   bool DropLeveragedOutliers(const ObjectModel& object, Rigid3d* T,
-                             std::vector<int>* match, std::vector<int>* dropped) {
+                             std::vector<int>* match,
+                             std::vector<std::pair<int, int>>* dropped) {
     const double f = 0.5 * (camera_.fx + camera_.fy);
     const double min_sigma = kMinPredictionRmsPx / std::sqrt(2.0) / f;
     // Residuals and Jacobians of the matches at pose T, their normal matrix.
@@ -635,22 +647,19 @@ class PoseNamer {
       fit->sigma = std::max(norms[norms.size() / 2] / 1.1774, min_sigma);
       return true;
     };
-    auto largest = [](const Eigen::Matrix2d& S) {
-      const double tr = S.trace(), det = S.determinant();
-      return 0.5 * tr + std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
-    };
     dropped->clear();
     for (int round = 0; round < kLeaveOneOutRounds; ++round) {
       Fit fit;
       if (!Refine(object, *match, T) || !linearize(*T, *match, &fit)) break;
+      // The leave-one-out residual against its spread, (I - H_ii)^-1 e_i
+      // times sqrt(1 - h_ii), to first order e_i / sqrt(1 - h_ii), h_ii the
+      // largest leverage (at most 0.99).
       int worst = -1;
       double worst_score = 0;
       for (size_t i = 0; i < fit.matched.size(); ++i) {
         const Eigen::Matrix2d H = fit.J[i] * fit.ldlt.solve(fit.J[i].transpose());
-        const double h = std::clamp(largest(H), 0.0, 0.99);
-        const Eigen::Vector2d loo =
-            (Eigen::Matrix2d::Identity() - H).inverse() * fit.e[i];
-        const double score = loo.norm() * std::sqrt(1.0 - h);
+        const double h = std::clamp(LargestEigenvalue(H), 0.0, 0.99);
+        const double score = fit.e[i].norm() / std::sqrt(1.0 - h);
         if (score > worst_score) {
           worst_score = score;
           worst = fit.matched[i];
@@ -666,13 +675,13 @@ class PoseNamer {
       const Eigen::Vector3d X = T_without * object.targets[worst].xyz;
       if (!(X.z() > 1e-6)) break;
       const Eigen::Matrix<double, 2, 6> J = ProjectionJacobian(X);
-      const double spread =
-          std::sqrt(1.0 + std::max(0.0, largest(J * rest.ldlt.solve(J.transpose()))));
+      const double spread = std::sqrt(
+          1.0 + std::max(0.0, LargestEigenvalue(J * rest.ldlt.solve(J.transpose()))));
       const Eigen::Vector2d e = xn_[(*match)[worst]] - X.head<2>() / X.z();
       if (e.norm() <= kLeaveOneOutSigmas * rest.sigma * spread) break;
+      dropped->emplace_back(worst, (*match)[worst]);
       *match = std::move(without);
       *T = T_without;
-      dropped->push_back(worst);
     }
     return !dropped->empty();
   }
@@ -908,7 +917,7 @@ class PoseNamer {
     const double major = blob.major_px > 0 ? blob.major_px : blob.diameter_px;
     const double minor = blob.minor_px > 0 ? blob.minor_px : blob.diameter_px;
     if (!agrees(major, predicted.x()) || !agrees(minor, predicted.y())) return false;
-    if (!(major > 0) || !(minor > 0)) return true;
+    if (!(blob.major_px > 0) || !(blob.minor_px > 0)) return true;  // no axes given
     // The prediction blurred (kElongationBlurPx in quadrature): thin
     // images are measured wider than their geometric width.
     const double b2 = kElongationBlurPx * kElongationBlurPx;
@@ -974,6 +983,45 @@ std::vector<PoseResult> NameAllObjects(
     }
   }
   return results;
+}
+
+// Owner of each of n blobs: the object whose result matches it, -2 when two
+// do, -1 when none.
+std::vector<int> BlobOwners(const std::vector<PoseResult>& results, size_t n) {
+  std::vector<int> owner(n, -1);
+  for (size_t o = 0; o < results.size(); ++o) {
+    for (int b : results[o].blob_of_target) {
+      if (b >= 0)
+        owner[b] = owner[b] == -1 || owner[b] == static_cast<int>(o)
+                       ? static_cast<int>(o)
+                       : -2;
+    }
+  }
+  return owner;
+}
+
+// True when the targets of `object` that stage 4 measured (split_names,
+// "object/target"), added to those pose r matches, make up its
+// confirmation (outside its seed tile) and coverage.
+bool ConfirmedByFitsOf(const ObjectModel& object, const CodedTile& seed_tile,
+                       const PoseResult& r, const std::vector<std::string>& split_names,
+                       const IdentifyOptions& options) {
+  const std::string prefix = object.name + "/";
+  int measured = 0, outside = 0;
+  for (const std::string& name : split_names) {
+    if (name.rfind(prefix, 0) != 0) continue;
+    for (size_t t = 0; t < object.targets.size(); ++t) {
+      if (object.targets[t].name != name.substr(prefix.size()) ||
+          r.blob_of_target[t] >= 0)
+        continue;
+      ++measured;
+      outside += std::find(seed_tile.targets.begin(), seed_tile.targets.end(),
+                           static_cast<int>(t)) == seed_tile.targets.end();
+      break;
+    }
+  }
+  return r.confirming + outside >= options.min_confirming_targets &&
+         r.count + measured >= options.min_coverage * r.sought;
 }
 
 bool CanHostMerged(const Blob& blob) {
@@ -1478,7 +1526,8 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
           PoseNamer namer(objects_, codebook_, options_, model, established, false,
                           gate, options_.max_rms_no_intrinsics_px, w.uv, w.usable,
                           blobs, w.grid);
-          results = NameAllObjects(namer, objects_.size(), w.seeds);
+          results = NameAllObjects(namer, objects_.size(), w.seeds,
+                                   established ? &unconfirmed : nullptr);
         }
         // Confident images (an object confirmed by two tile readings, or
         // accepted under the strict rule before the focal length was
@@ -1498,51 +1547,63 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   }
   stats.focal_px = model.fx;
 
-  // 2a. With intrinsics given, an object whose pose fits its matches but
-  // lacks confirmation or coverage (a lone tile in view, the other faces at
-  // grazing angles, too faint for the detector) may be confirmed by fits of
-  // its predicted images (stage 4): with the targets those measure it must
-  // meet the same confirmation and coverage as any pose, and only one of
-  // its poses may.
-  if (intrinsics && !unconfirmed.empty() && split != nullptr && options_.split_merged &&
+  // 2a. An object whose pose fits its matches but lacks confirmation or
+  // coverage (a lone tile in view, the other faces at grazing angles, too
+  // faint for the detector) may be confirmed by fits of its predicted images
+  // (stage 4, with every named object's predictions): with the targets those
+  // measure it must meet the same confirmation (outside its seed tile) and
+  // coverage as any pose, only one of its poses may, and no pose that names
+  // the blobs otherwise may fit as many. Without intrinsics only once the
+  // focal length is established. Stage 4 checks it again (ConfirmedByFits).
+  std::vector<char> promoted(objects_.size(), 0);
+  auto split_namer = [&]() {
+    return PoseNamer(objects_, codebook_, options_, model, intrinsics, intrinsics,
+                     intrinsics ? options_.gate_px : options_.gate_no_intrinsics_px,
+                     options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
+  };
+  auto ConfirmedByFits = [&](int o, const PoseResult& r,
+                             const std::vector<std::string>& split_names) {
+    return ConfirmedByFitsOf(objects_[o], codebook_.tiles[r.seed_tile], r, split_names,
+                             options_);
+  };
+  if (!unconfirmed.empty() && split != nullptr && options_.split_merged &&
       options_.confirm_by_fits && !image.empty()) {
-    std::vector<int> owner(n, -1);  // of the named objects' blobs
-    for (size_t o = 0; o < results.size(); ++o) {
-      for (int b : results[o].blob_of_target) {
-        if (b >= 0) owner[b] = owner[b] == -1 ? static_cast<int>(o) : -2;
-      }
-    }
-    PoseNamer namer(objects_, codebook_, options_, model, true, true, options_.gate_px,
-                    options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
+    PoseNamer namer = split_namer();
     for (size_t o = 0; o < results.size(); ++o) {
       if (results[o].count > 0) continue;
+      const std::vector<int> owner = BlobOwners(results, n);
       int passed = -1, n_passed = 0;
       for (size_t c = 0; c < unconfirmed[o].size(); ++c) {
-        const PoseResult& candidate = unconfirmed[o][c];
+        std::vector<PoseResult> trial = results;
+        trial[o] = unconfirmed[o][c];
         std::vector<int> with = owner;
         bool free = true;
-        for (int b : candidate.blob_of_target) {
+        for (int b : trial[o].blob_of_target) {
           if (b < 0) continue;
           free = free && owner[b] == -1;
           with[b] = static_cast<int>(o);
         }
         if (!free) continue;
-        std::vector<PoseResult> only(results.size());
-        only[o] = candidate;
         Split fits;
-        SplitMergedImages(image, namer, objects_, only, blobs, with, options_,
+        SplitMergedImages(image, namer, objects_, trial, blobs, with, options_,
                           min_contrast, &fits.blobs, &fits.names, &fits.parents);
-        const int measured = static_cast<int>(fits.blobs.size());
-        if (candidate.confirming + measured >= options_.min_confirming_targets &&
-            candidate.count + measured >= options_.min_coverage * candidate.sought) {
+        if (ConfirmedByFits(static_cast<int>(o), trial[o], fits.names)) {
           passed = static_cast<int>(c);
           ++n_passed;
         }
       }
-      if (n_passed == 1) {
-        results[o] = std::move(unconfirmed[o][passed]);
-        ++stats.confirmed_by_fits;
+      if (n_passed != 1) continue;
+      const PoseResult& best = unconfirmed[o][passed];
+      bool rival = false;
+      for (size_t c = 0; c < unconfirmed[o].size() && !rival; ++c) {
+        const PoseResult& other = unconfirmed[o][c];
+        rival = static_cast<int>(c) != passed &&
+                other.count >= options_.ambiguity_fraction * best.count &&
+                PoseNamer::Conflicts(other.blob_of_target, best.blob_of_target);
       }
+      if (rival) continue;
+      results[o] = best;
+      promoted[o] = 1;
     }
   }
 
@@ -1589,14 +1650,34 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
     bool any = false;
     for (const PoseResult& r : results) any = any || r.count > 0;
     if (any) {
-      PoseNamer namer(objects_, codebook_, options_, model, intrinsics, intrinsics,
-                      intrinsics ? options_.gate_px : options_.gate_no_intrinsics_px,
-                      options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
+      PoseNamer namer = split_namer();
       SplitMergedImages(image, namer, objects_, results, blobs, owner, options_,
                         min_contrast, &split->blobs, &split->names, &split->parents);
+      // An object named on its fits keeps its names only if the fits of
+      // every object together still confirm it.
+      for (size_t o = 0; o < results.size(); ++o) {
+        if (!promoted[o] ||
+            ConfirmedByFits(static_cast<int>(o), results[o], split->names))
+          continue;
+        for (size_t b = 0; b < n; ++b) {
+          if (owner[b] == static_cast<int>(o)) {
+            owner[b] = -1;
+            names[b].clear();
+          }
+        }
+        const std::string prefix = objects_[o].name + "/";
+        for (size_t i = split->names.size(); i-- > 0;) {
+          if (split->names[i].rfind(prefix, 0) != 0) continue;
+          split->names.erase(split->names.begin() + i);
+          split->blobs.erase(split->blobs.begin() + i);
+        }
+        results[o] = PoseResult();
+        promoted[o] = 0;
+      }
       stats.deblended = static_cast<int>(split->blobs.size());
     }
   }
+  for (char p : promoted) stats.confirmed_by_fits += p;
   for (size_t o = 0; o < results.size(); ++o) {
     if (results[o].count == 0) continue;
     ObjectSighting s;

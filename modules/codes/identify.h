@@ -11,12 +11,20 @@
 //      which are matched to blobs with a gate and a separation test (the
 //      nearest blob within the gate, the second one at least a gate farther,
 //      and no other predicted target as near to that blob); PnP on all
-//      matches refines the pose and matching is repeated with the final gate.
-//      A pose is accepted only when targets outside its seed tile confirm it
-//      (min_confirming_targets) at a small rms, and no competing pose of the
-//      object with conflicting names comes close. Names come from the pose
-//      alone: a tile reading that disagrees with it is dropped.
+//      matches refines the pose and matching is repeated with the final gate;
+//      with intrinsics, a match its own leverage hides (its leave-one-out
+//      residual) is dropped and the pose refitted. A pose is accepted only
+//      when targets outside its seed tile confirm it (min_confirming_targets)
+//      at a small rms and it matches enough of what it predicts
+//      (min_coverage), and no competing pose of the object with conflicting
+//      names comes close. Names come from the pose alone: a tile reading
+//      that disagrees with it is dropped.
+//   2a. A pose that fits but lacks confirmation or coverage may be confirmed
+//      by the fits of stage 4 (confirm_by_fits).
 //   3. Objects. A blob claimed by two objects loses both names.
+//   4. Images without a blob of their own (merged, or too faint for the
+//      detector) of named objects are measured by fitting their predicted
+//      images (split_merged, split_hostless).
 // Without intrinsics (camera == nullptr, the calibration stage) the camera
 // is taken as a pinhole with square pixels, the principal point at the image
 // centre and no distortion; its focal length is found by a search over a
@@ -24,7 +32,8 @@
 // seeds' poses), then refined by golden-section search on the reprojection
 // error, and gates are wider (gate_no_intrinsics_px) for the lens distortion
 // this camera ignores. Objects need two or more tiles, or a tile and
-// confirming uncoded targets, in view to be named; lone tiles are not named
+// confirming uncoded targets, in view to be named (once the focal length is
+// established, also targets stage 4 measures); lone tiles are not named
 // unless name_unconfirmed_tiles is set.
 //
 // Names are "object/target". Usage:
@@ -113,11 +122,14 @@ struct IdentifyOptions {
   // an image that is not measured (a target too faint to see) is left
   // unnamed and does not block its neighbours.
   bool split_merged = true;
-  // With intrinsics given, an object whose pose fits its matches but lacks
-  // confirmation (min_confirming_targets) or coverage (min_coverage) is
-  // named when the fits of its predicted images make up for it, and only
-  // one of its poses' do: a lone tile in view whose neighbours are film at
-  // grazing angles, too faint for the detector.
+  // An object whose pose fits its matches but lacks confirmation
+  // (min_confirming_targets, outside its seed tile) or coverage
+  // (min_coverage) is named when the targets stage 4 measures at its
+  // predicted images make up for it, for only one of its poses, with no pose
+  // naming the blobs otherwise as good, and still after stage 4 has fitted
+  // every object's images: a lone tile in view whose neighbours are film at
+  // grazing angles, too faint for the detector. With intrinsics, or once the
+  // focal length is established.
   bool confirm_by_fits = true;
   // Also fit sought images that lie in no blob at all (film too faint for
   // the detector at a steep entrance angle), at the predicted place and shape
@@ -178,10 +190,9 @@ struct IdentifyStats {
   int tiles_dropped = 0;    // readings the pose disagreed with
   int conflicts = 0;        // blobs claimed by two objects (unnamed)
   int named = 0;
-  int deblended = 0;  // targets measured by splitting merged blobs (stage 4)
-  int confirmed_by_fits =
-      0;                // objects named on the fits of their images (confirm_by_fits)
-  double focal_px = 0;  // the camera's, or the estimate without intrinsics
+  int deblended = 0;          // targets measured by splitting merged blobs (stage 4)
+  int confirmed_by_fits = 0;  // objects named on the fits of stage 4 (confirm_by_fits)
+  double focal_px = 0;        // the camera's, or the estimate without intrinsics
   std::vector<ObjectSighting> sightings;
   double tiles_ms = 0;  // dot4 grouping and decoding
   double apriltag_ms = 0;

@@ -54,6 +54,27 @@ void HalfExtents(const BlendImage& im, double grow, double* hx, double* hy) {
   *hy = std::hypot(a * minor.x(), b * minor.y());
 }
 
+// The fit's window: the images' extents (grown by 30%, as the fit may)
+// plus the reach of the blurred edge, context images left out. Empty
+// (x1 < x0) when all are context.
+struct Window {
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+};
+Window FitWindow(const std::vector<BlendImage>& images, const DeblendOptions& options) {
+  Window w;
+  const double reach = options.margin_px + 3 * options.initial_blur_px;
+  for (const BlendImage& im : images) {
+    if (im.context) continue;
+    double hx, hy;
+    HalfExtents(im, 1.3, &hx, &hy);
+    w.x0 = std::min(w.x0, im.uv.x() - hx - reach);
+    w.x1 = std::max(w.x1, im.uv.x() + hx + reach);
+    w.y0 = std::min(w.y0, im.uv.y() - hy - reach);
+    w.y1 = std::max(w.y1, im.uv.y() + hy + reach);
+  }
+  return w;
+}
+
 inline void AxesTerms(const Shape& shape, double scale, double* ia2, double* ib2) {
   *ia2 = 1.0 / (scale * scale * shape.a * shape.a);
   *ib2 = 1.0 / (scale * scale * shape.b * shape.b);
@@ -70,7 +91,6 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
 
   // Shapes and the window.
   std::vector<Shape> shapes(K);
-  double wx0 = 1e18, wy0 = 1e18, wx1 = -1e18, wy1 = -1e18;
   const double reach = options.margin_px + 3 * options.initial_blur_px;
   for (int k = 0; k < K; ++k) {
     const BlendImage& im = images[k];
@@ -91,17 +111,13 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     s.x1 = static_cast<int>(std::ceil(im.uv.x() + hx));
     s.y0 = static_cast<int>(std::floor(im.uv.y() - hy));
     s.y1 = static_cast<int>(std::ceil(im.uv.y() + hy));
-    if (im.context) continue;
-    wx0 = std::min(wx0, im.uv.x() - hx);
-    wx1 = std::max(wx1, im.uv.x() + hx);
-    wy0 = std::min(wy0, im.uv.y() - hy);
-    wy1 = std::max(wy1, im.uv.y() + hy);
   }
-  if (wx1 < wx0) return result;  // context images only
-  const int x0 = std::max(0, static_cast<int>(std::floor(wx0)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(wy0)));
-  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(wx1)));
-  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(wy1)));
+  const Window window = FitWindow(images, options);
+  if (window.x1 < window.x0) return result;  // context images only
+  const int x0 = std::max(0, static_cast<int>(std::floor(window.x0)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(window.y0)));
+  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(window.x1)));
+  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(window.y1)));
   if (x1 < x0 || y1 < y0) return result;
   if ((x1 - x0 + 1) * (y1 - y0 + 1) > options.max_pixels) return result;
 
@@ -157,7 +173,9 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
   }
 
   const Eigen::VectorXd th0 = theta;
-  const double prior_weight = std::max(noise, 1e-3) / options.centre_prior_px;
+  const double prior_weight = options.centre_prior_px > 0
+                                  ? std::max(noise, 1e-3) / options.centre_prior_px
+                                  : 0.0;
   Eigen::MatrixXd JtJ(P, P);
   Eigen::VectorXd Jtr(P);
   // A pixel's Jacobian row is sparse (the images that reach it, and the
@@ -339,24 +357,14 @@ DeblendResult DeblendImages(const Image& image, const std::vector<BlendImage>& i
   // Context images whose ellipse does not reach into the window of the
   // others (only a blurred tail would) are left out: nothing there could
   // measure them.
-  double wx0 = 1e18, wy0 = 1e18, wx1 = -1e18, wy1 = -1e18;
-  const double reach = options.margin_px + 3 * options.initial_blur_px;
-  for (const BlendImage& im : images) {
-    if (im.context) continue;
-    double hx, hy;
-    HalfExtents(im, 1.3, &hx, &hy);
-    wx0 = std::min(wx0, im.uv.x() - hx - reach);
-    wx1 = std::max(wx1, im.uv.x() + hx + reach);
-    wy0 = std::min(wy0, im.uv.y() - hy - reach);
-    wy1 = std::max(wy1, im.uv.y() + hy + reach);
-  }
+  const Window w = FitWindow(images, options);
   std::vector<int> kept;
   for (size_t k = 0; k < images.size(); ++k) {
     const BlendImage& im = images[k];
     double hx = 0, hy = 0;
     if (im.context) HalfExtents(im, 1.0, &hx, &hy);
-    if (!im.context || (im.uv.x() + hx >= wx0 && im.uv.x() - hx <= wx1 &&
-                        im.uv.y() + hy >= wy0 && im.uv.y() - hy <= wy1)) {
+    if (!im.context || (im.uv.x() + hx >= w.x0 && im.uv.x() - hx <= w.x1 &&
+                        im.uv.y() + hy >= w.y0 && im.uv.y() - hy <= w.y1)) {
       kept.push_back(static_cast<int>(k));
     }
   }
