@@ -34,9 +34,9 @@ if(TARGET retrotrack)
   # (render_views.py, written from the spec and the object files only).
   # NAMING_MIN_FRACTION (environment) is the least named fraction of the
   # visible targets with the network (issue 4's 97%); any wrong name fails.
-  # Measured on 60 scenes (240 views): 97.55% with the network, 95.6%
-  # without (seed 2: 97.5%, 95.6%), 0 wrong; on the 20 scenes run here
-  # 97.65% and 93.8%.
+  # Measured on 60 scenes (240 views), seeds 1, 2, 3: 97.45%, 97.46%,
+  # 97.36% with the network, 96.25%, 96.2%, 96.1% without, 0 wrong; on the
+  # 20 scenes run here 97.65% and 95.0%.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
@@ -47,7 +47,7 @@ if(TARGET retrotrack)
   set_tests_properties(acceptance_independent_naming PROPERTIES
     TIMEOUT 600
     LABELS acceptance
-    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.97;NAMING_MIN_FRACTION_NO_NETWORK=0.93")
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.97;NAMING_MIN_FRACTION_NO_NETWORK=0.94")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
                  "acceptance tests not added")
