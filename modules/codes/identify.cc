@@ -19,6 +19,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr double kBodyShrinkMm = 0.3;  // targets on a body's faces are not behind it
+constexpr double kLimbMarginMm = 2.0;  // see PoseNamer::Predict
 constexpr double kIppeAlternativePx = 0.5;  // see SeedPoses
 constexpr double kIppeFailurePx = 1.0;      // see SeedPoses
 constexpr double kMergeMarginPx = 1.0;      // images closer than this merge (PSF)
@@ -299,8 +300,9 @@ class PoseNamer {
 
   // Projects the targets of `object` that face the camera and are not
   // behind its own body; visible_ is 1 for those, 2 for targets only just
-  // out of sight (beyond the view angle limit, up to grazing), which are not
-  // sought but keep blobs near them from being named.
+  // out of sight (beyond the view angle limit, up to grazing, or a sphere
+  // seen at the body's edge), which are not sought but keep blobs near them
+  // from being named.
   void Predict(const ObjectModel& object, const Rigid3d& T) {
     const size_t n = object.targets.size();
     predicted_.resize(n);
@@ -322,9 +324,14 @@ class PoseNamer {
         if (c <= 0.02) continue;
         if (c < cos_max_view_) state = 2;
         view_cos_[t] = c;
-      } else if (object.body &&
-                 object.body->Blocks(eye_object, target.xyz, kBodyShrinkMm)) {
-        continue;
+      } else if (object.body) {
+        if (object.body->Blocks(eye_object, target.xyz, kBodyShrinkMm)) continue;
+        // Seen within kLimbMarginMm past the body's edge: hidden from a
+        // slightly different pose (without intrinsics, a glint where such a
+        // sphere, hidden, would be was named as it).
+        if (object.body->Blocks(eye_object, target.xyz, -kLimbMarginMm)) {
+          state = 2;
+        }
       }
       double uv[2];
       if (!OpenCVProject(params_.data(), X.data(), uv)) continue;
