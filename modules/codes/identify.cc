@@ -992,6 +992,24 @@ std::vector<PoseResult> NameAllObjects(
   return results;
 }
 
+// True when target t of object o, at its pose in results, is seen through
+// (or within its radius and kLimbMarginMm of) the body of another object
+// with a pose in results.
+bool HiddenByOthers(const std::vector<ObjectModel>& objects,
+                    const std::vector<PoseResult>& results, int o, int t) {
+  const Target& target = objects[o].targets[t];
+  const Eigen::Vector3d X = results[o].T_camera_object * target.xyz;
+  for (size_t p = 0; p < results.size(); ++p) {
+    if (static_cast<int>(p) == o || results[p].count == 0 || !objects[p].body) continue;
+    const Rigid3d T_p_camera = results[p].T_camera_object.Inverse();
+    if (objects[p].body->Blocks(T_p_camera.translation, T_p_camera * X,
+                                -(0.5 * target.diameter_mm + kLimbMarginMm))) {
+      return true;
+    }
+  }
+  return false;
+}
+
 // Owner of each of n blobs: the object whose result matches it, -2 when two
 // do, -1 when none.
 std::vector<int> BlobOwners(const std::vector<PoseResult>& results, size_t n) {
@@ -1091,8 +1109,12 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
           kPredictionSigmas * namer.prediction_sigma()[t] > options.split_max_gate_px) {
         p.state = 2;
       }
-      // Targets a rival pose places elsewhere are not named here either.
+      // Targets a rival pose places elsewhere are not named here either,
+      // nor those another object hides (2b).
       if (p.state == 1 && !results[o].disputed.empty() && results[o].disputed[t])
+        p.state = 2;
+      if (p.state == 1 &&
+          HiddenByOthers(objects, results, static_cast<int>(o), static_cast<int>(t)))
         p.state = 2;
       const int b = results[o].blob_of_target[t];
       p.blob = b >= 0 && owner[b] == static_cast<int>(o) ? b : -1;
@@ -1614,24 +1636,18 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
     }
   }
 
-  // 2b. A target that another named object's body hides from the camera
-  // cannot be seen, so a blob where it would be is something else (a glint,
-  // the other object's target): its match is dropped.
+  // 2b. A target that another named object's body hides from the camera,
+  // even in part, cannot be seen whole, so a blob where it would be is
+  // something else (a glint, the other object's target) or its image cut
+  // by the edge: its match is dropped.
   for (size_t o = 0; o < results.size(); ++o) {
     if (results[o].count == 0) continue;
     for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
-      if (results[o].blob_of_target[t] < 0) continue;
-      const Eigen::Vector3d X = results[o].T_camera_object * objects_[o].targets[t].xyz;
-      for (size_t p = 0; p < results.size(); ++p) {
-        if (p == o || results[p].count == 0 || !objects_[p].body) continue;
-        const Rigid3d T_p_camera = results[p].T_camera_object.Inverse();
-        if (objects_[p].body->Blocks(T_p_camera.translation, T_p_camera * X,
-                                     kBodyShrinkMm)) {
-          results[o].blob_of_target[t] = -1;
-          --results[o].count;
-          break;
-        }
-      }
+      if (results[o].blob_of_target[t] < 0 ||
+          !HiddenByOthers(objects_, results, static_cast<int>(o), static_cast<int>(t)))
+        continue;
+      results[o].blob_of_target[t] = -1;
+      --results[o].count;
     }
   }
 
