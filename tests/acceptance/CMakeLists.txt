@@ -34,9 +34,9 @@ if(TARGET retrotrack)
   # (render_views.py, written from the spec and the object files only).
   # NAMING_MIN_FRACTION (environment) is the least named fraction of the
   # visible targets with the network (issue 4's 97%); any wrong name fails.
-  # Measured on 60 scenes (240 views), seeds 1, 2, 3: 97.45%, 97.46%,
-  # 97.36% with the network, 96.25%, 96.2%, 96.1% without, 0 wrong; on the
-  # 20 scenes run here 97.65% and 95.0%.
+  # Measured on 10 seeds of 60 scenes (2400 views): 97.6% with the network
+  # (97.3-98.3% by seed), 95.7% without (93.7-97.5%), 0 wrong; on the 20
+  # scenes run here 97.5% and 94.75%.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
