@@ -91,14 +91,14 @@ Rigid3d FromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
                                           Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
 }
 
-// d(x/z, y/z) of X = R p + t for a left rotation update dR = exp([w]x)
-// (dX = w x X) and a translation update (dX = dt): columns w, then t.
 // Largest eigenvalue of a symmetric 2x2 matrix.
 double LargestEigenvalue(const Eigen::Matrix2d& S) {
   const double tr = S.trace(), det = S.determinant();
   return 0.5 * tr + std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
 }
 
+// d(x/z, y/z) of X = R p + t for a left rotation update dR = exp([w]x)
+// (dX = w x X) and a translation update (dX = dt): columns w, then t.
 Eigen::Matrix<double, 2, 6> ProjectionJacobian(const Eigen::Vector3d& X) {
   const double iz = 1.0 / X.z();
   Eigen::Matrix<double, 2, 3> dp;
@@ -840,9 +840,8 @@ class PoseNamer {
       }
       // A competing pose: names that conflict, or a pose that does not
       // reproduce the best one's matches.
-      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target)) {
+      if (Conflicts(accepted[i].blob_of_target, accepted[top].blob_of_target))
         return false;
-      }
       // A pose that matches fewer targets, all matched by the best one too,
       // and fits them much worse than the best pose does is the other
       // branch of a planar pose ambiguity (a face of tiles seen at a
@@ -1035,15 +1034,11 @@ bool ConfirmedByFitsOf(const ObjectModel& object, const CodedTile& seed_tile,
   int measured = 0, outside = 0;
   for (const std::string& name : split_names) {
     if (name.rfind(prefix, 0) != 0) continue;
-    for (size_t t = 0; t < object.targets.size(); ++t) {
-      if (object.targets[t].name != name.substr(prefix.size()) ||
-          r.blob_of_target[t] >= 0)
-        continue;
-      ++measured;
-      outside += std::find(seed_tile.targets.begin(), seed_tile.targets.end(),
-                           static_cast<int>(t)) == seed_tile.targets.end();
-      break;
-    }
+    const int t = object.FindTarget(name.substr(prefix.size()));
+    if (t < 0 || r.blob_of_target[t] >= 0) continue;
+    ++measured;
+    outside += std::find(seed_tile.targets.begin(), seed_tile.targets.end(), t) ==
+               seed_tile.targets.end();
   }
   return r.confirming + outside >= options.min_confirming_targets &&
          r.count + measured >= options.min_coverage * r.sought;
@@ -1225,8 +1220,7 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
       n_measured += measured[k];
       if (measured[k]) good = (fit.uv[k] - images[k].uv).norm() <= p.gate;
     }
-    good = good && n_measured > 0;
-    if (!good) return false;
+    if (!good || n_measured == 0) return false;
     for (size_t k = 0; k < group.size(); ++k) {
       const PredictedTarget& p = preds[group[k]];
       used[group[k]] = 1;
@@ -1288,9 +1282,8 @@ void SplitMergedImages(const Image& image, PoseNamer& namer,
   };
   for (size_t i = 0; i < preds.size(); ++i) {
     const PredictedTarget& p = preds[i];
-    if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset)) {
+    if (p.state != 1 || p.blob >= 0 || used[i] || in_some_blob(p.uv + p.offset))
       continue;
-    }
     // Its neighbours' images that touch it, and lie in no blob either, are
     // fitted with it (a blob's light is fitted as that blob).
     std::vector<int> group = {static_cast<int>(i)};
@@ -1583,15 +1576,15 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   // measure it must meet the same confirmation (outside its seed tile) and
   // coverage as any pose, only one of its poses may, and no pose that names
   // the blobs otherwise may fit as many. Without intrinsics only once the
-  // focal length is established. Stage 4 checks it again (ConfirmedByFits).
+  // focal length is established. Stage 4 checks it again.
   std::vector<char> promoted(objects_.size(), 0);
   auto split_namer = [&]() {
     return PoseNamer(objects_, codebook_, options_, model, intrinsics, intrinsics,
                      intrinsics ? options_.gate_px : options_.gate_no_intrinsics_px,
                      options_.max_rms_px, w.uv, w.usable, blobs, w.grid);
   };
-  auto ConfirmedByFits = [&](int o, const PoseResult& r,
-                             const std::vector<std::string>& split_names) {
+  auto confirmed_by_fits = [&](int o, const PoseResult& r,
+                               const std::vector<std::string>& split_names) {
     return ConfirmedByFitsOf(objects_[o], codebook_.tiles[r.seed_tile], r, split_names,
                              options_);
   };
@@ -1616,7 +1609,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
         Split fits;
         SplitMergedImages(image, namer, objects_, trial, blobs, with, options_,
                           min_contrast, &fits.blobs, &fits.names, &fits.parents);
-        if (ConfirmedByFits(static_cast<int>(o), trial[o], fits.names)) {
+        if (confirmed_by_fits(static_cast<int>(o), trial[o], fits.names)) {
           passed = static_cast<int>(c);
           ++n_passed;
         }
@@ -1652,21 +1645,15 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   }
 
   // 3. Names; a blob claimed by two objects keeps none.
-  std::vector<int> owner(n, -1);
+  std::vector<int> owner = BlobOwners(results, n);
   for (size_t o = 0; o < results.size(); ++o) {
     for (size_t t = 0; t < results[o].blob_of_target.size(); ++t) {
       const int b = results[o].blob_of_target[t];
-      if (b < 0) continue;
-      if (owner[b] == -1) {
-        owner[b] = static_cast<int>(o);
+      if (b >= 0 && owner[b] == static_cast<int>(o))
         names[b] = objects_[o].name + "/" + objects_[o].targets[t].name;
-      } else if (owner[b] != static_cast<int>(o)) {
-        owner[b] = -2;
-        names[b].clear();
-        ++stats.conflicts;
-      }
     }
   }
+  stats.conflicts = static_cast<int>(std::count(owner.begin(), owner.end(), -2));
   const Clock::time_point t_split = Clock::now();
   // 4. Merged images.
   if (split != nullptr && options_.split_merged && !image.empty()) {
@@ -1680,7 +1667,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
       // every object together still confirm it.
       for (size_t o = 0; o < results.size(); ++o) {
         if (!promoted[o] ||
-            ConfirmedByFits(static_cast<int>(o), results[o], split->names))
+            confirmed_by_fits(static_cast<int>(o), results[o], split->names))
           continue;
         for (size_t b = 0; b < n; ++b) {
           if (owner[b] == static_cast<int>(o)) {

@@ -7,20 +7,12 @@
 
 #include "modules/sim/render.h"
 #include "modules/sim/target_field.h"
+#include "tests/detect/small_camera.h"
 
 namespace retrotrack {
 namespace {
 
-Camera SmallCamera() {
-  Camera c;
-  c.id = "cam";
-  c.width = 400;
-  c.height = 300;
-  c.fx = c.fy = 3478.0;
-  c.cx = 200.37;
-  c.cy = 149.79;
-  return c;
-}
+using testing_detect::SmallCamera;
 
 // Face-on 10 mm discs at 3 m (11.6 px images, peak about 140 DN), x in mm.
 ObjectModel Discs(const std::vector<double>& x_mm) {

@@ -10,21 +10,12 @@
 #include "modules/core/errors.h"
 #include "modules/sim/render.h"
 #include "modules/sim/target_field.h"
+#include "tests/detect/small_camera.h"
 
 namespace retrotrack {
 namespace {
 
-Camera SmallCamera(int width = 400, int height = 300) {
-  Camera c;
-  c.id = "cam";
-  c.width = width;
-  c.height = height;
-  c.fx = c.fy = 3478.0;
-  c.cx = width / 2.0 + 0.37;
-  c.cy = height / 2.0 - 0.21;
-  c.distortion = {-0.09, 0.1, 1e-4, -1e-4, -0.02};
-  return c;
-}
+using testing_detect::SmallCamera;
 
 ObjectModel Discs(const std::vector<Eigen::Vector3d>& where, double diameter_mm,
                   const Eigen::Vector3d& normal = Eigen::Vector3d(0, 0, -1)) {
