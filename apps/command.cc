@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "modules/core/check.h"
 #include "modules/core/errors.h"
 
 namespace retrotrack {
@@ -22,6 +23,9 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
   try {
     return body();
   } catch (const UsageError& e) {
+    std::cerr << app.get_name() << ": " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const OptionError& e) {
     std::cerr << app.get_name() << ": " << e.what() << "\n";
     return kExitUsage;
   } catch (const std::exception& e) {

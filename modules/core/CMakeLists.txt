@@ -1,6 +1,7 @@
 retrotrack_add_library(retrotrack_core
   SRCS
     camera.cc
+    check.cc
     csv.cc
     dataset.cc
     detections.cc
@@ -10,8 +11,10 @@ retrotrack_add_library(retrotrack_core
     pose_log.cc
     rigid.cc
     tcp_report.cc
+    thread_pool.cc
     truth.cc
   DEPS
     Eigen3::Eigen
     nlohmann_json::nlohmann_json
+    Threads::Threads
 )
