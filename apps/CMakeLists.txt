@@ -16,6 +16,7 @@ retrotrack_add_library(retrotrack_commands
     retrotrack_cli
     retrotrack_bench
     retrotrack_codes
+    retrotrack_pipeline
     retrotrack_detect
     retrotrack_sim
     retrotrack_tcp

@@ -6,7 +6,7 @@ retrotrack_add_library(retrotrack_bench
     opencv_peers.cc
     codes_bench.cc
   DEPS
-    retrotrack_codes
+    retrotrack_naming
     retrotrack_detect
     retrotrack_sim
     opencv_core

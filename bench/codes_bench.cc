@@ -11,7 +11,7 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
-#include "modules/codes/identify.h"
+#include "modules/naming/identify.h"
 #include "modules/core/errors.h"
 #include "modules/detect/detect.h"
 #include "modules/sim/cell.h"
@@ -381,8 +381,8 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
     ImageRenderer renderer{RenderOptions()};
     DetectWorkspace workspace;
     IdentifyOptions identify_options;
-    identify_options.image_width = cell.width;
-    identify_options.image_height = cell.height;
+    identify_options.focal.image_width = cell.width;
+    identify_options.focal.image_height = cell.height;
     TargetIdentifier with(objects, identify_options),
         without(objects, identify_options);
     Image image;

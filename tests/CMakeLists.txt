@@ -1,5 +1,7 @@
 add_subdirectory(core)
 add_subdirectory(codes)
+add_subdirectory(naming)
+add_subdirectory(pose)
 add_subdirectory(sim)
 add_subdirectory(detect)
 add_subdirectory(tcp)

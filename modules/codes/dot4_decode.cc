@@ -7,7 +7,7 @@
 #include <Eigen/Dense>
 
 #include "modules/codes/dot4.h"
-#include "modules/core/errors.h"
+#include "modules/core/check.h"
 
 namespace retrotrack {
 
@@ -37,14 +37,16 @@ bool SizeAgrees(double measured, double predicted, double slack, double max_rati
 
 }  // namespace
 
-void Dot4DecodeOptions::Check() const {
-  if (max_neighbours < 3 || !(reach_diameters > 0) || !(max_size_ratio >= 1) ||
-      !(accept_distance > 0) || accept_distance >= 0.5 * kDot4MinCodeDistance ||
-      !(max_dot_size_ratio >= 1) || !(max_fit_residual > 0)) {
-    throw UsageError(
-        "dot4 decoding options out of range (accept_distance must be below half "
-        "the dictionary's code distance)");
-  }
+void Dot4DecodeOptions::Check(const std::string& name) const {
+  CHECK_OPTION(name, max_neighbours, max_neighbours >= 3);
+  CHECK_OPTION(name, reach_diameters, reach_diameters > 0);
+  CHECK_OPTION(name, max_size_ratio, max_size_ratio >= 1);
+  // Below half the dictionary's code distance, so a reading is one code's.
+  CHECK_OPTION(name, accept_distance,
+               accept_distance > 0 && accept_distance < 0.5 * kDot4MinCodeDistance);
+  CHECK_OPTION(name, max_dot_size_ratio, max_dot_size_ratio >= 1);
+  CHECK_OPTION(name, dot_size_slack_px, dot_size_slack_px >= 0);
+  CHECK_OPTION(name, max_fit_residual, max_fit_residual > 0);
 }
 
 void DecodeDot4Tiles(const std::vector<Eigen::Vector2d>& points,

@@ -17,6 +17,8 @@
 #include <array>
 #include <vector>
 
+#include <string>
+
 #include <Eigen/Core>
 
 #include "modules/detect/blob.h"
@@ -34,7 +36,8 @@ struct Dot4DecodeOptions {
   double dot_size_slack_px = 1.5;
   double max_fit_residual = 0.06;  // of the tile's image size
 
-  void Check() const;  // throws UsageError
+  // OptionError naming the field (name: the struct's name in the message).
+  void Check(const std::string& name = "Dot4DecodeOptions") const;
 };
 
 struct Dot4Reading {

@@ -1,8 +1,6 @@
 retrotrack_add_test(codes_dot4_test SRCS dot4_test.cc DEPS retrotrack_codes)
-retrotrack_add_test(codes_identify_test SRCS identify_test.cc DEPS retrotrack_codes retrotrack_sim)
 retrotrack_add_test(codes_codebook_test SRCS codebook_test.cc DEPS retrotrack_codes)
-retrotrack_add_test(codes_apriltag_tile_test SRCS apriltag_tile_test.cc DEPS retrotrack_codes retrotrack_detect)
-target_include_directories(codes_apriltag_tile_test PRIVATE /usr/include/apriltag)
+# Tiles read by AprilTag, and objects named from them (naming).
+retrotrack_add_test(codes_apriltag_tile_test SRCS apriltag_tile_test.cc DEPS retrotrack_naming retrotrack_detect)
 
 retrotrack_add_test(codes_targets_command_test SRCS targets_command_test.cc DEPS retrotrack_commands)
-retrotrack_add_test(codes_rendered_naming_test SRCS rendered_naming_test.cc DEPS retrotrack_bench)

@@ -23,7 +23,7 @@
 #include <Eigen/Geometry>
 
 #include "modules/codes/dot4.h"
-#include "modules/codes/identify.h"
+#include "modules/naming/identify.h"
 #include "modules/detect/detect.h"
 
 namespace retrotrack {

@@ -20,11 +20,11 @@
 //      names comes close. Names come from the pose alone: a tile reading
 //      that disagrees with it is dropped.
 //   2a. A pose that fits but lacks confirmation or coverage may be confirmed
-//      by the fits of stage 4 (confirm_by_fits).
+//      by the fits of stage 4 (split.confirm_by_fits).
 //   3. Objects. A blob claimed by two objects loses both names.
 //   4. Images without a blob of their own (merged, or too faint for the
 //      detector) of named objects are measured by fitting their predicted
-//      images (split_merged, split_hostless).
+//      images (split.enabled, split.hostless).
 // Without intrinsics (camera == nullptr, the calibration stage) the camera
 // is taken as a pinhole with square pixels, the principal point at the image
 // centre and no distortion; its focal length is found by a search over a
@@ -56,23 +56,33 @@
 
 namespace retrotrack {
 
-struct IdentifyOptions {
-  Dot4DecodeOptions dot4;
-  AprilTagOptions apriltag;
-  bool decode_apriltags =
-      true;  // when objects carry AprilTag tiles and an image is given
-  double min_blob_quality = 0.0;
-  // Blobs whose peak rises less than this above their background (8-bit DN;
-  // times 256 for 16-bit images) are not named: film near its entrance-angle
-  // limit, too faint to be told from noise and glints, and not counted as
-  // visible by the truth of the simulator either.
-  double min_contrast_dn = 16.0;
+namespace naming {
+struct SplitResult;
+class FocalHistory;
+}  // namespace naming
 
+// Matching a pose's predicted images to blobs (stage 2).
+struct PoseMatchOptions {
   double gate_px = 1.5;                // final match gate, known intrinsics
   double gate_no_intrinsics_px = 2.5;  // without intrinsics (distortion not modelled)
   double seed_gate_factor = 3.0;  // first match from a seed's pose: gate times this
-  double rms_gate_factor =
-      4.0;                  // final gate: this times the pose's rms, at most the gate
+  // Final gate: this times the pose's rms, at most the gate.
+  double rms_gate_factor = 4.0;
+  double max_view_angle_deg = 85.0;  // discs seen more obliquely are not sought
+  // A blob's axes against the target's predicted image: ratio of
+  // (size + slack) within [1 / max_size_ratio, max_size_ratio]; and its
+  // elongation, (minor + slack) / (major + slack), within a factor
+  // max_elongation_ratio of the prediction's (a blob of two merged images,
+  // centred between them, is elongated where a sphere's image is round).
+  double max_size_ratio = 1.8;
+  double size_slack_px = 1.5;
+  double max_elongation_ratio = 1.55;
+
+  void Check(const std::string& name = "PoseMatchOptions") const;
+};
+
+// When a pose's names are accepted (stage 2).
+struct PoseAcceptOptions {
   double max_rms_px = 0.6;  // of an accepted pose, known intrinsics
   double max_rms_no_intrinsics_px = 1.0;
   int min_confirming_targets = 2;  // matched targets outside the seed tile
@@ -91,37 +101,31 @@ struct IdentifyOptions {
   double coverage_full_view_deg = 60.0;
   double coverage_grazing_view_deg = 75.0;
   double coverage_grazing_weight = 0.6;
-  // A blob's axes against the target's predicted image: ratio of
-  // (size + slack) within [1 / max_size_ratio, max_size_ratio]; and its
-  // elongation, (minor + slack) / (major + slack), within a factor
-  // max_elongation_ratio of the prediction's (a blob of two merged images,
-  // centred between them, is elongated where a sphere's image is round).
-  double max_size_ratio = 1.8;
-  double size_slack_px = 1.5;
-  double max_elongation_ratio = 1.55;
   // A competing pose with conflicting names and this fraction of the best
   // pose's matches makes the object ambiguous: nothing is named.
   double ambiguity_fraction = 0.7;
-  double max_view_angle_deg = 85.0;  // discs seen more obliquely are not sought
   bool name_unconfirmed_tiles = false;
 
-  // Stage 4 (Identify with a blob list it may extend, and an image): targets
-  // of named objects merged into one blob with a neighbour are measured by
-  // fitting their predicted images (modules/detect/deblend.h), with the
-  // other blobs reaching into the window as context. A target is sought when
-  // its pose predicts it to split_max_gate_px over 4 sigmas; its gate is
-  // split_gate_px and those 4 sigmas in quadrature. An image is measured when
-  // its amplitude reaches split_min_amplitude of the brightest in the fit and
-  // split_min_amplitude_noise noise sigmas (summed over its pixels, 15 sigmas
-  // of the amplitude or more), its model's highest pixel split_min_contrast_dn
-  // over the background, and its centre sigma is at most split_max_sigma_px.
-  // The fit names its measured images only if the residuals are at most
-  // split_max_rms_noise noise sigmas plus split_max_rms_fraction of the
-  // brightest amplitude (the model's own error: a first-order edge, no pixel
-  // integration, a flat top) and every measured image lies within its gate;
-  // an image that is not measured (a target too faint to see) is left
-  // unnamed and does not block its neighbours.
-  bool split_merged = true;
+  void Check(const std::string& name = "PoseAcceptOptions") const;
+};
+
+// Stage 4 (Identify with a blob list it may extend, and an image): targets
+// of named objects merged into one blob with a neighbour are measured by
+// fitting their predicted images (modules/detect/deblend.h), with the other
+// blobs reaching into the window as context. A target is sought when its
+// pose predicts it to max_gate_px over 4 sigmas; its gate is gate_px and
+// those 4 sigmas in quadrature. An image is measured when its amplitude
+// reaches min_amplitude of the brightest in the fit and min_amplitude_noise
+// noise sigmas (summed over its pixels, 15 sigmas of the amplitude or more),
+// its model's highest pixel min_contrast_dn over the background, and its
+// centre sigma is at most max_sigma_px. The fit names its measured images
+// only if the residuals are at most max_rms_noise noise sigmas plus
+// max_rms_fraction of the brightest amplitude (the model's own error: a
+// first-order edge, no pixel integration, a flat top) and every measured
+// image lies within its gate; an image that is not measured (a target too
+// faint to see) is left unnamed and does not block its neighbours.
+struct SplitImagesOptions {
+  bool enabled = true;
   // An object whose pose fits its matches but lacks confirmation
   // (min_confirming_targets, outside its seed tile) or coverage
   // (min_coverage) is named when the targets stage 4 measures at its
@@ -134,30 +138,35 @@ struct IdentifyOptions {
   // Also fit sought images that lie in no blob at all (film too faint for
   // the detector at a steep entrance angle), at the predicted place and shape
   // (common scale within 1.3), where some pixel of the predicted image rises
-  // split_hostless_min_contrast_dn over the background (at 6 DN naming took
-  // 50% longer for 0.1% more names).
-  bool split_hostless = true;
-  double split_hostless_min_contrast_dn = 10.0;
-  double split_gate_px = 1.0;
-  double split_max_gate_px = 2.0;
-  double split_min_amplitude = 0.25;
-  double split_min_amplitude_noise = 3.0;
+  // hostless_min_contrast_dn over the background (at 6 DN naming took 50%
+  // longer for 0.1% more names).
+  bool hostless = true;
+  double hostless_min_contrast_dn = 10.0;
+  double gate_px = 1.0;
+  double max_gate_px = 2.0;
+  double min_amplitude = 0.25;
+  double min_amplitude_noise = 3.0;
   // Faint film at 70-80 degrees fits with sigmas of 0.25-0.4 px (5-8 noise
   // sigmas of peak); its sigma_px carries that to the solvers.
-  double split_max_sigma_px = 0.4;
-  double split_max_rms_noise = 2.5;
-  double split_max_rms_fraction = 0.12;
-  // Lower than min_contrast_dn: a blob found without a prior must stand out
-  // from glints and noise, a fit at a predicted place and shape need only be
-  // significant. The fits name some targets whose noise-free image is
-  // fainter than the truth's 10 DN visibility threshold: they are those
-  // targets (bench codes counts them as `named faint`).
-  double split_min_contrast_dn = 7.0;
+  double max_sigma_px = 0.4;
+  double max_rms_noise = 2.5;
+  double max_rms_fraction = 0.12;
+  // Lower than IdentifyOptions::min_contrast_dn: a blob found without a
+  // prior must stand out from glints and noise, a fit at a predicted place
+  // and shape need only be significant. The fits name some targets whose
+  // noise-free image is fainter than the truth's 10 DN visibility threshold:
+  // they are those targets (bench codes counts them as `named faint`).
+  double min_contrast_dn = 7.0;
 
-  // Without intrinsics: image size when `image` is empty, and the focal
-  // length search range in image widths.
+  void Check(const std::string& name = "SplitImagesOptions") const;
+};
+
+// Without intrinsics: the focal length search.
+struct FocalSearchOptions {
+  // Image size when Identify is given no image.
   int image_width = 0;
   int image_height = 0;
+  // The search range in image widths.
   double min_focal_widths = 0.4;
   double max_focal_widths = 10.0;
   // Confident focal estimates of earlier images (see Identify) that
@@ -165,7 +174,26 @@ struct IdentifyOptions {
   int min_focal_history = 3;
   double focal_tolerance = 0.05;
 
-  void Check() const;  // throws UsageError
+  void Check(const std::string& name = "FocalSearchOptions") const;
+};
+
+struct IdentifyOptions {
+  Dot4DecodeOptions dot4;
+  AprilTagOptions apriltag;
+  // Read AprilTag tiles when objects carry them and an image is given.
+  bool decode_apriltags = true;
+  double min_blob_quality = 0.0;
+  // Blobs whose peak rises less than this above their background (8-bit DN;
+  // times 256 for 16-bit images) are not named: film near its entrance-angle
+  // limit, too faint to be told from noise and glints, and not counted as
+  // visible by the truth of the simulator either.
+  double min_contrast_dn = 16.0;
+  PoseMatchOptions match;
+  PoseAcceptOptions accept;
+  SplitImagesOptions split;
+  FocalSearchOptions focal;
+
+  void Check() const;  // OptionError naming the field ("IdentifyOptions.match.gate_px")
 };
 
 struct ObjectSighting {
@@ -192,7 +220,7 @@ struct IdentifyStats {
   int named = 0;
   int deblended = 0;          // targets measured by splitting merged blobs (stage 4)
   int confirmed_by_fits = 0;  // objects named on the fits of stage 4 (confirm_by_fits)
-  double focal_px = 0;        // the camera's, or the estimate without intrinsics
+  double focal_px = 0;  // the camera's, or the estimate without intrinsics (0: none)
   std::vector<ObjectSighting> sightings;
   double tiles_ms = 0;  // dot4 grouping and decoding
   double apriltag_ms = 0;
@@ -217,7 +245,7 @@ class TargetIdentifier {
   std::vector<std::string> Identify(const Image& image, const std::vector<Blob>& blobs,
                                     const Camera* camera,
                                     IdentifyStats* stats = nullptr);
-  // The same with stage 4 (split_merged and an image): the targets measured
+  // The same with stage 4 (split.enabled and an image): the targets measured
   // from merged blobs are appended to *blobs (Blob::deblended) with their
   // names, and each blob they were split from is marked
   // RejectReason::kMerged (unnamed). Names aligned with *blobs.
@@ -229,18 +257,21 @@ class TargetIdentifier {
   const std::vector<ObjectModel>& objects() const { return objects_; }
 
  private:
-  struct Work;
-  struct Split;
+  struct Work;  // buffers reused from image to image (identify.cc)
+  // The stages; split (stage 4's output) may be nullptr: no stage 4.
   std::vector<std::string> Run(const Image& image, const std::vector<Blob>& blobs,
                                const Camera* camera, IdentifyStats* stats,
-                               Split* split);
+                               naming::SplitResult* split);
+  // Stage 1: the seeds of the image's blobs (work_).
+  void ReadTiles(const Image& image, const Camera& camera, bool intrinsics,
+                 IdentifyStats* stats);
   std::vector<ObjectModel> objects_;
   IdentifyOptions options_;
   CodeBook codebook_;
   std::vector<double> dot4_diameter_mm_;  // by dot4 id, 0 when not used
   std::unique_ptr<AprilTagDecoder> apriltag_;
   std::unique_ptr<Work> work_;
-  std::vector<double> focal_history_;  // without intrinsics, see Identify
+  std::unique_ptr<naming::FocalHistory> focal_history_;  // without intrinsics
 };
 
 // One-shot form of TargetIdentifier::Identify (validates the objects on every

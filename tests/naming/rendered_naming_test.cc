@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
-#include "modules/codes/identify.h"
+#include "modules/naming/identify.h"
 #include "modules/detect/detect.h"
 #include "modules/sim/cell.h"
 #include "modules/sim/render.h"
@@ -86,7 +86,7 @@ TEST(RenderedNaming, LoneTileIsNamedOnlyWhenFitsOfItsNeighboursConfirmIt) {
     DetectBlobs(image, keep_rejected, &workspace, &detected);
     for (bool confirm : {false, true}) {
       IdentifyOptions options;
-      options.confirm_by_fits = confirm;
+      options.split.confirm_by_fits = confirm;
       TargetIdentifier identifier({artefact}, options);
       std::vector<Blob> blobs = detected;
       IdentifyStats stats;

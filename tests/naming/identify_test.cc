@@ -1,7 +1,7 @@
 // Naming every target of the cube and the artefact in single images of the
 // simulated cell (blob lists from the true image points): no wrong name, at
 // least 97% named, with and without intrinsics.
-#include "modules/codes/identify.h"
+#include "modules/naming/identify.h"
 
 #include <cstdio>
 #include <cstdlib>
@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "modules/sim/cell.h"
-#include "tests/codes/scene_views.h"
+#include "tests/naming/scene_views.h"
 
 namespace retrotrack {
 namespace {
@@ -49,8 +49,8 @@ Tally RunScenes(int scenes, uint64_t seed, bool intrinsics, const BlobNoise& noi
   const std::vector<ObjectModel> objects = CalibObjects();
   CellOptions cell;
   IdentifyOptions options;
-  options.image_width = cell.width;
-  options.image_height = cell.height;
+  options.focal.image_width = cell.width;
+  options.focal.image_height = cell.height;
   TargetIdentifier identifier(objects, options);
   cell.seed = seed;
   const Network network = MakeCell(cell);

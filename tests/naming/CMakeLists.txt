@@ -1,0 +1,2 @@
+retrotrack_add_test(naming_identify_test SRCS identify_test.cc DEPS retrotrack_naming retrotrack_sim)
+retrotrack_add_test(naming_rendered_naming_test SRCS rendered_naming_test.cc DEPS retrotrack_bench)
