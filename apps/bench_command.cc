@@ -4,12 +4,51 @@
 
 #include "apps/command.h"
 #include "apps/commands.h"
-#include "apps/targets_command.h"
 #include "apps/tcp_command.h"
+#include "modules/core/errors.h"
+#include "modules/core/thread_pool.h"
+#include "bench/codes_bench.h"
 #include "bench/detect_bench.h"
 #include "bench/render_bench.h"
 
 namespace retrotrack {
+
+namespace {
+
+// retrotrack bench codes: naming on rendered views (bench/codes_bench.h);
+// argv[0] is "codes". Exit code 1 when any name is wrong.
+int RunBenchCodes(int argc, char** argv) {
+  CLI::App app(
+      "Target naming on rendered views: named rate over visible and detected targets, "
+      "wrong names, rate against viewing angle, naming time against detection time",
+      "retrotrack bench codes");
+  CodesBenchOptions o;
+  bool intrinsics_only = false;
+  app.add_option("--scenes", o.scenes, "random scenes, each seen by every camera")
+      ->capture_default_str();
+  app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
+  app.add_option("--seed", o.seed)->capture_default_str();
+  int threads = 0;
+  app.add_option("--threads", threads, "worker threads (0: all cores)")
+      ->capture_default_str();
+  app.add_option("--streams", o.streams,
+                 "independent scene streams (the figures depend on it, not on threads)")
+      ->capture_default_str();
+  app.add_flag("--intrinsics-only", intrinsics_only, "skip naming without intrinsics");
+  app.add_option("--missed", o.print_missed,
+                 "print this many detected but unnamed targets")
+      ->capture_default_str();
+  app.add_option("--dump", o.dump_scene, "print truth, blobs and names of this scene");
+  app.add_flag("--json", o.json, "last line: one JSON object");
+  return RunCommand(app, argc, argv, [&] {
+    if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
+    SetGlobalThreadCount(threads);
+    o.without_intrinsics = !intrinsics_only;
+    return RunCodesBench(o);
+  });
+}
+
+}  // namespace
 
 int RunBench(int argc, char** argv) {
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 ||
@@ -22,7 +61,8 @@ int RunBench(int argc, char** argv) {
         "          side by side with OpenCV threshold+connectedComponents and\n"
         "          SimpleBlobDetector and a memory-bandwidth floor\n"
         "  render  images rendered per second per core by the simulator\n"
-        "  tcp     Monte Carlo of the TCP methods against noise, cone and frames\n");
+        "  tcp     Monte Carlo of the TCP methods against noise, cone and frames\n"
+        "  codes   target naming on rendered views: rates, wrong names, time\n");
     return argc < 2 ? kExitUsage : kExitOk;
   }
   const std::string which = argv[1];

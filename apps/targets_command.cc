@@ -12,7 +12,6 @@
 #include <fstream>
 
 #include "apps/command.h"
-#include "bench/codes_bench.h"
 #include "modules/codes/codebook.h"
 #include "modules/codes/dot4.h"
 #include "modules/codes/sheets.h"
@@ -101,30 +100,6 @@ int RunTargets(int argc, char** argv) {
     for (int c : codes) std::printf(" dot4:%d", c);
     std::printf("); %zu dot4 codes left unused\n", unused.size() - codes.size());
     return kExitOk;
-  });
-}
-
-int RunBenchCodes(int argc, char** argv) {
-  CLI::App app(
-      "Target naming on rendered views: named rate over visible and detected targets, "
-      "wrong names, rate against viewing angle, naming time against detection time",
-      "retrotrack bench codes");
-  CodesBenchOptions o;
-  bool intrinsics_only = false;
-  app.add_option("--scenes", o.scenes, "random scenes, each seen by every camera")
-      ->capture_default_str();
-  app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
-  app.add_option("--seed", o.seed)->capture_default_str();
-  app.add_option("--threads", o.threads, "0: all cores")->capture_default_str();
-  app.add_flag("--intrinsics-only", intrinsics_only, "skip naming without intrinsics");
-  app.add_option("--missed", o.print_missed,
-                 "print this many detected but unnamed targets")
-      ->capture_default_str();
-  app.add_option("--dump", o.dump_scene, "print truth, blobs and names of this scene");
-  app.add_flag("--json", o.json, "last line: one JSON object");
-  return RunCommand(app, argc, argv, [&] {
-    o.without_intrinsics = !intrinsics_only;
-    return RunCodesBench(o);
   });
 }
 

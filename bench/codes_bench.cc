@@ -6,11 +6,11 @@
 #include <cstdio>
 #include <mutex>
 #include <random>
-#include <thread>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
+#include "modules/core/thread_pool.h"
 #include "modules/naming/identify.h"
 #include "modules/core/errors.h"
 #include "modules/detect/detect.h"
@@ -369,14 +369,13 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
   cell.num_cameras = options.cameras;
   cell.seed = options.seed;
   const Network network = MakeCell(cell);
-  int threads = options.threads > 0
-                    ? options.threads
-                    : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, options.scenes);
+  const int streams = std::clamp(options.streams, 1, options.scenes);
 
   CodesBenchResult result;
   std::mutex mutex;
-  auto work = [&](int thread) {
+  // Stream k names scenes k, k + streams, ... in order, with identifiers of
+  // its own (without intrinsics each learns the focal length over them).
+  auto work = [&](int stream) {
     CodesBenchResult local;
     ImageRenderer renderer{RenderOptions()};
     DetectWorkspace workspace;
@@ -390,7 +389,7 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
     DetectOptions keep_rejected;
     keep_rejected.keep_rejected = true;
     std::vector<TruthImagePoint> truth;
-    for (int s = thread; s < options.scenes; s += threads) {
+    for (int s = stream; s < options.scenes; s += streams) {
       std::mt19937_64 rng(options.seed * 1000003ULL + static_cast<uint64_t>(s));
       const std::vector<Rigid3d> poses = RandomScenePoses(rng);
       for (size_t c = 0; c < network.cameras.size(); ++c) {
@@ -458,10 +457,7 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
     result.with_intrinsics.Merge(local.with_intrinsics, options.print_wrong);
     result.without_intrinsics.Merge(local.without_intrinsics, options.print_wrong);
   };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (std::thread& t : pool) t.join();
+  GlobalThreadPool().ParallelFor(streams, [&](int stream, int) { work(stream); });
   return result;
 }
 

@@ -5,7 +5,7 @@
 // without (camera == nullptr). Every truth-visible target (truth image
 // points of the image) is scored: detected (an accepted blob is its image),
 // named correctly, and every named blob that is not the image of the target
-// it is named after is a wrong name. Also used by tests/codes.
+// it is named after is a wrong name. Also used by tests/naming.
 #pragma once
 
 #include <cstdint>
@@ -18,7 +18,10 @@ struct CodesBenchOptions {
   int scenes = 500;  // each seen by every camera of the cell
   int cameras = 4;
   uint64_t seed = 1;
-  int threads = 0;                 // 0: all cores
+  // Scenes are named in this many independent streams, each with its own
+  // identifiers (without intrinsics each learns the focal length over its
+  // scenes): fixed, so that the figures do not depend on the core count.
+  int streams = 2;
   bool without_intrinsics = true;  // also name with camera == nullptr
   bool json = false;
   int print_wrong = 10;  // examples of wrong names printed

@@ -23,7 +23,7 @@ TEST(RenderedNaming, NoWrongNameWithAndWithoutIntrinsics) {
   CodesBenchOptions options;
   options.scenes = 100;
   options.seed = 7;
-  options.threads = 2;
+  options.streams = 2;
   const CodesBenchResult r = EvaluateRenderedNaming(options);
   for (const NamingTally* t : {&r.with_intrinsics, &r.without_intrinsics}) {
     std::printf(
