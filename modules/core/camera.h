@@ -5,9 +5,12 @@
 //   x' = x (1 + k1 r2 + k2 r4 + k3 r6) + 2 p1 x y + p2 (r2 + 2 x^2)
 //   y' = y (1 + k1 r2 + k2 r4 + k3 r6) + p1 (r2 + 2 y^2) + 2 p2 x y
 //   u = fx x' + cx,  v = fy y' + cy
-// The projection is templated on the scalar so that Ceres cost functors reuse
-// it with autodiff Jets. The parameter block layout, shared by every solver,
-// is kParams = [fx, fy, cx, cy, k1, k2, p1, p2, k3].
+// The projection is templated on the scalar so that it can be evaluated with
+// Ceres' autodiff Jets (tests/core/camera_test.cc checks its derivatives that
+// way; the network adjustment's cost functors are to use it). The pose
+// refinement (modules/pose) and the prediction of target images call it on
+// doubles. The parameter layout is kParams = [fx, fy, cx, cy, k1, k2, p1,
+// p2, k3].
 #pragma once
 
 #include <array>

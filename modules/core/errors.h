@@ -9,7 +9,7 @@
 
 namespace retrotrack {
 
-// A file that exists but does not follow ../shared/spec/FORMATS.md.
+// A file that exists but does not follow docs/FORMATS.md.
 class FormatError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

@@ -1,5 +1,5 @@
 # Acceptance test: a dataset simulated by `retrotrack simulate` is checked by
-# an independent checker written only from shared/spec/FORMATS.md, in Python
+# an independent checker written only from docs/FORMATS.md, in Python
 # with numpy and OpenCV (Debian: python3-numpy python3-opencv).
 
 # The Debian interpreter, where python3-numpy and python3-opencv install.

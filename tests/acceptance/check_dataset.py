@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Independent acceptance checker for simulated retrotrack datasets.
 
-Written only from the format contract (shared/spec/FORMATS.md, sections 1, 3,
+Written only from the format contract (docs/FORMATS.md, sections 1, 3,
 4 and 5); it shares no code with retrotrack and uses only the Python standard
 library, numpy and OpenCV (cv2).
 
@@ -666,7 +666,7 @@ class Checker:
 def main(argv):
     global cv2
     ap = argparse.ArgumentParser(description="Independent acceptance check of a simulated "
-                                 "retrotrack dataset (spec: shared/spec/FORMATS.md).")
+                                 "retrotrack dataset (spec: docs/FORMATS.md).")
     ap.add_argument("dataset", metavar="DATASET_DIR")
     ap.add_argument("--max-frames", type=int, default=None, metavar="N",
                     help="run the detector (and fully decode images) on at most N frames, "

@@ -4,7 +4,7 @@
 Renders views of the cube and the artefact (object files with a "body" box) at
 random poses, seen by a ring of cameras, and writes a dataset (spec section 4),
 its network file (section 3) and truth.json (section 5). Written from
-shared/spec/FORMATS.md and the object files only: it shares no code and no
+docs/FORMATS.md and the object files only: it shares no code and no
 model with `retrotrack simulate`, so a detector tuned to that simulator's
 quirks does not pass here for free.
 

@@ -1,7 +1,7 @@
 #!/bin/bash
 # Acceptance test of target naming on images rendered independently of
 # retrotrack's own simulator: render_views.py draws the cube and the artefact
-# at random poses for a ring of cameras (written from shared/spec/FORMATS.md
+# at random poses for a ring of cameras (written from docs/FORMATS.md
 # and the object files only), `retrotrack detect --object ...` names the
 # targets, with and without the network's intrinsics, and score_detections.py
 # scores both logs.
