@@ -3,6 +3,7 @@
 
 #include "apps/command.h"
 #include "apps/commands.h"
+#include "modules/core/thread_pool.h"
 #include "modules/sim/simulate.h"
 
 namespace retrotrack {
@@ -12,6 +13,7 @@ int RunSimulate(int argc, char** argv) {
                "retrotrack simulate");
   std::string out_dir;
   SimulateOptions options;
+  int threads = 0;
   bool quiet = false;
   bool noise_free = false;
   app.add_option("OUT", out_dir, "output dataset folder")->required();
@@ -21,14 +23,19 @@ int RunSimulate(int argc, char** argv) {
   app.add_option("--seed", options.seed, "random seed")->capture_default_str();
   app.add_option("--frames-per-direction", options.frames_per_direction,
                  "tcp: frames per probing direction (45 in the paper)")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--positions", options.positions, "tcp: cube positions")
+      ->check(CLI::Range(1, 8))
       ->capture_default_str();
   app.add_option("--repeats", options.repeats, "tcp: repeats of the probing sequence")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--cameras", options.cameras, "number of camera nodes")
+      ->check(CLI::Range(1, 64))
       ->capture_default_str();
   app.add_option("--frames", options.frames, "calibration: frames")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--bits", options.bits, "8 or 16 bits per pixel")
       ->check(CLI::IsMember({8, 16}))
@@ -36,7 +43,8 @@ int RunSimulate(int argc, char** argv) {
   app.add_option("--image-format", options.image_extension, "png or tif")
       ->check(CLI::IsMember({"png", "tif"}))
       ->capture_default_str();
-  app.add_option("--threads", options.threads, "worker threads (0: all cores)")
+  app.add_option("--threads", threads, "worker threads (0: all cores)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--cube", options.cube_file,
                  "cube object file (default: built-in calib/cube.json)");
@@ -51,6 +59,7 @@ int RunSimulate(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no progress on stderr");
 
   return RunCommand(app, argc, argv, [&]() {
+    SetGlobalThreadCount(threads);
     if (noise_free) {
       options.render.noise = false;
       options.render.distractors = false;

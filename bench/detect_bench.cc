@@ -65,6 +65,18 @@ double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
   return (a + t * ab - p).norm();
 }
 
+// Whether no other target lies within 2.5 mean diameters + 4 px of target i.
+bool IsIsolated(const std::vector<TruthImagePoint>& truth, size_t i) {
+  const Eigen::Vector2d t(truth[i].u, truth[i].v);
+  for (size_t j = 0; j < truth.size(); ++j) {
+    if (j == i) continue;
+    const double gap = (Eigen::Vector2d(truth[j].u, truth[j].v) - t).norm();
+    if (gap < 2.5 * 0.5 * (truth[i].diameter_px + truth[j].diameter_px) + 4)
+      return false;
+  }
+  return true;
+}
+
 // Matches detections to truth: a truth target is found by the nearest
 // detection within min(1 px, d / 4); isolated targets have no other target
 // within 2.5 mean diameters + 4 px. Unmatched detections are classified by
@@ -75,13 +87,7 @@ void Score(const std::vector<TruthImagePoint>& truth,
   std::vector<bool> used(found.size(), false);
   for (size_t i = 0; i < truth.size(); ++i) {
     const Eigen::Vector2d t(truth[i].u, truth[i].v);
-    bool isolated = true;
-    for (size_t j = 0; j < truth.size(); ++j) {
-      if (j == i) continue;
-      const double gap = (Eigen::Vector2d(truth[j].u, truth[j].v) - t).norm();
-      if (gap < 2.5 * 0.5 * (truth[i].diameter_px + truth[j].diameter_px) + 4)
-        isolated = false;
-    }
+    const bool isolated = IsIsolated(truth, i);
     int best = -1;
     double best_d = 1e9;
     for (size_t k = 0; k < found.size(); ++k) {
@@ -203,21 +209,23 @@ double MedianMs(int repeats, F&& f) {
   return t[t.size() / 2];
 }
 
-}  // namespace
+struct Accuracy {
+  Errors ours, cc, sbd;  // retrotrack, OpenCV threshold+cc, SimpleBlobDetector
+  double crb_rms = 0;    // Cramér-Rao bound, radial RMS over isolated targets
+  int targets = 0;
+};
 
-int RunDetectBench(const DetectBenchOptions& options) {
-  const Camera camera = BenchCamera();
+// Renders accuracy_images fields of targets with truth (noise, PSF and
+// brightness drawn per image) and scores every method on them.
+Accuracy MeasureAccuracy(const DetectBenchOptions& options, const Camera& camera) {
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> uni(0, 1);
-  DetectOptions detect_options;
+  const DetectOptions detect_options;
   DetectWorkspace workspace;
   std::vector<Blob> blobs;
-
-  // ---- accuracy ----
-  Errors ours, cc, sbd;
-  ours.verbose = options.verbose;
+  Accuracy a;
+  a.ours.verbose = options.verbose;
   std::vector<double> crb_isolated;  // bound of isolated targets
-  int n_targets = 0;
   for (int i = 0; i < options.accuracy_images; ++i) {
     TargetFieldOptions fo;
     fo.seed = options.seed * 1000 + i;
@@ -233,37 +241,33 @@ int RunDetectBench(const DetectBenchOptions& options) {
     std::vector<TruthImagePoint> truth;
     const uint64_t seed = options.seed * 7777 + i;
     renderer.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, seed, &image, &truth);
-    n_targets += static_cast<int>(truth.size());
+    a.targets += static_cast<int>(truth.size());
     DetectBlobs(image, detect_options, &workspace, &blobs);
     std::vector<Eigen::Vector2d> found;
     for (const Blob& b : blobs) found.emplace_back(b.u, b.v);
-    Score(truth, found, renderer.distractors(), &ours);
-    Score(truth, OpenCVThresholdCentroids(AsMat(image)), renderer.distractors(), &cc);
-    Score(truth, OpenCVSimpleBlobs(AsMat(image)), renderer.distractors(), &sbd);
+    Score(truth, found, renderer.distractors(), &a.ours);
+    Score(truth, OpenCVThresholdCentroids(AsMat(image)), renderer.distractors(), &a.cc);
+    Score(truth, OpenCVSimpleBlobs(AsMat(image)), renderer.distractors(), &a.sbd);
     const std::vector<double> bound = CramerRao(camera, field, ro, seed, truth);
     // The bound of isolated targets, in the same order as ours.isolated is
     // not kept; the RMS of the bound over isolated targets is what is
     // compared.
     for (size_t t = 0; t < truth.size(); ++t) {
-      bool isolated = true;
-      for (size_t j = 0; j < truth.size(); ++j) {
-        if (j == t) continue;
-        const double gap = std::hypot(truth[j].u - truth[t].u, truth[j].v - truth[t].v);
-        if (gap < 2.5 * 0.5 * (truth[t].diameter_px + truth[j].diameter_px) + 4)
-          isolated = false;
-      }
-      if (isolated && bound[t] > 0) crb_isolated.push_back(bound[t]);
+      if (IsIsolated(truth, t) && bound[t] > 0) crb_isolated.push_back(bound[t]);
     }
   }
   double crb_rms = 0;
   for (double b : crb_isolated) crb_rms += b * b;
-  crb_rms = crb_isolated.empty() ? 0 : std::sqrt(crb_rms / crb_isolated.size());
+  a.crb_rms = crb_isolated.empty() ? 0 : std::sqrt(crb_rms / crb_isolated.size());
+  return a;
+}
 
+void PrintAccuracy(const DetectBenchOptions& options, const Accuracy& a) {
   std::printf(
       "accuracy: %d renders of 2448x2048, %d targets (5-15 px, 1/5 in near pairs), "
       "read "
       "noise 1-2 DN, PSF 0.5-1 px, glints, streaks and hot pixels in every image\n",
-      options.accuracy_images, n_targets);
+      options.accuracy_images, a.targets);
   std::printf("  %-28s %9s %10s %10s %10s %8s %8s\n", "method", "isolated", "rms_px",
               "p99_px", "p99_all", "fp_shape", "fp_glint");
   auto row = [&](const char* name, const Errors& e) {
@@ -273,16 +277,22 @@ int RunDetectBench(const DetectBenchOptions& options) {
                 e.Percentile(e.all, 0.99), e.false_streak_hot + e.false_other,
                 e.false_glint);
   };
-  row("retrotrack", ours);
-  row("opencv threshold+cc+centroid", cc);
-  row("opencv SimpleBlobDetector", sbd);
+  row("retrotrack", a.ours);
+  row("opencv threshold+cc+centroid", a.cc);
+  row("opencv SimpleBlobDetector", a.sbd);
   std::printf(
       "  Cramér-Rao bound (radial rms over isolated targets): %.4f px; retrotrack / "
       "bound "
       "= %.2f\n",
-      crb_rms, crb_rms > 0 ? ours.Rms(ours.isolated) / crb_rms : 0.0);
+      a.crb_rms, a.crb_rms > 0 ? a.ours.Rms(a.ours.isolated) / a.crb_rms : 0.0);
+}
 
-  // ---- speed ----
+// Mean over images of the median time per call, ms.
+struct Speed {
+  double ours = 0, ours16 = 0, cc = 0, sbd = 0, floor = 0, floor16 = 0;
+};
+
+Speed MeasureSpeed(const DetectBenchOptions& options, const Camera& camera) {
   std::vector<Image> images8(options.speed_images), images16(options.speed_images);
   for (int i = 0; i < options.speed_images; ++i) {
     TargetFieldOptions fo;
@@ -298,32 +308,33 @@ int RunDetectBench(const DetectBenchOptions& options) {
     r16.Render(camera, Rigid3d(), {{&field, Rigid3d()}}, 0, 99 + i, &images16[i],
                &truth);
   }
-  double t_ours = 0, t_ours16 = 0, t_cc = 0, t_sbd = 0, t_floor = 0, t_floor16 = 0;
+  const DetectOptions detect_options;
+  DetectWorkspace workspace;
+  std::vector<Blob> blobs;
+  Speed t;
   for (int i = 0; i < options.speed_images; ++i) {
-    t_ours += MedianMs(options.repeats, [&] {
+    t.ours += MedianMs(options.repeats, [&] {
       DetectBlobs(images8[i], detect_options, &workspace, &blobs);
     });
-    t_ours16 += MedianMs(options.repeats, [&] {
+    t.ours16 += MedianMs(options.repeats, [&] {
       DetectBlobs(images16[i], detect_options, &workspace, &blobs);
     });
-    t_cc +=
+    t.cc +=
         MedianMs(options.repeats, [&] { OpenCVThresholdCentroids(AsMat(images8[i])); });
-    t_sbd += MedianMs(std::max(1, options.repeats / 2),
+    t.sbd += MedianMs(std::max(1, options.repeats / 2),
                       [&] { OpenCVSimpleBlobs(AsMat(images8[i])); });
     double mn, mx;
-    t_floor +=
+    t.floor +=
         MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images8[i]), &mn, &mx); });
-    t_floor16 +=
+    t.floor16 +=
         MedianMs(options.repeats, [&] { cv::minMaxLoc(AsMat(images16[i]), &mn, &mx); });
   }
   const double n = options.speed_images;
-  t_ours /= n;
-  t_ours16 /= n;
-  t_cc /= n;
-  t_sbd /= n;
-  t_floor /= n;
-  t_floor16 /= n;
-  const double mpix = camera.width * camera.height / 1e6;
+  for (double* v : {&t.ours, &t.ours16, &t.cc, &t.sbd, &t.floor, &t.floor16}) *v /= n;
+  return t;
+}
+
+void PrintSpeed(const DetectBenchOptions& options, double mpix, const Speed& t) {
   std::printf(
       "\nspeed: one thread, %d renders of %.1f Mpix with about 50 targets and glints, "
       "median of %d runs\n",
@@ -332,36 +343,51 @@ int RunDetectBench(const DetectBenchOptions& options) {
   auto srow = [&](const char* name, double ms, double ref) {
     std::printf("  %-34s %10.3f %10.0f %10.2f\n", name, ms, mpix / ms * 1000, ms / ref);
   };
-  srow("retrotrack 8-bit", t_ours, t_ours);
-  srow("retrotrack 16-bit", t_ours16, t_ours);
-  srow("opencv threshold+cc+centroid", t_cc, t_ours);
-  srow("opencv SimpleBlobDetector", t_sbd, t_ours);
-  srow("floor: cv::minMaxLoc 8-bit", t_floor, t_ours);
-  srow("floor: cv::minMaxLoc 16-bit", t_floor16, t_ours);
+  srow("retrotrack 8-bit", t.ours, t.ours);
+  srow("retrotrack 16-bit", t.ours16, t.ours);
+  srow("opencv threshold+cc+centroid", t.cc, t.ours);
+  srow("opencv SimpleBlobDetector", t.sbd, t.ours);
+  srow("floor: cv::minMaxLoc 8-bit", t.floor, t.ours);
+  srow("floor: cv::minMaxLoc 16-bit", t.floor16, t.ours);
+}
 
+nlohmann::json SummaryJson(double mpix, const Accuracy& a, const Speed& t) {
+  const Errors& ours = a.ours;
+  nlohmann::json j;
+  j["mpix_per_s"] = mpix / t.ours * 1000;
+  j["mpix_per_s_16bit"] = mpix / t.ours16 * 1000;
+  j["rate_16_vs_8"] = t.ours / t.ours16;
+  j["vs_opencv_cc"] = t.cc / t.ours;
+  j["vs_opencv_sbd"] = t.sbd / t.ours;
+  j["vs_floor"] = t.ours / t.floor;
+  j["ms_per_frame"] = t.ours;
+  j["isolated_found"] =
+      static_cast<double>(ours.isolated_found) / std::max(1, ours.isolated_total);
+  j["rms_px"] = ours.Rms(ours.isolated);
+  j["opencv_cc_rms_px"] = a.cc.Rms(a.cc.isolated);
+  j["opencv_sbd_rms_px"] = a.sbd.Rms(a.sbd.isolated);
+  j["rms_vs_opencv_cc"] =
+      ours.Rms(ours.isolated) / std::max(1e-12, a.cc.Rms(a.cc.isolated));
+  j["crb_px"] = a.crb_rms;
+  j["rms_vs_crb"] = a.crb_rms > 0 ? ours.Rms(ours.isolated) / a.crb_rms : 0.0;
+  j["p99_all_px"] = ours.Percentile(ours.all, 0.99);
+  j["false_positive_rate"] =
+      static_cast<double>(ours.false_streak_hot + ours.false_other) /
+      std::max(1, ours.truth);
+  return j;
+}
+
+}  // namespace
+
+int RunDetectBench(const DetectBenchOptions& options) {
+  const Camera camera = BenchCamera();
+  const Accuracy accuracy = MeasureAccuracy(options, camera);
+  PrintAccuracy(options, accuracy);
+  const Speed speed = MeasureSpeed(options, camera);
+  const double mpix = camera.width * camera.height / 1e6;
+  PrintSpeed(options, mpix, speed);
   if (options.json) {
-    nlohmann::json j;
-    j["mpix_per_s"] = mpix / t_ours * 1000;
-    j["mpix_per_s_16bit"] = mpix / t_ours16 * 1000;
-    j["rate_16_vs_8"] = t_ours / t_ours16;
-    j["vs_opencv_cc"] = t_cc / t_ours;
-    j["vs_opencv_sbd"] = t_sbd / t_ours;
-    j["vs_floor"] = t_ours / t_floor;
-    j["ms_per_frame"] = t_ours;
-    j["isolated_found"] =
-        static_cast<double>(ours.isolated_found) / std::max(1, ours.isolated_total);
-    j["rms_px"] = ours.Rms(ours.isolated);
-    j["opencv_cc_rms_px"] = cc.Rms(cc.isolated);
-    j["opencv_sbd_rms_px"] = sbd.Rms(sbd.isolated);
-    j["rms_vs_opencv_cc"] =
-        ours.Rms(ours.isolated) / std::max(1e-12, cc.Rms(cc.isolated));
-    j["crb_px"] = crb_rms;
-    j["rms_vs_crb"] = crb_rms > 0 ? ours.Rms(ours.isolated) / crb_rms : 0.0;
-    j["p99_all_px"] = ours.Percentile(ours.all, 0.99);
-    j["false_positive_rate"] =
-        static_cast<double>(ours.false_streak_hot + ours.false_other) /
-        std::max(1, ours.truth);
-    std::printf("%s\n", j.dump().c_str());
+    std::printf("%s\n", SummaryJson(mpix, accuracy, speed).dump().c_str());
   }
   return 0;
 }

@@ -19,7 +19,7 @@ enum class RejectReason : uint8_t {
   kElongated,    // streak: second moments far from a disc's
   kLowFill,      // area far below that of its ellipse: ragged, not a disc
   kMerged,       // two or more targets merged (several peaks, saddle between)
-  kLowContrast,  // peak too close to the noise floor
+  kLowContrast,  // small, and its peak too close to the noise floor
 };
 
 const char* RejectReasonName(RejectReason reason);
@@ -32,12 +32,12 @@ struct Blob {
   double minor_px = 0;
   double angle_deg = 0;    // of the major axis, from +u towards +v
   double peak = 0;         // highest pixel value (raw DN)
-  double flux = 0;         // background-subtracted sum, DN
-  double background = 0;   // local background, DN
-  double noise = 0;        // local noise 1-sigma, DN
+  double flux = 0;         // background-subtracted sum in the centroid window, DN
+  double background = 0;   // background of its cell, DN
+  double noise = 0;        // noise 1-sigma of its cell, DN
   int area_px = 0;         // pixels above threshold
   bool saturated = false;  // pixels at the maximum value
-  double quality = 0;      // 0..1: roundness, fill, contrast combined
+  double quality = 0;      // 0..1: roundness, fill, signal-to-noise combined
   bool deblended = false;  // measured by DeblendImages from a merged blob (naming)
   RejectReason reject = RejectReason::kNone;
 };

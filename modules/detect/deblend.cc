@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <Eigen/Dense>
 
@@ -80,19 +81,13 @@ inline void AxesTerms(const Shape& shape, double scale, double* ia2, double* ib2
   *ib2 = 1.0 / (scale * scale * shape.b * shape.b);
 }
 
-template <typename Pixel>
-DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
-                  const std::vector<BlendImage>& images, double background,
-                  double noise, const DeblendOptions& options) {
-  DeblendResult result;
-  const int K = static_cast<int>(images.size());
-  if (K == 0) return result;
-  const EdgeTables& edges = Edges();
-
-  // Shapes and the window.
-  std::vector<Shape> shapes(K);
+// The shape of every image, and the pixels it reaches: its ellipse's
+// extents (grown by 30%, as the fit may) plus the reach of the blurred edge.
+std::vector<Shape> MakeShapes(const std::vector<BlendImage>& images,
+                              const DeblendOptions& options) {
+  std::vector<Shape> shapes(images.size());
   const double reach = options.margin_px + 3 * options.initial_blur_px;
-  for (int k = 0; k < K; ++k) {
+  for (size_t k = 0; k < images.size(); ++k) {
     const BlendImage& im = images[k];
     Shape& s = shapes[k];
     s.minor_dir = im.minor_dir.norm() > 1e-9
@@ -101,8 +96,6 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     s.major_dir = Eigen::Vector2d(-s.minor_dir.y(), s.minor_dir.x());
     s.a = std::max(0.5, 0.5 * im.major_px);
     s.b = std::max(0.5, 0.5 * im.minor_px);
-    // Half extents of the ellipse along u and v (it may grow by 30% in the
-    // fit), plus the reach of the blurred edge.
     double hx, hy;
     HalfExtents(im, 1.3, &hx, &hy);
     hx += reach;
@@ -112,180 +105,263 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     s.y0 = static_cast<int>(std::floor(im.uv.y() - hy));
     s.y1 = static_cast<int>(std::ceil(im.uv.y() + hy));
   }
-  const Window window = FitWindow(images, options);
-  if (window.x1 < window.x0) return result;  // context images only
-  const int x0 = std::max(0, static_cast<int>(std::floor(window.x0)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(window.y0)));
-  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(window.x1)));
-  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(window.y1)));
-  if (x1 < x0 || y1 < y0) return result;
-  if ((x1 - x0 + 1) * (y1 - y0 + 1) > options.max_pixels) return result;
+  return shapes;
+}
 
-  // Parameters: u_k, v_k, A_k, then B, sigma_e, c.
-  const int P = 3 * K + 3;
-  const int iB = 3 * K, iS = 3 * K + 1, iC = 3 * K + 2;
-  Eigen::VectorXd theta(P);
-  for (int k = 0; k < K; ++k) {
-    theta(3 * k) = images[k].uv.x();
-    theta(3 * k + 1) = images[k].uv.y();
-    theta(3 * k + 2) = 0;
+// Pixels of the fit, inclusive.
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+};
+
+// The sum-of-discs model over a box of pixels and its least-squares
+// objective. Parameters theta: u_k, v_k, A_k for every image k, then B,
+// sigma_e, c.
+template <typename Pixel>
+class BlendModel {
+ public:
+  BlendModel(const Pixel* pixels, int width, int max_value, const PixelBox& box,
+             std::vector<Shape> shapes)
+      : pixels_(pixels),
+        width_(width),
+        max_value_(max_value),
+        box_(box),
+        shapes_(std::move(shapes)),
+        K_(static_cast<int>(shapes_.size())),
+        P_(3 * K_ + 3),
+        iB_(3 * K_),
+        iS_(3 * K_ + 1),
+        iC_(3 * K_ + 2),
+        nz_index_(P_),
+        nz_value_(P_),
+        ia2_(K_),
+        ib2_(K_) {}
+
+  int num_images() const { return K_; }
+  int num_params() const { return P_; }
+  int iB() const { return iB_; }
+  int iS() const { return iS_; }
+  int iC() const { return iC_; }
+
+  // Amplitudes and background of *theta (its centres, blur and scale set)
+  // by linear least squares at its geometry, amplitudes kept non-negative.
+  // False when singular.
+  bool SolveLinear(Eigen::VectorXd* theta) const;
+
+  // The weak prior on every centre about th0's (weight: noise over
+  // centre_prior_px, in the pixels' units).
+  void SetCentrePrior(const Eigen::VectorXd& th0, double weight) {
+    th0_ = th0;
+    prior_weight_ = weight;
   }
-  theta(iB) = background;
-  theta(iS) = options.initial_blur_px;
-  theta(iC) = 1.0;
+  // chi2 (of Evaluate at th) without the prior's part.
+  double WithoutPrior(double chi2, const Eigen::VectorXd& th) const;
 
-  auto for_pixels = [&](auto&& f) {
-    for (int y = y0; y <= y1; ++y) {
-      const Pixel* row = pixels + static_cast<size_t>(y) * width;
-      for (int x = x0; x <= x1; ++x) {
-        if (row[x] >= max_value) continue;
+  // chi^2 of the pixels plus the prior at th, the pixels counted in
+  // *n_pixels; with `jacobian`, J^T J (lower triangle) and J^T r too.
+  double Evaluate(const Eigen::VectorXd& th, bool jacobian, int* n_pixels,
+                  Eigen::MatrixXd& JtJ, Eigen::VectorXd& Jtr);
+
+  // The highest pixel of every image's model at theta, over B.
+  std::vector<double> Peaks(const Eigen::VectorXd& theta) const;
+
+ private:
+  // f(x, y, value) for every unsaturated pixel of the box.
+  template <typename F>
+  void ForPixels(F&& f) const {
+    for (int y = box_.y0; y <= box_.y1; ++y) {
+      const Pixel* row = pixels_ + static_cast<size_t>(y) * width_;
+      for (int x = box_.x0; x <= box_.x1; ++x) {
+        if (row[x] >= max_value_) continue;
         f(x, y, static_cast<double>(row[x]));
       }
     }
-  };
-
-  // Amplitudes and background first: linear at the starting geometry.
-  {
-    Eigen::MatrixXd AtA = Eigen::MatrixXd::Zero(K + 1, K + 1);
-    Eigen::VectorXd Atb = Eigen::VectorXd::Zero(K + 1);
-    Eigen::VectorXd row(K + 1);
-    for_pixels([&](int x, int y, double obs) {
-      for (int k = 0; k < K; ++k) {
-        double c = 0, d = 0;
-        if (x >= shapes[k].x0 && x <= shapes[k].x1 && y >= shapes[k].y0 &&
-            y <= shapes[k].y1) {
-          double ia2, ib2;
-          AxesTerms(shapes[k], 1.0, &ia2, &ib2);
-          const EdgeTerm e =
-              Edge(shapes[k], ia2, ib2, 1.0, theta(3 * k), theta(3 * k + 1), x, y);
-          edges.Eval(e.s / theta(iS), &c, &d);
-        }
-        row(k) = c;
-      }
-      row(K) = 1;
-      AtA += row * row.transpose();
-      Atb += row * obs;
-    });
-    const Eigen::VectorXd sol = AtA.ldlt().solve(Atb);
-    if (!sol.allFinite()) return result;
-    for (int k = 0; k < K; ++k) theta(3 * k + 2) = std::max(0.0, sol(k));
-    theta(iB) = sol(K);
   }
 
-  const Eigen::VectorXd th0 = theta;
-  const double prior_weight = options.centre_prior_px > 0
-                                  ? std::max(noise, 1e-3) / options.centre_prior_px
-                                  : 0.0;
-  Eigen::MatrixXd JtJ(P, P);
-  Eigen::VectorXd Jtr(P);
+  const Pixel* pixels_;
+  int width_, max_value_;
+  PixelBox box_;
+  std::vector<Shape> shapes_;
+  int K_, P_, iB_, iS_, iC_;
+  Eigen::VectorXd th0_;
+  double prior_weight_ = 0;
   // A pixel's Jacobian row is sparse (the images that reach it, and the
   // shared B, sigma_e, c): kept as index/value pairs.
-  std::vector<int> nz_index(P);
-  std::vector<double> nz_value(P);
-  std::vector<double> ia2(K), ib2(K);
-  auto evaluate = [&](const Eigen::VectorXd& th, bool jacobian, int* n_pixels,
-                      Eigen::MatrixXd& JtJ, Eigen::VectorXd& Jtr) {
-    double chi2 = 0;
-    int n = 0;
-    if (jacobian) {
-      JtJ.setZero();
-      Jtr.setZero();
-    }
-    const double sigma = th(iS), scale = th(iC);
-    const double inv_sigma = 1.0 / sigma, inv_scale = 1.0 / scale;
-    for (int k = 0; k < K; ++k) AxesTerms(shapes[k], scale, &ia2[k], &ib2[k]);
-    for_pixels([&](int x, int y, double obs) {
-      double model = th(iB);
-      int nz = 0;
-      double d_sigma = 0, d_scale = 0;
-      for (int k = 0; k < K; ++k) {
-        const Shape& s = shapes[k];
-        if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
-        const EdgeTerm e =
-            Edge(s, ia2[k], ib2[k], inv_scale, th(3 * k), th(3 * k + 1), x, y);
-        double c = 0, d = 0;
-        edges.Eval(e.s * inv_sigma, &c, &d);
-        if (c == 0 && d == 0) continue;
-        const double A = th(3 * k + 2);
-        model += A * c;
-        if (jacobian) {
-          const double slope = A * d * inv_sigma;
-          nz_index[nz] = 3 * k;
-          nz_value[nz++] = slope * e.nx;
-          nz_index[nz] = 3 * k + 1;
-          nz_value[nz++] = slope * e.ny;
-          nz_index[nz] = 3 * k + 2;
-          nz_value[nz++] = c;
-          d_sigma += -slope * e.s * inv_sigma;
-          d_scale += slope * e.ds_dscale;
-        }
-      }
-      const double r = obs - model;
-      chi2 += r * r;
-      ++n;
-      if (jacobian) {
-        nz_index[nz] = iB;
-        nz_value[nz++] = 1;
-        if (d_sigma != 0 || d_scale != 0) {
-          nz_index[nz] = iS;
-          nz_value[nz++] = d_sigma;
-          nz_index[nz] = iC;
-          nz_value[nz++] = d_scale;
-        }
-        for (int a = 0; a < nz; ++a) {
-          const int ia = nz_index[a];
-          const double va = nz_value[a];
-          Jtr(ia) += va * r;
-          for (int b = 0; b <= a; ++b) JtJ(ia, nz_index[b]) += va * nz_value[b];
-        }
-      }
-    });
-    // The centres' prior, in the pixels' units.
-    for (int k = 0; k < K; ++k) {
-      for (int i = 0; i < 2; ++i) {
-        const int ip = 3 * k + i;
-        const double r = prior_weight * (th0(ip) - th(ip));
-        chi2 += r * r;
-        if (jacobian) {
-          JtJ(ip, ip) += prior_weight * prior_weight;
-          Jtr(ip) += prior_weight * r;
-        }
-      }
-    }
-    *n_pixels = n;
-    return chi2;
-  };
+  std::vector<int> nz_index_;
+  std::vector<double> nz_value_;
+  std::vector<double> ia2_, ib2_;
+};
 
-  // Levenberg-Marquardt; each trial step is evaluated with its Jacobian,
-  // which is kept when the step is taken.
+template <typename Pixel>
+bool BlendModel<Pixel>::SolveLinear(Eigen::VectorXd* theta_out) const {
+  const EdgeTables& edges = Edges();
+  Eigen::VectorXd& theta = *theta_out;
+  const int K = K_;
+  Eigen::MatrixXd AtA = Eigen::MatrixXd::Zero(K + 1, K + 1);
+  Eigen::VectorXd Atb = Eigen::VectorXd::Zero(K + 1);
+  Eigen::VectorXd row(K + 1);
+  ForPixels([&](int x, int y, double obs) {
+    for (int k = 0; k < K; ++k) {
+      double c = 0, d = 0;
+      if (x >= shapes_[k].x0 && x <= shapes_[k].x1 && y >= shapes_[k].y0 &&
+          y <= shapes_[k].y1) {
+        double ia2, ib2;
+        AxesTerms(shapes_[k], 1.0, &ia2, &ib2);
+        const EdgeTerm e =
+            Edge(shapes_[k], ia2, ib2, 1.0, theta(3 * k), theta(3 * k + 1), x, y);
+        edges.Eval(e.s / theta(iS_), &c, &d);
+      }
+      row(k) = c;
+    }
+    row(K) = 1;
+    AtA += row * row.transpose();
+    Atb += row * obs;
+  });
+  const Eigen::VectorXd sol = AtA.ldlt().solve(Atb);
+  if (!sol.allFinite()) return false;
+  for (int k = 0; k < K; ++k) theta(3 * k + 2) = std::max(0.0, sol(k));
+  theta(iB_) = sol(K);
+  return true;
+}
+
+template <typename Pixel>
+double BlendModel<Pixel>::WithoutPrior(double chi2, const Eigen::VectorXd& th) const {
+  for (int k = 0; k < K_; ++k) {
+    chi2 -= std::pow(prior_weight_ * (th0_(3 * k) - th(3 * k)), 2) +
+            std::pow(prior_weight_ * (th0_(3 * k + 1) - th(3 * k + 1)), 2);
+  }
+  return chi2;
+}
+
+template <typename Pixel>
+double BlendModel<Pixel>::Evaluate(const Eigen::VectorXd& th, bool jacobian,
+                                   int* n_pixels, Eigen::MatrixXd& JtJ,
+                                   Eigen::VectorXd& Jtr) {
+  const EdgeTables& edges = Edges();
+  const int K = K_;
+  double chi2 = 0;
+  int n = 0;
+  if (jacobian) {
+    JtJ.setZero();
+    Jtr.setZero();
+  }
+  const double sigma = th(iS_), scale = th(iC_);
+  const double inv_sigma = 1.0 / sigma, inv_scale = 1.0 / scale;
+  for (int k = 0; k < K; ++k) AxesTerms(shapes_[k], scale, &ia2_[k], &ib2_[k]);
+  ForPixels([&](int x, int y, double obs) {
+    double model = th(iB_);
+    int nz = 0;
+    double d_sigma = 0, d_scale = 0;
+    for (int k = 0; k < K; ++k) {
+      const Shape& s = shapes_[k];
+      if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
+      const EdgeTerm e =
+          Edge(s, ia2_[k], ib2_[k], inv_scale, th(3 * k), th(3 * k + 1), x, y);
+      double c = 0, d = 0;
+      edges.Eval(e.s * inv_sigma, &c, &d);
+      if (c == 0 && d == 0) continue;
+      const double A = th(3 * k + 2);
+      model += A * c;
+      if (jacobian) {
+        const double slope = A * d * inv_sigma;
+        nz_index_[nz] = 3 * k;
+        nz_value_[nz++] = slope * e.nx;
+        nz_index_[nz] = 3 * k + 1;
+        nz_value_[nz++] = slope * e.ny;
+        nz_index_[nz] = 3 * k + 2;
+        nz_value_[nz++] = c;
+        d_sigma += -slope * e.s * inv_sigma;
+        d_scale += slope * e.ds_dscale;
+      }
+    }
+    const double r = obs - model;
+    chi2 += r * r;
+    ++n;
+    if (jacobian) {
+      nz_index_[nz] = iB_;
+      nz_value_[nz++] = 1;
+      if (d_sigma != 0 || d_scale != 0) {
+        nz_index_[nz] = iS_;
+        nz_value_[nz++] = d_sigma;
+        nz_index_[nz] = iC_;
+        nz_value_[nz++] = d_scale;
+      }
+      for (int a = 0; a < nz; ++a) {
+        const int ia = nz_index_[a];
+        const double va = nz_value_[a];
+        Jtr(ia) += va * r;
+        for (int b = 0; b <= a; ++b) JtJ(ia, nz_index_[b]) += va * nz_value_[b];
+      }
+    }
+  });
+  // The centres' prior, in the pixels' units.
+  for (int k = 0; k < K; ++k) {
+    for (int i = 0; i < 2; ++i) {
+      const int ip = 3 * k + i;
+      const double r = prior_weight_ * (th0_(ip) - th(ip));
+      chi2 += r * r;
+      if (jacobian) {
+        JtJ(ip, ip) += prior_weight_ * prior_weight_;
+        Jtr(ip) += prior_weight_ * r;
+      }
+    }
+  }
+  *n_pixels = n;
+  return chi2;
+}
+
+template <typename Pixel>
+std::vector<double> BlendModel<Pixel>::Peaks(const Eigen::VectorXd& theta) const {
+  const EdgeTables& edges = Edges();
+  std::vector<double> peak(K_, 0.0);
+  ForPixels([&](int x, int y, double) {
+    for (int k = 0; k < K_; ++k) {
+      const Shape& s = shapes_[k];
+      if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
+      double a2, b2;
+      AxesTerms(s, theta(iC_), &a2, &b2);
+      const EdgeTerm e =
+          Edge(s, a2, b2, 1.0 / theta(iC_), theta(3 * k), theta(3 * k + 1), x, y);
+      double c = 0, d = 0;
+      edges.Eval(e.s / theta(iS_), &c, &d);
+      peak[k] = std::max(peak[k], theta(3 * k + 2) * c);
+    }
+  });
+  return peak;
+}
+
+// Levenberg-Marquardt from *theta, whose chi2, pixel count and Jacobian
+// products come in evaluated; each trial step is evaluated with its
+// Jacobian, which is kept when the step is taken. Returns the iterations
+// done, or -1 when a step is not finite.
+template <typename Pixel>
+int MinimiseLM(BlendModel<Pixel>& model, int max_iterations, Eigen::VectorXd* theta,
+               double* chi2, int* n, Eigen::MatrixXd& JtJ, Eigen::VectorXd& Jtr) {
+  const int P = model.num_params(), K = model.num_images();
   Eigen::MatrixXd JtJ_trial(P, P);
   Eigen::VectorXd Jtr_trial(P);
   double lambda = 1e-3;
-  int n = 0;
-  double chi2 = evaluate(theta, true, &n, JtJ, Jtr);
-  if (n <= P) return result;
   int iter = 0;
   Eigen::MatrixXd H(P, P), H0(P, P);
-  for (; iter < options.max_iterations; ++iter) {
+  for (; iter < max_iterations; ++iter) {
     H0 = JtJ.selfadjointView<Eigen::Lower>();
     bool improved = false;
     Eigen::VectorXd delta;
-    const double previous = chi2;
+    const double previous = *chi2;
     for (int tries = 0; tries < 8 && !improved; ++tries) {
       H = H0;
       for (int i = 0; i < P; ++i) H(i, i) += lambda * std::max(H0(i, i), 1e-9);
       delta = H.ldlt().solve(Jtr);
-      if (!delta.allFinite()) return result;
-      Eigen::VectorXd trial = theta + delta;
-      trial(iS) = std::clamp(trial(iS), 0.2, 4.0);
-      trial(iC) = std::clamp(trial(iC), 0.5, 2.0);
+      if (!delta.allFinite()) return -1;
+      Eigen::VectorXd trial = *theta + delta;
+      trial(model.iS()) = std::clamp(trial(model.iS()), 0.2, 4.0);
+      trial(model.iC()) = std::clamp(trial(model.iC()), 0.5, 2.0);
       for (int k = 0; k < K; ++k) trial(3 * k + 2) = std::max(0.0, trial(3 * k + 2));
       int m = 0;
-      const double c2 = evaluate(trial, true, &m, JtJ_trial, Jtr_trial);
-      if (c2 < chi2) {
-        theta = trial;
-        chi2 = c2;
-        n = m;
+      const double c2 = model.Evaluate(trial, true, &m, JtJ_trial, Jtr_trial);
+      if (c2 < *chi2) {
+        *theta = trial;
+        *chi2 = c2;
+        *n = m;
         JtJ.swap(JtJ_trial);
         Jtr.swap(Jtr_trial);
         lambda = std::max(1e-7, lambda * 0.2);
@@ -297,22 +373,70 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     if (!improved) break;
     double moved = 0;
     for (int k = 0; k < K; ++k) moved = std::max(moved, delta.segment<2>(3 * k).norm());
-    if (moved < 1e-3 && previous - chi2 < 1e-4 * previous) break;
+    if (moved < 1e-3 && previous - *chi2 < 1e-4 * previous) break;
   }
+  return iter;
+}
 
-  result.iterations = iter;
+// The window's pixels, clipped to the image; empty (x1 < x0) when there
+// are none.
+PixelBox ClipWindow(const Window& window, int width, int height) {
+  PixelBox box;
+  box.x0 = std::max(0, static_cast<int>(std::floor(window.x0)));
+  box.y0 = std::max(0, static_cast<int>(std::floor(window.y0)));
+  box.x1 = std::min(width - 1, static_cast<int>(std::ceil(window.x1)));
+  box.y1 = std::min(height - 1, static_cast<int>(std::ceil(window.y1)));
+  return box;
+}
+
+template <typename Pixel>
+DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
+                  const std::vector<BlendImage>& images, double background,
+                  double noise, const DeblendOptions& options) {
+  DeblendResult result;
+  const int K = static_cast<int>(images.size());
+  if (K == 0) return result;
+  const Window window = FitWindow(images, options);
+  if (window.x1 < window.x0) return result;  // context images only
+  const PixelBox box = ClipWindow(window, width, height);
+  if (box.x1 < box.x0 || box.y1 < box.y0) return result;
+  if ((box.x1 - box.x0 + 1) * (box.y1 - box.y0 + 1) > options.max_pixels) return result;
+  BlendModel<Pixel> model(pixels, width, max_value, box, MakeShapes(images, options));
+  const int P = model.num_params();
+
+  Eigen::VectorXd theta(P);
+  for (int k = 0; k < K; ++k) {
+    theta(3 * k) = images[k].uv.x();
+    theta(3 * k + 1) = images[k].uv.y();
+    theta(3 * k + 2) = 0;
+  }
+  theta(model.iB()) = background;
+  theta(model.iS()) = options.initial_blur_px;
+  theta(model.iC()) = 1.0;
+  // Amplitudes and background first: linear at the starting geometry.
+  if (!model.SolveLinear(&theta)) return result;
+  model.SetCentrePrior(theta, options.centre_prior_px > 0
+                                  ? std::max(noise, 1e-3) / options.centre_prior_px
+                                  : 0.0);
+
+  Eigen::MatrixXd JtJ(P, P);
+  Eigen::VectorXd Jtr(P);
+  int n = 0;
+  double chi2 = model.Evaluate(theta, true, &n, JtJ, Jtr);
+  if (n <= P) return result;
+  const int iterations =
+      MinimiseLM(model, options.max_iterations, &theta, &chi2, &n, JtJ, Jtr);
+  if (iterations < 0) return result;
+
+  result.iterations = iterations;
   result.pixels = n;
   // The pixels' part of the objective, without the centres' prior.
-  for (int k = 0; k < K; ++k) {
-    chi2 -= std::pow(prior_weight * (th0(3 * k) - theta(3 * k)), 2) +
-            std::pow(prior_weight * (th0(3 * k + 1) - theta(3 * k + 1)), 2);
-  }
-  chi2 = std::max(0.0, chi2);
+  chi2 = std::max(0.0, model.WithoutPrior(chi2, theta));
   result.rms = std::sqrt(chi2 / n);
   result.noise = noise;
   // Covariance: (J^T J)^-1 times the residual variance (or the noise
   // model's, whichever is larger: residuals of a wrong model are not noise).
-  H = JtJ.selfadjointView<Eigen::Lower>();
+  const Eigen::MatrixXd H = JtJ.selfadjointView<Eigen::Lower>();
   Eigen::FullPivLU<Eigen::MatrixXd> lu(H);
   if (!lu.isInvertible()) return result;
   const Eigen::MatrixXd cov = lu.inverse();
@@ -327,23 +451,10 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
     result.sigma_px[k] = std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
     result.amplitude[k] = theta(3 * k + 2);
   }
-  result.peak.assign(K, 0.0);
-  for_pixels([&](int x, int y, double) {
-    for (int k = 0; k < K; ++k) {
-      const Shape& s = shapes[k];
-      if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
-      double a2, b2;
-      AxesTerms(s, theta(iC), &a2, &b2);
-      const EdgeTerm e =
-          Edge(s, a2, b2, 1.0 / theta(iC), theta(3 * k), theta(3 * k + 1), x, y);
-      double c = 0, d = 0;
-      edges.Eval(e.s / theta(iS), &c, &d);
-      result.peak[k] = std::max(result.peak[k], theta(3 * k + 2) * c);
-    }
-  });
-  result.background = theta(iB);
-  result.blur_px = theta(iS);
-  result.scale = theta(iC);
+  result.peak = model.Peaks(theta);
+  result.background = theta(model.iB());
+  result.blur_px = theta(model.iS());
+  result.scale = theta(model.iC());
   result.ok = theta.allFinite();
   return result;
 }

@@ -16,7 +16,8 @@
 // unknowns are every centre and amplitude, B, sigma_e and c, by
 // Levenberg-Marquardt with the analytic Jacobian; saturated pixels are left
 // out; amplitudes are kept non-negative. The centres' standard deviations
-// come from the covariance scaled by the residuals. This is the crowded-field
+// come from the covariance scaled by the residual variance (at least the
+// noise's). This is the crowded-field
 // photometry of astronomy (PSF fitting of blended stars, DAOPHOT) with the shapes fixed
 // by geometry.
 #pragma once

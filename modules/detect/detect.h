@@ -3,22 +3,29 @@
 // Pipeline, per image, without a float copy of the image and without
 // allocations in the hot path (buffers live in a DetectWorkspace that is
 // reused across frames):
-//   1. Background and noise on a grid of cells (kCellSize px) from a sparse
-//      lattice of samples: median and MAD per cell, then a 3x3 median over
-//      cells, so gradients and vignetting are followed and cells crossed by a
-//      target are not biased. The threshold of a cell is background +
-//      threshold_sigma * noise (at least min_contrast_dn above background).
+//   1. Background and noise on a grid of cells (64 px) from a sparse,
+//      staggered lattice of samples (background.h). Per cell, the mean and
+//      RMS of its samples, kept when no sample lies beyond 4 RMS (+1.5 DN)
+//      and the RMS is not far above the typical cell's; otherwise (bright
+//      structure in the cell) the dark mode from the lower quantiles (q05,
+//      q25) and the mean and RMS of the samples within 3 sigma of it. Then a
+//      3x3 median over cells, so gradients and vignetting are followed and
+//      cells crossed by a target are not biased. The threshold of a cell is
+//      background + threshold_sigma * noise (at least min_contrast_dn above
+//      background).
 //   2. One scan of the image with SSE2 compares, 16 bytes at a time: only
 //      chunks holding a pixel above threshold are looked at, and those give
 //      runs. Runs are joined into 8-connected components with union-find on
-//      runs (Rosenfeld & Pfaltz style, one pass plus a flattening).
+//      runs (Rosenfeld & Pfaltz style, one pass plus a flattening; label.h).
 //   3. Per component: rejection tests with a reason (hot pixel, border,
-//      too small or large, streak, ragged, merged pair), then the centre.
-//      The centre is a grey-weighted centroid of background-subtracted
-//      intensities over a window grown from the component, the background
-//      being a plane fitted to the window's frame, iterated with a soft
-//      window re-centred on the estimate; the second moments give the
-//      ellipse. The centre's 1-sigma follows from the noise model.
+//      too small or large, low contrast, streak, ragged, merged pair;
+//      shape_tests.h), then the centre (centre.h). The centre is a
+//      grey-weighted centroid of background-subtracted intensities over a
+//      window grown from the component, the background being a plane fitted
+//      to the window's frame, iterated with a soft window re-centred on the
+//      estimate; the second moments give the ellipse. The centre's 1-sigma
+//      follows from the noise model. With fit_model, a blurred-ellipse fit
+//      refines the centre (ellipse_fit.h).
 #pragma once
 
 #include <cstdint>
@@ -43,7 +50,7 @@ struct DetectOptions {
   bool fit_model = false;      // refine centres by a blurred-ellipse fit (see README)
   bool keep_rejected = false;  // return rejected blobs too (debug output)
 
-  void Check() const;  // throws UsageError
+  void Check() const;  // throws OptionError naming the field out of range
 };
 
 struct DetectStats {

@@ -7,9 +7,8 @@ retrotrack_add_library(retrotrack_sim
     simulate.cc
   DEPS
     retrotrack_core
-    retrotrack_codes
     retrotrack_image
-    Threads::Threads
+    Threads::Threads  # std::mutex of the renderer's quadrature cache
 )
 
 # calib/*.json compiled in as the default objects, so the simulator and the

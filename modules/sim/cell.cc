@@ -4,15 +4,14 @@
 #include <random>
 #include <string>
 
-#include "modules/core/errors.h"
+#include "modules/core/check.h"
 
 namespace retrotrack {
 
 void CellOptions::Check() const {
-  if (num_cameras < 1 || num_cameras > 64) {
-    throw UsageError("--cameras: expected 1 to 64, got " + std::to_string(num_cameras));
-  }
-  if (width < 16 || height < 16) throw UsageError("cell: image size too small");
+  CHECK_OPTION("CellOptions", num_cameras, num_cameras >= 1 && num_cameras <= 64);
+  CHECK_OPTION("CellOptions", width, width >= 16);
+  CHECK_OPTION("CellOptions", height, height >= 16);
 }
 
 Rigid3d LookAt(const Eigen::Vector3d& centre, const Eigen::Vector3d& target) {

@@ -25,7 +25,7 @@ struct CellOptions {
   double pixel_um = 3.45;
   double focal_mm = 12.0;
 
-  void Check() const;  // throws UsageError
+  void Check() const;  // throws OptionError naming the field out of range
 };
 
 // Nodes spread evenly on the ring (the first at 45 degrees, so four nodes sit

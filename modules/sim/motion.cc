@@ -4,6 +4,7 @@
 #include <random>
 #include <string>
 
+#include "modules/core/check.h"
 #include "modules/core/errors.h"
 
 namespace retrotrack {
@@ -42,18 +43,16 @@ const Feature& RequireFeature(const ObjectModel& object, const std::string& name
 }  // namespace
 
 void TcpMotionOptions::Check() const {
-  if (frames_per_direction < 1)
-    throw UsageError("--frames-per-direction: must be >= 1");
-  if (positions < 1 || positions > 8) throw UsageError("--positions: expected 1 to 8");
-  if (repeats < 1) throw UsageError("--repeats: must be >= 1");
-  if (!(min_tilt_deg >= 0 && max_tilt_deg >= min_tilt_deg && max_tilt_deg < 60)) {
-    throw UsageError(
-        "tcp motion: tilt range must satisfy 0 <= min <= max < 60 degrees");
-  }
+  CHECK_OPTION("TcpMotionOptions", frames_per_direction, frames_per_direction >= 1);
+  CHECK_OPTION("TcpMotionOptions", positions, positions >= 1 && positions <= 8);
+  CHECK_OPTION("TcpMotionOptions", repeats, repeats >= 1);
+  CHECK_OPTION("TcpMotionOptions", min_tilt_deg, min_tilt_deg >= 0);
+  CHECK_OPTION("TcpMotionOptions", max_tilt_deg,
+               max_tilt_deg >= min_tilt_deg && max_tilt_deg < 60);
 }
 
 void CalibrationMotionOptions::Check() const {
-  if (frames < 1) throw UsageError("--frames: must be >= 1");
+  CHECK_OPTION("CalibrationMotionOptions", frames, frames >= 1);
 }
 
 std::vector<Eigen::Vector3d> ProbingDirections() {

@@ -46,7 +46,7 @@ struct TcpMotionOptions {
   double contact_jitter_mm = 0.002;  // contact point variation per frame
   double repeatability_mm = 0.015;   // robot repeatability between repeats
 
-  void Check() const;  // throws UsageError
+  void Check() const;  // throws OptionError naming the field out of range
 };
 
 // `tool` must have the feature `tcp`, `reference` the feature `sphere` with a

@@ -47,7 +47,7 @@ struct RenderOptions {
   double streaks_per_image = 0.7;
   double hot_pixels_per_image = 15.0;
 
-  void Check() const;  // throws UsageError
+  void Check() const;  // throws OptionError naming the field out of range
 };
 
 // One object in the scene.
@@ -88,10 +88,25 @@ class ImageRenderer {
   struct Rect {
     int x0, y0, x1, y1;  // inclusive
   };
-  // Adds weight * (PSF integrated over each pixel) at p; returns the touched
-  // rectangle.
+  // A target's image: its truth row and the rectangle it was drawn in.
+  struct Drawn {
+    size_t point_index;
+    int x0, y0, x1, y1;  // inclusive, may reach outside the image
+  };
+  // Adds weight * (PSF integrated over each pixel) at (u, v).
   void Splat(double u, double v, double weight, double sigma_px);
+  // Marks a rectangle (clipped to the image) as holding signal.
   void AddRect(int x0, int y0, int x1, int y1);
+  // Draws the region inside rim_ (about the projected centre uv) with the
+  // given radiance; returns the drawn light's centroid relative to uv.
+  void DrawRegion(const Eigen::Vector2d& uv, double radiance, double diameter_px,
+                  double* centroid_du, double* centroid_dv);
+  // Sets the noise-free peak of every drawn target and moves those too faint
+  // to see from *points to faint_.
+  void ListVisibleTargets(std::vector<TruthImagePoint>* points);
+  void DrawDistractors(std::mt19937_64& rng);
+  // Background, noise and quantisation of signal_ into *image; signal_ is
+  // left zero.
   void Compose(std::mt19937_64& rng, Image* image);
 
   RenderOptions options_;
@@ -102,6 +117,10 @@ class ImageRenderer {
   std::vector<TruthImagePoint> faint_;
   double gradient_x_ = 0, gradient_y_ = 0;
   std::vector<double> wx_, wy_;  // scratch for Splat
+  // Scratch of Render, kept to reuse its capacity.
+  std::vector<Drawn> drawn_;
+  std::vector<Eigen::Vector2d> rim_;  // the rim polygon of the target drawn
+  std::vector<bool> keep_;
 };
 
 }  // namespace retrotrack

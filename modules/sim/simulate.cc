@@ -1,19 +1,19 @@
 #include "modules/sim/simulate.h"
 
-#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
 #include <memory>
 #include <optional>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "modules/core/check.h"
 #include "modules/core/dataset.h"
 #include "modules/core/errors.h"
 #include "modules/core/network.h"
 #include "modules/core/pose_log.h"
+#include "modules/core/thread_pool.h"
 #include "modules/core/truth.h"
 #include "modules/image/image.h"
 #include "modules/sim/default_objects.h"
@@ -23,18 +23,16 @@ namespace retrotrack {
 namespace fs = std::filesystem;
 
 void SimulateOptions::Check() const {
-  if (scenario != "tcp" && scenario != "calibration") {
-    throw UsageError("--scenario: expected tcp or calibration, got '" + scenario + "'");
-  }
-  if (image_extension != "png" && image_extension != "tif") {
-    throw UsageError("--image-format: expected png or tif");
-  }
-  if (cameras < 1 || cameras > 64) throw UsageError("--cameras: expected 1 to 64");
-  if (frames_per_direction < 1)
-    throw UsageError("--frames-per-direction: must be >= 1");
-  if (positions < 1 || positions > 8) throw UsageError("--positions: expected 1 to 8");
-  if (repeats < 1) throw UsageError("--repeats: must be >= 1");
-  if (frames < 1) throw UsageError("--frames: must be >= 1");
+  CHECK_OPTION("SimulateOptions", scenario,
+               scenario == "tcp" || scenario == "calibration");
+  CHECK_OPTION("SimulateOptions", image_extension,
+               image_extension == "png" || image_extension == "tif");
+  CHECK_OPTION("SimulateOptions", cameras, cameras >= 1 && cameras <= 64);
+  CHECK_OPTION("SimulateOptions", frames_per_direction, frames_per_direction >= 1);
+  CHECK_OPTION("SimulateOptions", positions, positions >= 1 && positions <= 8);
+  CHECK_OPTION("SimulateOptions", repeats, repeats >= 1);
+  CHECK_OPTION("SimulateOptions", frames, frames >= 1);
+  CHECK_OPTION("SimulateOptions", bits, bits == 8 || bits == 16);
   RenderOptions r = render;
   r.bits = bits;
   r.Check();
@@ -49,6 +47,139 @@ ObjectModel DefaultArtefact() {
                         "calib/artefact.json");
 }
 
+namespace {
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// What is simulated: the objects and their motion.
+struct Scenario {
+  std::vector<ObjectModel> models;  // the cube first, then the tool (tcp)
+  std::vector<SimFrame> frames;
+  std::optional<TruthTcp> tcp;
+};
+
+Scenario MakeScenario(const SimulateOptions& options) {
+  Scenario s;
+  s.models.push_back(options.cube_file.empty() ? DefaultCube()
+                                               : ReadObjectFile(options.cube_file));
+  if (options.scenario == "tcp") {
+    s.models.push_back(options.artefact_file.empty()
+                           ? DefaultArtefact()
+                           : ReadObjectFile(options.artefact_file));
+    TcpMotionOptions motion;
+    motion.frames_per_direction = options.frames_per_direction;
+    motion.positions = options.positions;
+    motion.repeats = options.repeats;
+    motion.seed = options.seed;
+    s.frames = MakeTcpMotion(s.models[0], s.models[1], motion);
+    const Feature* f = s.models[1].FindFeature("tcp");
+    s.tcp = TruthTcp{s.models[1].name, f->xyz};
+  } else {
+    CalibrationMotionOptions motion;
+    motion.frames = options.frames;
+    motion.seed = options.seed;
+    s.frames = MakeCalibrationMotion(s.models[0], motion);
+  }
+  return s;
+}
+
+// The dataset's folders, dataset.json and network_truth.json.
+Dataset WriteDatasetFiles(const std::string& out_dir, const Network& network,
+                          const std::vector<SimFrame>& frames,
+                          const std::string& image_extension) {
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw IoError(out_dir + ": cannot create folder: " + ec.message());
+  Dataset dataset;
+  dataset.root = out_dir;
+  dataset.images = "{camera}/{frame:06d}." + image_extension;
+  for (const NetworkCamera& c : network.cameras) {
+    dataset.cameras.push_back(c.camera.id);
+    fs::create_directories(fs::path(out_dir) / c.camera.id, ec);
+    if (ec) throw IoError(out_dir + "/" + c.camera.id + ": cannot create folder");
+  }
+  for (const SimFrame& f : frames) dataset.frames.push_back(f.info);
+  WriteDatasetFile((fs::path(out_dir) / "dataset.json").string(), dataset);
+  WriteNetworkFile((fs::path(out_dir) / "network_truth.json").string(), network);
+  return dataset;
+}
+
+// A thread's renderer and image, one per slot of the pool, made on the
+// slot's first use.
+struct RenderSlot {
+  explicit RenderSlot(const RenderOptions& o) : renderer(o) {}
+  ImageRenderer renderer;
+  Image image;
+  double render_seconds = 0;
+};
+
+// Renders and writes every camera's image of one frame on the thread pool;
+// points[c] and faint[c] receive camera c's truth rows.
+void RenderFrame(const Network& network, const Dataset& dataset, const SimFrame& frame,
+                 const std::vector<SceneObject>& scene, const RenderOptions& render,
+                 uint64_t seed, std::vector<std::unique_ptr<RenderSlot>>* slots,
+                 std::vector<std::vector<TruthImagePoint>>* points,
+                 std::vector<std::vector<TruthImagePoint>>* faint) {
+  const int n_cameras = static_cast<int>(network.cameras.size());
+  GlobalThreadPool().ParallelFor(n_cameras, [&](int c, int slot) {
+    std::unique_ptr<RenderSlot>& w = (*slots)[slot];
+    if (!w) w = std::make_unique<RenderSlot>(render);
+    (*points)[c].clear();
+    const auto t0 = std::chrono::steady_clock::now();
+    // One seed per image, independent of the thread that renders it.
+    const uint64_t image_seed = seed * 1000003ull + frame.info.frame * 131ull + c;
+    w->renderer.Render(network.cameras[c].camera, network.cameras[c].T_camera_world,
+                       scene, frame.info.frame, image_seed, &w->image, &(*points)[c]);
+    (*faint)[c] = w->renderer.faint();
+    w->render_seconds += SecondsSince(t0);
+    WriteImage(dataset.ImagePath(network.cameras[c].camera.id, frame.info.frame),
+               w->image);
+  });
+}
+
+// The frame's truth rows, and the true poses as a pose log (spec section 7,
+// to test the stages after tracking on their own) with the number of
+// targets and cameras that see each object. Returns the target images.
+long long WriteFrameTruth(const SimFrame& frame,
+                          const std::vector<std::vector<TruthImagePoint>>& points,
+                          const std::vector<std::vector<TruthImagePoint>>& faint,
+                          TruthWriter* truth, PoseLogWriter* true_poses) {
+  TruthPose pose;
+  pose.frame = frame.info.frame;
+  pose.T_world_object = frame.T_world_object;
+  truth->AddPose(pose);
+  long long image_points = 0;
+  std::map<std::string, std::pair<int, int>> seen;  // object: targets, cameras
+  for (size_t c = 0; c < points.size(); ++c) {
+    truth->AddImagePoints(points[c]);
+    truth->AddFaintImagePoints(faint[c]);
+    image_points += static_cast<long long>(points[c].size());
+    std::map<std::string, int> in_camera;
+    for (const TruthImagePoint& p : points[c])
+      ++in_camera[p.target.substr(0, p.target.find('/'))];
+    for (const auto& [name, n] : in_camera) {
+      seen[name].first += n;
+      seen[name].second += 1;
+    }
+  }
+  for (const auto& [name, T_world_object] : frame.T_world_object) {
+    PoseRecord r;
+    r.frame = frame.info.frame;
+    r.time = frame.info.time;
+    r.object = name;
+    r.T_world_object = T_world_object;
+    r.targets = seen[name].first;
+    r.cameras = seen[name].second;
+    r.tags = frame.info.tags;
+    true_poses->Write(r);
+  }
+  return image_points;
+}
+
+}  // namespace
+
 SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& options,
                          const ProgressFn& progress) {
   options.Check();
@@ -58,153 +189,44 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
   cell.num_cameras = options.cameras;
   cell.seed = options.seed;
   const Network network = MakeCell(cell);
-
-  std::vector<ObjectModel> models;
-  models.push_back(options.cube_file.empty() ? DefaultCube()
-                                             : ReadObjectFile(options.cube_file));
-  std::vector<SimFrame> frames;
-  std::optional<TruthTcp> tcp;
-  if (options.scenario == "tcp") {
-    models.push_back(options.artefact_file.empty()
-                         ? DefaultArtefact()
-                         : ReadObjectFile(options.artefact_file));
-    TcpMotionOptions motion;
-    motion.frames_per_direction = options.frames_per_direction;
-    motion.positions = options.positions;
-    motion.repeats = options.repeats;
-    motion.seed = options.seed;
-    frames = MakeTcpMotion(models[0], models[1], motion);
-    const Feature* f = models[1].FindFeature("tcp");
-    tcp = TruthTcp{models[1].name, f->xyz};
-  } else {
-    CalibrationMotionOptions motion;
-    motion.frames = options.frames;
-    motion.seed = options.seed;
-    frames = MakeCalibrationMotion(models[0], motion);
-  }
-
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec) throw IoError(out_dir + ": cannot create folder: " + ec.message());
-  Dataset dataset;
-  dataset.root = out_dir;
-  dataset.images = "{camera}/{frame:06d}." + options.image_extension;
-  for (const NetworkCamera& c : network.cameras) {
-    dataset.cameras.push_back(c.camera.id);
-    fs::create_directories(fs::path(out_dir) / c.camera.id, ec);
-    if (ec) throw IoError(out_dir + "/" + c.camera.id + ": cannot create folder");
-  }
-  for (const SimFrame& f : frames) dataset.frames.push_back(f.info);
-  WriteDatasetFile((fs::path(out_dir) / "dataset.json").string(), dataset);
-  WriteNetworkFile((fs::path(out_dir) / "network_truth.json").string(), network);
-
+  const Scenario scenario = MakeScenario(options);
+  const Dataset dataset =
+      WriteDatasetFiles(out_dir, network, scenario.frames, options.image_extension);
   std::map<std::string, ObjectModel> object_map;
-  for (const ObjectModel& m : models) object_map[m.name] = m;
+  for (const ObjectModel& m : scenario.models) object_map[m.name] = m;
   TruthWriter truth((fs::path(out_dir) / "truth.json").string(), network, object_map,
-                    tcp);
+                    scenario.tcp);
   PoseLogWriter true_poses((fs::path(out_dir) / "poses_truth.csv").string());
-
-  const int n_cameras = static_cast<int>(network.cameras.size());
-  int n_threads = options.threads > 0
-                      ? options.threads
-                      : static_cast<int>(std::thread::hardware_concurrency());
-  n_threads = std::clamp(n_threads, 1, n_cameras);
 
   RenderOptions render = options.render;
   render.bits = options.bits;
-  struct Worker {
-    explicit Worker(const RenderOptions& o) : renderer(o) {}
-    ImageRenderer renderer;
-    Image image;
-    double render_seconds = 0;
-  };
-  std::vector<std::unique_ptr<Worker>> workers;
-  for (int t = 0; t < n_threads; ++t)
-    workers.push_back(std::make_unique<Worker>(render));
-
-  SimulateSummary summary;
+  std::vector<std::unique_ptr<RenderSlot>> slots(GlobalThreadPool().num_threads());
+  const size_t n_cameras = network.cameras.size();
   std::vector<std::vector<TruthImagePoint>> points(n_cameras), faint(n_cameras);
-  std::vector<std::string> errors(n_threads);
-  for (size_t fi = 0; fi < frames.size(); ++fi) {
-    const SimFrame& frame = frames[fi];
-    std::vector<SceneObject> scene;
-    for (const ObjectModel& m : models) {
+  std::vector<SceneObject> scene;
+  SimulateSummary summary;
+  for (const SimFrame& frame : scenario.frames) {
+    scene.clear();
+    for (const ObjectModel& m : scenario.models) {
       auto it = frame.T_world_object.find(m.name);
       if (it != frame.T_world_object.end()) scene.push_back({&m, it->second});
     }
-    auto work = [&](int t) {
-      try {
-        for (int c = t; c < n_cameras; c += n_threads) {
-          Worker& w = *workers[t];
-          points[c].clear();
-          const auto t0 = std::chrono::steady_clock::now();
-          // One seed per image, independent of the thread that renders it.
-          const uint64_t seed =
-              options.seed * 1000003ull + frame.info.frame * 131ull + c;
-          w.renderer.Render(network.cameras[c].camera,
-                            network.cameras[c].T_camera_world, scene, frame.info.frame,
-                            seed, &w.image, &points[c]);
-          faint[c] = w.renderer.faint();
-          w.render_seconds +=
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-                  .count();
-          WriteImage(dataset.ImagePath(network.cameras[c].camera.id, frame.info.frame),
-                     w.image);
-        }
-      } catch (const std::exception& e) {
-        errors[t] = e.what();
-      }
-    };
-    std::vector<std::thread> threads;
-    for (int t = 1; t < n_threads; ++t) threads.emplace_back(work, t);
-    work(0);
-    for (auto& th : threads) th.join();
-    for (const std::string& e : errors) {
-      if (!e.empty()) throw IoError(e);
-    }
-    TruthPose pose;
-    pose.frame = frame.info.frame;
-    pose.T_world_object = frame.T_world_object;
-    truth.AddPose(pose);
-    std::map<std::string, std::pair<int, int>> seen;  // object: targets, cameras
-    for (int c = 0; c < n_cameras; ++c) {
-      truth.AddImagePoints(points[c]);
-      truth.AddFaintImagePoints(faint[c]);
-      summary.image_points += static_cast<long long>(points[c].size());
-      std::map<std::string, int> in_camera;
-      for (const TruthImagePoint& p : points[c])
-        ++in_camera[p.target.substr(0, p.target.find('/'))];
-      for (const auto& [name, n] : in_camera) {
-        seen[name].first += n;
-        seen[name].second += 1;
-      }
-    }
-    // The true poses as a pose log (spec section 7), to test the stages after
-    // tracking on their own.
-    for (const auto& [name, T_world_object] : frame.T_world_object) {
-      PoseRecord r;
-      r.frame = frame.info.frame;
-      r.time = frame.info.time;
-      r.object = name;
-      r.T_world_object = T_world_object;
-      r.targets = seen[name].first;
-      r.cameras = seen[name].second;
-      r.tags = frame.info.tags;
-      true_poses.Write(r);
-    }
-    summary.images += n_cameras;
+    RenderFrame(network, dataset, frame, scene, render, options.seed, &slots, &points,
+                &faint);
+    summary.image_points += WriteFrameTruth(frame, points, faint, &truth, &true_poses);
+    summary.images += static_cast<int>(n_cameras);
     summary.frames += 1;
     if (progress) {
-      progress(summary.frames, static_cast<int>(frames.size()),
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-                   .count());
+      progress(summary.frames, static_cast<int>(scenario.frames.size()),
+               SecondsSince(start));
     }
   }
   truth.Close();
   true_poses.Close();
-  for (const auto& w : workers) summary.render_seconds += w->render_seconds;
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  for (const auto& w : slots) {
+    if (w) summary.render_seconds += w->render_seconds;
+  }
+  summary.seconds = SecondsSince(start);
   return summary;
 }
 

@@ -1,8 +1,9 @@
 // `retrotrack simulate`: writes a dataset of the simulated cell (spec
 // sections 4 and 5) frame by frame: dataset.json, one image per camera and
 // frame, truth.json streamed, network_truth.json (the true network as a
-// network file) and poses_truth.csv (the true poses as a pose log). Memory
-// does not depend on the number of frames.
+// network file) and poses_truth.csv (the true poses as a pose log). Images
+// and truth rows are written as each frame is rendered: memory holds one
+// frame's images, whatever the number of frames.
 #pragma once
 
 #include <cstdint>
@@ -26,12 +27,11 @@ struct SimulateOptions {
   int frames = 120;  // calibration
   int bits = 8;
   std::string image_extension = "png";  // png | tif
-  int threads = 0;                      // 0: all cores
   std::string cube_file;                // empty: the built-in calib/cube.json
   std::string artefact_file;            // empty: the built-in calib/artefact.json
   RenderOptions render;
 
-  void Check() const;  // throws UsageError
+  void Check() const;  // throws OptionError naming the field out of range
 };
 
 struct SimulateSummary {
@@ -45,6 +45,8 @@ struct SimulateSummary {
 // Progress callback: frames done, frames in all, seconds since start.
 using ProgressFn = std::function<void(int, int, double)>;
 
+// Renders a frame's images in parallel on GlobalThreadPool() (its size set
+// by SetGlobalThreadCount); the files do not depend on the number of threads.
 SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& options,
                          const ProgressFn& progress = nullptr);
 

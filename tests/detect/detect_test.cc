@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -39,7 +40,7 @@ RenderOptions Quiet(int bits = 8) {
   return o;
 }
 
-// Detects and returns the blob nearest to (u, v), or nullptr.
+// The blob nearest to (u, v) within `within` px, or nullptr.
 const Blob* Nearest(const std::vector<Blob>& blobs, double u, double v,
                     double within = 1.0) {
   const Blob* best = nullptr;
@@ -52,6 +53,34 @@ const Blob* Nearest(const std::vector<Blob>& blobs, double u, double v,
     }
   }
   return best;
+}
+
+// Radial RMS distance from every point to its nearest blob; a point with no
+// blob within 1 px fails the test (and makes the RMS infinite).
+double RmsDistance(const std::vector<Blob>& blobs,
+                   const std::vector<Eigen::Vector2d>& points) {
+  double sum2 = 0;
+  for (const Eigen::Vector2d& p : points) {
+    const Blob* b = Nearest(blobs, p.x(), p.y());
+    if (!b) {
+      ADD_FAILURE() << "no blob within 1 px of (" << p.x() << ", " << p.y() << ")";
+      return std::numeric_limits<double>::infinity();
+    }
+    sum2 += std::pow(b->u - p.x(), 2) + std::pow(b->v - p.y(), 2);
+  }
+  return std::sqrt(sum2 / points.size());
+}
+
+std::vector<Eigen::Vector2d> Centres(const std::vector<TruthImagePoint>& truth) {
+  std::vector<Eigen::Vector2d> c;
+  for (const TruthImagePoint& t : truth) c.emplace_back(t.u, t.v);
+  return c;
+}
+
+std::vector<Eigen::Vector2d> Centres(const std::vector<Blob>& blobs) {
+  std::vector<Eigen::Vector2d> c;
+  for (const Blob& b : blobs) c.emplace_back(b.u, b.v);
+  return c;
 }
 
 TEST(Detect, NoiseFreeCentresAreWithinAHundredthOfAPixel) {
@@ -260,6 +289,9 @@ TEST(Detect, EmptyAndConstantImagesGiveNothing) {
   }
 }
 
+// The same scene rendered with the same noise at 8 and 16 bits: the 16-bit
+// image's centres are those of the 8-bit image (to the 8-bit quantisation),
+// and near the truth.
 TEST(Detect, SixteenBitImagesGiveTheSameCentres) {
   const Camera cam = SmallCamera(640, 480);
   TargetFieldOptions fo;
@@ -278,15 +310,12 @@ TEST(Detect, SixteenBitImagesGiveTheSameCentres) {
   DetectBlobs(i16, DetectOptions(), &ws, &b16);
   ASSERT_EQ(b16.size(), truth.size());
   ASSERT_EQ(b8.size(), b16.size());
-  double sum2 = 0;
-  for (const TruthImagePoint& t : truth) {
-    const Blob* b = Nearest(b16, t.u, t.v);
-    ASSERT_NE(b, nullptr);
-    sum2 += std::pow(b->u - t.u, 2) + std::pow(b->v - t.v, 2);
-  }
-  EXPECT_LT(std::sqrt(sum2 / truth.size()), 0.03);
+  EXPECT_LT(RmsDistance(b8, Centres(b16)), 0.005);  // 0.002 measured
+  EXPECT_LT(RmsDistance(b16, Centres(truth)), 0.03);
 }
 
+// The blurred-ellipse fit's centres agree with the centroid's (to about
+// their error against the truth), and are as close to the truth.
 TEST(Detect, ModelFitAgreesWithTheCentroid) {
   const Camera cam = SmallCamera(800, 600);
   TargetFieldOptions fo;
@@ -297,19 +326,16 @@ TEST(Detect, ModelFitAgreesWithTheCentroid) {
   std::vector<TruthImagePoint> truth;
   ImageRenderer(Quiet()).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 8, &image,
                                 &truth);
+  DetectWorkspace ws;
+  std::vector<Blob> centroids, fitted;
+  DetectBlobs(image, DetectOptions(), &ws, &centroids);
   DetectOptions fit;
   fit.fit_model = true;
-  DetectWorkspace ws;
-  std::vector<Blob> blobs;
-  DetectBlobs(image, fit, &ws, &blobs);
-  ASSERT_EQ(blobs.size(), truth.size());
-  double sum2 = 0;
-  for (const TruthImagePoint& t : truth) {
-    const Blob* b = Nearest(blobs, t.u, t.v);
-    ASSERT_NE(b, nullptr);
-    sum2 += std::pow(b->u - t.u, 2) + std::pow(b->v - t.v, 2);
-  }
-  EXPECT_LT(std::sqrt(sum2 / truth.size()), 0.025);
+  DetectBlobs(image, fit, &ws, &fitted);
+  ASSERT_EQ(fitted.size(), truth.size());
+  ASSERT_EQ(centroids.size(), truth.size());
+  EXPECT_LT(RmsDistance(centroids, Centres(fitted)), 0.015);  // 0.006 measured
+  EXPECT_LT(RmsDistance(fitted, Centres(truth)), 0.025);
 }
 
 TEST(ReadImage, TruncatedPngIsReportedWithItsName) {

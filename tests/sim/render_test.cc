@@ -34,6 +34,11 @@ ObjectModel SingleDisc(const Eigen::Vector3d& normal, double diameter_mm = 6.0) 
   return m;
 }
 
+// One object at `where` (mm, camera frame), unrotated.
+SceneObject At(const ObjectModel& model, const Eigen::Vector3d& where) {
+  return {&model, Rigid3d(Eigen::Quaterniond::Identity(), where)};
+}
+
 RenderOptions NoiseFree() {
   RenderOptions o;
   o.bits = 16;
@@ -86,11 +91,9 @@ TEST_P(NoiseFreeCentroid, IsTheProjectionPlusTheStatedEccentricity) {
       Eigen::Vector3d(std::sin(tilt) * 0.6, std::sin(tilt) * 0.8, -std::cos(tilt)));
   for (int k = 0; k < 5; ++k) {
     const Eigen::Vector3d where(2.1 + 3.3 * k, -5.7 + 2.2 * k, c.distance_mm);
-    std::vector<SceneObject> scene = {
-        {&disc, Rigid3d(Eigen::Quaterniond::Identity(), where)}};
     Image image;
     std::vector<TruthImagePoint> points;
-    renderer.Render(cam, Rigid3d(), scene, 0, 1, &image, &points);
+    renderer.Render(cam, Rigid3d(), {At(disc, where)}, 0, 1, &image, &points);
     ASSERT_EQ(points.size(), 1u);
     const TruthImagePoint& p = points[0];
     const Eigen::Vector2d centroid =
@@ -116,11 +119,9 @@ TEST(Render, EccentricityOfAnObliqueNearDiscIsStated) {
   // 20 mm disc at 400 mm, 60 degrees: the ellipse centre moves measurably.
   const ObjectModel disc =
       SingleDisc(Eigen::Vector3d(std::sin(1.05), 0, -std::cos(1.05)), 20);
-  std::vector<SceneObject> scene = {
-      {&disc, Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(3, 2, 400))}};
   Image image;
   std::vector<TruthImagePoint> points;
-  renderer.Render(cam, Rigid3d(), scene, 0, 1, &image, &points);
+  renderer.Render(cam, Rigid3d(), {At(disc, {3, 2, 400})}, 0, 1, &image, &points);
   ASSERT_EQ(points.size(), 1u);
   // Perspective: the nearer half of the disc is larger in the image.
   EXPECT_GT(std::abs(points[0].centroid_du), 0.05);
@@ -139,19 +140,13 @@ TEST(Render, DiscFacingAwayOrHiddenIsNotDrawn) {
   const ObjectModel facing = SingleDisc(Eigen::Vector3d(0, 0, -1));
   Image image;
   std::vector<TruthImagePoint> points;
-  renderer.Render(cam, Rigid3d(),
-                  {{&away, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})}}, 0,
-                  1, &image, &points);
+  renderer.Render(cam, Rigid3d(), {At(away, {0, 0, 2000})}, 0, 1, &image, &points);
   EXPECT_TRUE(points.empty());
-  renderer.Render(cam, Rigid3d(),
-                  {{&facing, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})},
-                   {&blocker, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 1000})}},
+  renderer.Render(cam, Rigid3d(), {At(facing, {0, 0, 2000}), At(blocker, {0, 0, 1000})},
                   0, 1, &image, &points);
   EXPECT_TRUE(points.empty());
   // Without the blocker, it is drawn.
-  renderer.Render(cam, Rigid3d(),
-                  {{&facing, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2000})}}, 0,
-                  1, &image, &points);
+  renderer.Render(cam, Rigid3d(), {At(facing, {0, 0, 2000})}, 0, 1, &image, &points);
   EXPECT_EQ(points.size(), 1u);
 }
 
@@ -164,16 +159,12 @@ TEST(Render, NearTargetsSaturateAnd16BitKeepsRange) {
   const ObjectModel disc = SingleDisc(Eigen::Vector3d(0, 0, -1));
   Image image;
   std::vector<TruthImagePoint> points;
-  renderer.Render(cam, Rigid3d(),
-                  {{&disc, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 1200})}}, 0,
-                  1, &image, &points);
+  renderer.Render(cam, Rigid3d(), {At(disc, {0, 0, 1200})}, 0, 1, &image, &points);
   ASSERT_EQ(image.bits, 8);
   EXPECT_EQ(*std::max_element(image.data8.begin(), image.data8.end()), 255);
   o.bits = 16;
   ImageRenderer renderer16(o);
-  renderer16.Render(cam, Rigid3d(),
-                    {{&disc, Rigid3d(Eigen::Quaterniond::Identity(), {0, 0, 2600})}}, 0,
-                    1, &image, &points);
+  renderer16.Render(cam, Rigid3d(), {At(disc, {0, 0, 2600})}, 0, 1, &image, &points);
   ASSERT_EQ(image.bits, 16);
   const int peak = *std::max_element(image.data16.begin(), image.data16.end());
   EXPECT_GT(peak, 100 * 256);
@@ -185,8 +176,7 @@ TEST(Render, SameSeedSameImage) {
   const ObjectModel cube = DefaultCube();
   RenderOptions o;
   ImageRenderer a(o), b(o);
-  const std::vector<SceneObject> scene = {
-      {&cube, Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(900, 0, 500))}};
+  const std::vector<SceneObject> scene = {At(cube, {900, 0, 500})};
   Image ia, ib;
   std::vector<TruthImagePoint> pa, pb;
   a.Render(net.cameras[0].camera, net.cameras[0].T_camera_world, scene, 0, 42, &ia,
