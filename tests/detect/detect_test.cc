@@ -33,11 +33,41 @@ ObjectModel Discs(const std::vector<Eigen::Vector3d>& where, double diameter_mm,
   return m;
 }
 
+// A random field of `targets` discs in front of cam (MakeTargetField).
+ObjectModel Field(const Camera& cam, int targets, double neighbour_fraction,
+                  double border_px, uint64_t seed = 1) {
+  TargetFieldOptions fo;
+  fo.targets = targets;
+  fo.neighbour_fraction = neighbour_fraction;
+  fo.border_px = border_px;
+  fo.seed = seed;
+  return MakeTargetField(cam, fo);
+}
+
 RenderOptions Quiet(int bits = 8) {
   RenderOptions o;
   o.bits = bits;
   o.distractors = false;
   return o;
+}
+
+// What the detector finds in a render of `model` (its frame the camera's).
+struct Detected {
+  std::vector<TruthImagePoint> truth;
+  std::vector<Blob> blobs;
+  DetectStats stats;
+};
+
+Detected RenderAndDetect(const RenderOptions& render, const Camera& cam,
+                         const ObjectModel& model, uint64_t seed,
+                         const DetectOptions& options = DetectOptions()) {
+  Detected d;
+  Image image;
+  ImageRenderer(render).Render(cam, Rigid3d(), {{&model, Rigid3d()}}, 0, seed, &image,
+                               &d.truth);
+  DetectWorkspace ws;
+  DetectBlobs(image, options, &ws, &d.blobs, &d.stats);
+  return d;
 }
 
 // The blob nearest to (u, v) within `within` px, or nullptr.
@@ -118,21 +148,11 @@ TEST(Detect, NoiseFreeCentresAreWithinAHundredthOfAPixel) {
 
 TEST(Detect, NoisyFieldMeetsTheAccuracyFigure) {
   Camera cam = SmallCamera(1200, 900);
-  TargetFieldOptions fo;
-  fo.targets = 60;
-  fo.neighbour_fraction = 0;
-  fo.seed = 3;
-  const ObjectModel field = MakeTargetField(cam, fo);
+  const ObjectModel field = Field(cam, 60, 0, 12, 3);
   RenderOptions o = Quiet(8);
   o.read_noise_dn = 1.5;
   o.psf_sigma_px = 0.7;
-  ImageRenderer renderer(o);
-  Image image;
-  std::vector<TruthImagePoint> truth;
-  renderer.Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 11, &image, &truth);
-  DetectWorkspace ws;
-  std::vector<Blob> blobs;
-  DetectBlobs(image, DetectOptions(), &ws, &blobs);
+  const auto [truth, blobs, stats] = RenderAndDetect(o, cam, field, 11);
   double sum2 = 0, sigma2 = 0;
   int found = 0;
   for (const TruthImagePoint& t : truth) {
@@ -158,14 +178,8 @@ TEST(Detect, SaturatedTargetIsFoundAndFlagged) {
   const Camera cam = SmallCamera();
   RenderOptions o = Quiet();
   o.reference_peak_dn = 900;
-  ImageRenderer renderer(o);
   const ObjectModel m = Discs({Eigen::Vector3d(3, -2, 2000)}, 8);
-  Image image;
-  std::vector<TruthImagePoint> truth;
-  renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, 5, &image, &truth);
-  DetectWorkspace ws;
-  std::vector<Blob> blobs;
-  DetectBlobs(image, DetectOptions(), &ws, &blobs);
+  const auto [truth, blobs, stats] = RenderAndDetect(o, cam, m, 5);
   ASSERT_EQ(blobs.size(), 1u);
   EXPECT_TRUE(blobs[0].saturated);
   EXPECT_EQ(blobs[0].peak, 255);
@@ -175,18 +189,11 @@ TEST(Detect, SaturatedTargetIsFoundAndFlagged) {
 TEST(Detect, BlobCutByTheBorderIsRejected) {
   Camera cam = SmallCamera();
   const ObjectModel m = Discs({Eigen::Vector3d(0, 0, 2000)}, 8);
-  ImageRenderer renderer(Quiet());
-  Image image;
-  std::vector<TruthImagePoint> truth;
   // Principal point moved so the disc's image sits on the left edge.
   cam.cx = 1.0;
-  renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, 5, &image, &truth);
   DetectOptions options;
   options.keep_rejected = true;
-  DetectWorkspace ws;
-  std::vector<Blob> blobs;
-  DetectStats stats;
-  DetectBlobs(image, options, &ws, &blobs, &stats);
+  const auto [truth, blobs, stats] = RenderAndDetect(Quiet(), cam, m, 5, options);
   // Noise specks come back too (as too small); exactly one blob is the cut
   // target.
   int border = 0;
@@ -200,43 +207,30 @@ TEST(Detect, BlobCutByTheBorderIsRejected) {
 
 TEST(Detect, MergedPairIsRejectedAndCloseNeighboursAreNot) {
   const Camera cam = SmallCamera();
-  ImageRenderer renderer(Quiet());
   const double z = 2000, d = 10;  // 10 mm discs: 17 px images
   DetectOptions options;
   options.keep_rejected = true;
-  DetectWorkspace ws;
-  std::vector<Blob> blobs;
-  Image image;
-  std::vector<TruthImagePoint> truth;
   // Centres 1.15 diameters apart: their blurred images touch.
   const ObjectModel merged =
       Discs({Eigen::Vector3d(-5.75, 0, z), Eigen::Vector3d(5.75, 0, z)}, d);
-  renderer.Render(cam, Rigid3d(), {{&merged, Rigid3d()}}, 0, 6, &image, &truth);
-  DetectBlobs(image, options, &ws, &blobs);
-  ASSERT_EQ(blobs.size(), 1u);
-  EXPECT_EQ(blobs[0].reject, RejectReason::kMerged);
+  const std::vector<Blob> one = RenderAndDetect(Quiet(), cam, merged, 6, options).blobs;
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].reject, RejectReason::kMerged);
   // 1.6 diameters apart: two separate, accepted targets.
   const ObjectModel pair =
       Discs({Eigen::Vector3d(-8, 0, z), Eigen::Vector3d(8, 0, z)}, d);
-  renderer.Render(cam, Rigid3d(), {{&pair, Rigid3d()}}, 0, 6, &image, &truth);
-  DetectBlobs(image, options, &ws, &blobs);
-  ASSERT_EQ(blobs.size(), 2u);
-  for (const Blob& b : blobs) EXPECT_EQ(b.reject, RejectReason::kNone);
+  const std::vector<Blob> two = RenderAndDetect(Quiet(), cam, pair, 6, options).blobs;
+  ASSERT_EQ(two.size(), 2u);
+  for (const Blob& b : two) EXPECT_EQ(b.reject, RejectReason::kNone);
 }
 
 TEST(Detect, ObliqueSingleDiscIsNotMistakenForAMergedPair) {
   const Camera cam = SmallCamera();
-  ImageRenderer renderer(Quiet());
-  DetectWorkspace ws;
-  std::vector<Blob> blobs;
   for (double tilt_deg : {50.0, 60.0, 70.0}) {
     const double t = tilt_deg * M_PI / 180;
     const ObjectModel m = Discs({Eigen::Vector3d(2, 1, 1800)}, 10,
                                 Eigen::Vector3d(std::sin(t), 0, -std::cos(t)));
-    Image image;
-    std::vector<TruthImagePoint> truth;
-    renderer.Render(cam, Rigid3d(), {{&m, Rigid3d()}}, 0, 9, &image, &truth);
-    DetectBlobs(image, DetectOptions(), &ws, &blobs);
+    const auto [truth, blobs, stats] = RenderAndDetect(Quiet(), cam, m, 9);
     ASSERT_EQ(blobs.size(), 1u) << tilt_deg;
     EXPECT_LT(std::hypot(blobs[0].u - truth[0].u, blobs[0].v - truth[0].v), 0.05);
   }
@@ -294,44 +288,24 @@ TEST(Detect, EmptyAndConstantImagesGiveNothing) {
 // and near the truth.
 TEST(Detect, SixteenBitImagesGiveTheSameCentres) {
   const Camera cam = SmallCamera(640, 480);
-  TargetFieldOptions fo;
-  fo.targets = 20;
-  fo.border_px = 20;
-  const ObjectModel field = MakeTargetField(cam, fo);
-  RenderOptions o8 = Quiet(8), o16 = Quiet(16);
-  Image i8, i16;
-  std::vector<TruthImagePoint> truth;
-  ImageRenderer(o8).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 4, &i8, &truth);
-  truth.clear();
-  ImageRenderer(o16).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 4, &i16, &truth);
-  DetectWorkspace ws;
-  std::vector<Blob> b8, b16;
-  DetectBlobs(i8, DetectOptions(), &ws, &b8);
-  DetectBlobs(i16, DetectOptions(), &ws, &b16);
-  ASSERT_EQ(b16.size(), truth.size());
-  ASSERT_EQ(b8.size(), b16.size());
-  EXPECT_LT(RmsDistance(b8, Centres(b16)), 0.005);  // 0.002 measured
-  EXPECT_LT(RmsDistance(b16, Centres(truth)), 0.03);
+  const ObjectModel field = Field(cam, 20, 0.2, 20);
+  const Detected d8 = RenderAndDetect(Quiet(8), cam, field, 4);
+  const Detected d16 = RenderAndDetect(Quiet(16), cam, field, 4);
+  ASSERT_EQ(d16.blobs.size(), d16.truth.size());
+  ASSERT_EQ(d8.blobs.size(), d16.blobs.size());
+  EXPECT_LT(RmsDistance(d8.blobs, Centres(d16.blobs)), 0.005);  // 0.002 measured
+  EXPECT_LT(RmsDistance(d16.blobs, Centres(d16.truth)), 0.03);
 }
 
 // The blurred-ellipse fit's centres agree with the centroid's (to about
 // their error against the truth), and are as close to the truth.
 TEST(Detect, ModelFitAgreesWithTheCentroid) {
   const Camera cam = SmallCamera(800, 600);
-  TargetFieldOptions fo;
-  fo.targets = 25;
-  fo.neighbour_fraction = 0;
-  const ObjectModel field = MakeTargetField(cam, fo);
-  Image image;
-  std::vector<TruthImagePoint> truth;
-  ImageRenderer(Quiet()).Render(cam, Rigid3d(), {{&field, Rigid3d()}}, 0, 8, &image,
-                                &truth);
-  DetectWorkspace ws;
-  std::vector<Blob> centroids, fitted;
-  DetectBlobs(image, DetectOptions(), &ws, &centroids);
+  const ObjectModel field = Field(cam, 25, 0, 12);
   DetectOptions fit;
   fit.fit_model = true;
-  DetectBlobs(image, fit, &ws, &fitted);
+  const auto [truth, fitted, stats] = RenderAndDetect(Quiet(), cam, field, 8, fit);
+  const std::vector<Blob> centroids = RenderAndDetect(Quiet(), cam, field, 8).blobs;
   ASSERT_EQ(fitted.size(), truth.size());
   ASSERT_EQ(centroids.size(), truth.size());
   EXPECT_LT(RmsDistance(centroids, Centres(fitted)), 0.015);  // 0.006 measured
