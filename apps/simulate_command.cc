@@ -51,9 +51,11 @@ int RunSimulate(int argc, char** argv) {
   app.add_option("--artefact", options.artefact_file,
                  "tool object file (default: built-in calib/artefact.json)");
   app.add_option("--psf", options.render.psf_sigma_px, "PSF 1-sigma in px")
+      ->check(CLI::Range(0.3, 5.0))
       ->capture_default_str();
   app.add_option("--read-noise", options.render.read_noise_dn,
                  "read noise 1-sigma, 8-bit DN")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_flag("--noise-free", noise_free, "no noise and no distractors");
   app.add_flag("--quiet", quiet, "no progress on stderr");
