@@ -78,9 +78,9 @@ bool IsIsolated(const std::vector<TruthImagePoint>& truth, size_t i) {
 }
 
 // Matches detections to truth: a truth target is found by the nearest
-// detection within min(1 px, d / 4); isolated targets have no other target
-// within 2.5 mean diameters + 4 px. Unmatched detections are classified by
-// the nearest distractor.
+// detection within min(1 px, d / 4) (IsIsolated tells the isolated ones).
+// Detections that are no truth target's nearest within max(1.5 px, d / 2)
+// are false positives, classified by the nearest distractor.
 void Score(const std::vector<TruthImagePoint>& truth,
            const std::vector<Eigen::Vector2d>& found,
            const std::vector<Distractor>& distractors, Errors* errors) {

@@ -67,12 +67,13 @@ std::vector<Eigen::Vector2d> OpenCVThresholdCentroids(const cv::Mat& image) {
 }
 
 std::vector<Eigen::Vector2d> OpenCVSimpleBlobs(const cv::Mat& image) {
+  // SimpleBlobDetector wants 8 bits: a 16-bit image is scaled down to them,
+  // so the thresholds are in 8-bit DN for both.
   cv::SimpleBlobDetector::Params p;
-  const double scale = image.depth() == CV_8U ? 1.0 : 256.0;
   p.blobColor = 255;
-  p.minThreshold = static_cast<float>(20 * scale);
-  p.maxThreshold = static_cast<float>(200 * scale);
-  p.thresholdStep = static_cast<float>(10 * scale);
+  p.minThreshold = 20;
+  p.maxThreshold = 200;
+  p.thresholdStep = 10;
   p.filterByArea = true;
   p.minArea = 4;
   p.maxArea = 5000;
@@ -80,12 +81,10 @@ std::vector<Eigen::Vector2d> OpenCVSimpleBlobs(const cv::Mat& image) {
   p.filterByConvexity = false;
   p.filterByInertia = false;
   p.filterByColor = true;
-  static thread_local cv::Ptr<cv::SimpleBlobDetector> detector;
-  detector = cv::SimpleBlobDetector::create(p);
+  const cv::Ptr<cv::SimpleBlobDetector> detector = cv::SimpleBlobDetector::create(p);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat input = image;
-  if (image.depth() != CV_8U)
-    image.convertTo(input, CV_8U, 1.0 / 256);  // SBD wants 8 bits
+  if (image.depth() != CV_8U) image.convertTo(input, CV_8U, 1.0 / 256);
   detector->detect(input, keypoints);
   std::vector<Eigen::Vector2d> out;
   for (const auto& k : keypoints) out.emplace_back(k.pt.x, k.pt.y);

@@ -55,7 +55,7 @@ BlendImage Predicted(const TruthImagePoint& p, double du, double dv) {
 constexpr double kNoiseDn = 2.5;  // read noise and shot noise near the peak
 
 // Two discs whose blurred images merge into one blob (centres 1.1 diameters
-// apart), predicted 0.4 px off: the fit finds both centres to a few
+// apart), predicted half a pixel off: the fit finds both centres to a few
 // hundredths of a pixel, consistently with its own sigmas, over seeds.
 TEST(Deblend, MergedPairIsMeasuredToAFewHundredthsOfAPixel) {
   const ObjectModel model = Discs({-5.5, 5.5});
