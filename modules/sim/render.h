@@ -11,8 +11,9 @@
 // angle of discs and with vignetting. Then: a background with a gradient,
 // read noise and shot noise, 8- or 16-bit quantisation and saturation, and
 // distractors (round specular glints, streaks from the robot, hot pixels).
-// Targets hidden behind another object's body box are not drawn; dots of a
-// tile merge when their images overlap at grazing views.
+// Targets hidden behind an object's body box (another object's; for spheres
+// off the body, their own's too) are not drawn; dots of a tile merge when
+// their images overlap at grazing views.
 #pragma once
 
 #include <cstdint>
