@@ -693,10 +693,10 @@ TEST_F(IoTest, PoseLogWithEulerAnglesOnly) {
   EXPECT_FALSE(read[1].ok());
 }
 
-// The real pivot recording (shared/data/pivot) reads with its empty columns,
+// The real pivot recording (testdata/pivot) reads with its empty columns,
 // and its first pose is the first matrix of the original files.
 TEST(PivotData, ReadsRealPoseLog) {
-  const std::string dir = RETROTRACK_SOURCE_DIR "/../shared/data/pivot";
+  const std::string dir = RETROTRACK_SOURCE_DIR "/testdata/pivot";
   const std::vector<PoseRecord> poses = ReadPoseLog(dir + "/poses.csv");
   ASSERT_EQ(poses.size(), 1151u);
   EXPECT_EQ(poses[0].object, "pointer");

@@ -64,7 +64,7 @@ TEST(Euler, GimbalLockStillRepresentsTheRotation) {
 }
 
 TEST(Euler, MatchesThePivotRecording) {
-  // First row of ../shared/data/pivot/poses.csv against its matrix in
+  // First row of testdata/pivot/poses.csv against its matrix in
   // matrices.txt.
   Eigen::Matrix3d R;
   R << 0.2324886024, -0.9449805021, 0.2301324457, -0.9594704509, -0.1840910465,

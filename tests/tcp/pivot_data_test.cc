@@ -1,4 +1,4 @@
-// The real pivot recording of ../shared/data/pivot (scikit-surgerycore's
+// The real pivot recording of testdata/pivot (scikit-surgerycore's
 // PivotCalibration test data, 1151 poses). Their regression test
 // (tests/algorithms/test_pivot.py, test_return_value, on all files of
 // tests/data/PivotCalibration) expects for the plain linear least-squares
@@ -8,7 +8,6 @@
 // (A later version of that test expects other figures, 394.634 for y, 1.761
 // mm residual, ...; they belong to a changed file set, not to this one.)
 #include <cmath>
-#include <fstream>
 #include <iostream>
 #include <string>
 
@@ -21,15 +20,8 @@
 namespace retrotrack {
 namespace {
 
-// The recording: testdata/pivot/poses.csv when copied into the tree, else
-// ../shared/data/pivot/poses.csv beside it.
-std::string PivotLog() {
-  for (const char* path : {RETROTRACK_SOURCE_DIR "/testdata/pivot/poses.csv",
-                           RETROTRACK_SOURCE_DIR "/../shared/data/pivot/poses.csv"}) {
-    if (std::ifstream(path).good()) return path;
-  }
-  return RETROTRACK_SOURCE_DIR "/../shared/data/pivot/poses.csv";
-}
+// The recording, in the repository (testdata/pivot/README.md).
+const std::string kPivotLog = RETROTRACK_SOURCE_DIR "/testdata/pivot/poses.csv";
 
 const Eigen::Vector3d kPublishedTip(-14.476, 395.143, -7.558);
 const Eigen::Vector3d kPublishedPivot(-805.285, -85.448, -2112.066);
@@ -43,9 +35,9 @@ Eigen::Vector3d Vec(const nlohmann::json& j) {
 class PivotData : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const std::vector<PoseRecord> log = ReadPoseLog(PivotLog());
+    const std::vector<PoseRecord> log = ReadPoseLog(kPivotLog);
     const ContactFrameSet data =
-        ExtractContactFrames(log, PivotLog(), "pointer", "", Eigen::Vector3d::Zero());
+        ExtractContactFrames(log, kPivotLog, "pointer", "", Eigen::Vector3d::Zero());
     TcpOptions options;
     options.method = "lsq";
     options.radius_mm = 0.0;

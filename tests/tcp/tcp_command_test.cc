@@ -18,12 +18,7 @@ namespace retrotrack {
 namespace {
 
 const std::string kCube = RETROTRACK_SOURCE_DIR "/calib/cube.json";
-const std::string kPivotLog = [] {
-  const std::string in_tree = RETROTRACK_SOURCE_DIR "/testdata/pivot/poses.csv";
-  return std::ifstream(in_tree).good()
-             ? in_tree
-             : std::string(RETROTRACK_SOURCE_DIR "/../shared/data/pivot/poses.csv");
-}();
+const std::string kPivotLog = RETROTRACK_SOURCE_DIR "/testdata/pivot/poses.csv";
 
 std::string TempDir() {
   const std::string dir = std::string(RETROTRACK_BINARY_DIR) + "/tcp_command_test";
