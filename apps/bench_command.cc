@@ -5,9 +5,9 @@
 #include "apps/command.h"
 #include "apps/commands.h"
 #include "apps/targets_command.h"
-#include "apps/tcp_command.h"
 #include "bench/detect_bench.h"
 #include "bench/render_bench.h"
+#include "bench/tcp_bench.h"
 
 namespace retrotrack {
 
@@ -26,7 +26,13 @@ int RunBench(int argc, char** argv) {
     return argc < 2 ? kExitUsage : kExitOk;
   }
   const std::string which = argv[1];
-  if (which == "tcp") return RunBenchTcp(argc - 1, argv + 1);
+  if (which == "tcp") {
+    CLI::App app("Monte Carlo of the TCP methods on simulated probing",
+                 "retrotrack bench tcp");
+    TcpBenchOptions o;
+    AddTcpBenchFlags(&app, &o);
+    return RunCommand(app, argc - 1, argv + 1, [&] { return RunTcpBench(o); });
+  }
   if (which == "codes") return RunBenchCodes(argc - 1, argv + 1);
   if (which == "detect") {
     CLI::App app("Detector accuracy and speed against OpenCV",

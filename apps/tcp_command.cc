@@ -1,7 +1,9 @@
 #include "apps/tcp_command.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -13,9 +15,9 @@
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
 #include "modules/core/tcp_report.h"
-#include "modules/tcp/contact_frames.h"
 #include "modules/tcp/tcp_calibration.h"
-#include "modules/tcp/tracking_noise.h"
+#include "modules/tcp/tcp_from_pose_log.h"
+#include "modules/tcp/tcp_report_json.h"
 
 namespace retrotrack {
 
@@ -69,6 +71,80 @@ struct TcpCommandOptions {
   double noise_outliers = 0.0;  // fraction of tool poses off by 1.5 mm
 };
 
+// The flags TcpOptions::Check would reject, with the flag's name.
+void CheckFlags(const TcpCommandOptions& o, const TcpOptions& options) {
+  const auto& names = TcpMethodNames();
+  if (std::find(names.begin(), names.end(), options.method) == names.end()) {
+    throw UsageError("--method: unknown method '" + options.method +
+                     "' (expected contact, lsq, paper1, paper2 or paper2_z3)");
+  }
+  if (o.reference.empty() &&
+      (options.method == "paper2" || options.method == "paper2_z3")) {
+    throw UsageError("--method " + options.method +
+                     ": needs --reference (a sphere on an object)");
+  }
+  if (!(options.radius_mm >= 0.0 && std::isfinite(options.radius_mm))) {
+    throw UsageError("--radius: must be a finite number >= 0 (mm)");
+  }
+  if (!(options.family_alpha > 0.0 && options.family_alpha < 1.0)) {
+    throw UsageError("outlier test alpha must be in (0, 1)");
+  }
+  if (options.bootstrap_samples < 0) throw UsageError("bootstrap samples must be >= 0");
+}
+
+// The reference's sphere centre (and, unless --radius, its radius) from the
+// --object files.
+void FindReferenceSphere(const TcpCommandOptions& o, TcpPoseLogInput* input,
+                         TcpOptions* options) {
+  std::vector<ObjectModel> objects;
+  for (const std::string& file : o.object_files)
+    objects.push_back(ReadObjectFile(file));
+  bool found = false;
+  for (size_t i = 0; i < objects.size(); ++i) {
+    if (objects[i].name != o.reference) continue;
+    found = true;
+    const Feature* sphere = objects[i].FindFeature("sphere");
+    if (sphere == nullptr || !sphere->radius_mm) {
+      throw InputError(o.object_files[i] +
+                       ": features.sphere with a radius is missing (" +
+                       "needed for --reference " + o.reference + ")");
+    }
+    input->sphere_centre_reference = sphere->xyz;
+    if (!o.radius_mm) options->radius_mm = *sphere->radius_mm;
+  }
+  if (!found) {
+    throw UsageError("--reference " + o.reference +
+                     ": no --object file defines an object of that name");
+  }
+}
+
+// --noise MM,DEG and --noise-outliers as tracking noise, none without them.
+std::optional<TrackingNoiseOptions> NoiseOf(const TcpCommandOptions& o) {
+  if (o.noise.empty() && !(o.noise_outliers > 0)) return std::nullopt;
+  TrackingNoiseOptions noise;
+  noise.sigma_mm = 0;
+  noise.sigma_deg = 0;
+  if (!o.noise.empty()) {
+    const std::vector<std::string> parts = SplitComma(o.noise);
+    try {
+      if (parts.size() != 2) throw std::invalid_argument("count");
+      noise.sigma_mm = std::stod(parts[0]);
+      noise.sigma_deg = std::stod(parts[1]);
+    } catch (const std::exception&) {
+      throw UsageError("--noise: expected MM,DEG, got '" + o.noise + "'");
+    }
+  }
+  noise.outlier_fraction = o.noise_outliers;
+  noise.seed = o.seed;
+  if (!(noise.sigma_mm >= 0.0) || !(noise.sigma_deg >= 0.0)) {
+    throw UsageError("tracking noise: sigmas and outlier size must be >= 0");
+  }
+  if (!(noise.outlier_fraction >= 0.0 && noise.outlier_fraction <= 1.0)) {
+    throw UsageError("tracking noise: outlier fraction must be in [0, 1]");
+  }
+  return noise;
+}
+
 int Run(const TcpCommandOptions& o) {
   TcpOptions options;
   options.method = o.method;
@@ -77,68 +153,28 @@ int Run(const TcpCommandOptions& o) {
   options.seed = o.seed;
   options.group_by = SplitComma(o.group_by);
   if (!o.expected.empty()) options.expected_tcp = ParseExpected(o.expected);
-
-  Eigen::Vector3d sphere_centre = Eigen::Vector3d::Zero();
-  if (!o.reference.empty()) {
-    const ObjectModel* reference = nullptr;
-    std::vector<ObjectModel> objects;
-    std::vector<std::string> names;
-    for (const std::string& file : o.object_files)
-      objects.push_back(ReadObjectFile(file));
-    for (size_t i = 0; i < objects.size(); ++i) {
-      if (objects[i].name == o.reference) {
-        reference = &objects[i];
-        const Feature* sphere = reference->FindFeature("sphere");
-        if (sphere == nullptr || !sphere->radius_mm) {
-          throw InputError(o.object_files[i] +
-                           ": features.sphere with a radius is missing (" +
-                           "needed for --reference " + o.reference + ")");
-        }
-        sphere_centre = sphere->xyz;
-        if (!o.radius_mm) options.radius_mm = *sphere->radius_mm;
-      }
-    }
-    if (reference == nullptr) {
-      throw UsageError("--reference " + o.reference +
-                       ": no --object file defines an object of that name");
-    }
-  }
+  TcpPoseLogInput input;
+  input.source = o.poses_path;
+  input.tool = o.tool;
+  input.reference = o.reference;
+  if (!o.reference.empty()) FindReferenceSphere(o, &input, &options);
   if (o.radius_mm) options.radius_mm = *o.radius_mm;
+  CheckFlags(o, options);
   options.Check(!o.reference.empty());
 
   std::vector<PoseRecord> log = ReadPoseLog(o.poses_path);
-  if (!o.noise.empty() || o.noise_outliers > 0) {
-    // What-if: the log as an optical tracker with this noise would have
-    // recorded it (for simulated true poses, or to test a recording's margin).
-    TrackingNoiseOptions noise;
-    noise.sigma_mm = 0;
-    noise.sigma_deg = 0;
-    if (!o.noise.empty()) {
-      const std::vector<std::string> parts = SplitComma(o.noise);
-      try {
-        if (parts.size() != 2) throw std::invalid_argument("count");
-        noise.sigma_mm = std::stod(parts[0]);
-        noise.sigma_deg = std::stod(parts[1]);
-      } catch (const std::exception&) {
-        throw UsageError("--noise: expected MM,DEG, got '" + o.noise + "'");
-      }
-    }
-    noise.outlier_fraction = o.noise_outliers;
-    noise.outlier_object = o.tool;
-    noise.seed = o.seed;
-    noise.Check();
-    AddTrackingNoise(&log, noise);
-  }
-  const ContactFrameSet data =
-      ExtractContactFrames(log, o.poses_path, o.tool, o.reference, sphere_centre);
-  const TcpReport report = CalibrateTcp(data, options);
-  WriteTcpReport(o.out_path, report);
+  // What-if: the log as an optical tracker with this noise would have
+  // recorded it (for simulated true poses, or to test a recording's margin).
+  input.noise = NoiseOf(o);
+  const TcpCalibration calibration =
+      CalibrateTcpFromPoseLog(std::move(log), input, options);
+  WriteTcpReport(o.out_path, ToTcpReport(calibration));
   if (!o.quiet) {
-    std::cout << FormatTcpSummary(report);
+    std::cout << FormatTcpSummary(calibration);
     std::cout << "wrote " << o.out_path << "\n";
-  } else if (report.extra.contains("warnings")) {
-    for (const auto& w : report.extra["warnings"]) {
-      std::cerr << "retrotrack tcp: warning: " << w.get<std::string>() << "\n";
+  } else {
+    for (const std::string& w : calibration.warnings) {
+      std::cerr << "retrotrack tcp: warning: " << w << "\n";
     }
   }
   return 0;

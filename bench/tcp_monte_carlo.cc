@@ -7,22 +7,21 @@
 // |TCP - truth| over the trials, per method.
 //
 //   retrotrack bench tcp [--trials 200] [--calib DIR]
+#include "bench/tcp_bench.h"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <iostream>
 #include <map>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
-#include "apps/command.h"
-#include "apps/tcp_command.h"
-#include "bench/tcp_probing.h"
 #include "modules/core/errors.h"
 #include "modules/core/object.h"
-#include "modules/tcp/tcp_calibration.h"
+#include "modules/sim/probing.h"
+#include "modules/tcp/tcp_from_pose_log.h"
 
 namespace retrotrack {
 
@@ -46,18 +45,9 @@ struct Outcome {
   int frames = 0;
 };
 
-TrackingNoiseOptions BaselineNoise() {
-  TrackingNoiseOptions noise;
-  noise.sigma_mm = 0.01;
-  noise.sigma_deg = 0.004;
-  noise.outlier_fraction = 0.01;
-  noise.outlier_mm = 1.5;
-  return noise;
-}
-
 std::vector<Scenario> Scenarios() {
   std::vector<Scenario> list;
-  const Scenario base{"baseline", "", TcpMotionOptions(), BaselineNoise()};
+  const Scenario base{"baseline", "", TcpMotionOptions(), IssueTrackingNoise()};
   for (double sigma : {0.0025, 0.005, 0.01, 0.02, 0.05}) {
     Scenario s = base;
     s.factor = "noise mm / deg";
@@ -95,85 +85,92 @@ std::vector<Scenario> Scenarios() {
   return list;
 }
 
+// One trial of a scenario into the outcome: simulate, calibrate, accumulate.
+void RunTrial(const Scenario& s, int t, const ObjectModel& cube,
+              const ObjectModel& artefact, const Eigen::Vector3d& truth, Outcome* out) {
+  TcpMotionOptions motion = s.motion;
+  motion.seed = 1000 + t;
+  TrackingNoiseOptions noise = s.noise;
+  noise.seed = 5000 + t;
+  const std::vector<PoseRecord> log = SimulateProbingLog(cube, artefact, motion, noise);
+  TcpPoseLogInput input;
+  input.source = "simulated probing";
+  input.tool = artefact.name;
+  input.reference = cube.name;
+  input.sphere_centre_reference = cube.FindFeature("sphere")->xyz;
+  TcpOptions options;
+  options.radius_mm = *cube.FindFeature("sphere")->radius_mm;
+  options.bootstrap_samples = 0;
+  ++out->trials;
+  try {
+    const TcpCalibration c = CalibrateTcpFromPoseLog(log, input, options);
+    out->frames = static_cast<int>(log.size() / 2);
+    for (const std::string& m : TcpMethodNames()) {
+      const auto it = c.methods.find(m);
+      if (it == c.methods.end()) continue;
+      out->sum_sq[m] += (it->second.tcp_mm - truth).squaredNorm();
+      out->count[m] += 1;
+    }
+    out->sum_cone_deg += c.methods.at("contact").coverage->cone_half_angle_deg;
+    out->sum_sigma += c.sigma_mm ? c.sigma_mm->norm() : 0.0;
+    out->unreliable += c.reliable ? 0 : 1;
+  } catch (const InputError&) {
+    ++out->failed;
+  }
+}
+
+void PrintRow(const Scenario& s, Outcome& out) {
+  const int ok = out.trials - out.failed;
+  std::printf("| %s | %s | %d | %.1f |", s.factor.c_str(), s.value.c_str(), out.frames,
+              ok > 0 ? out.sum_cone_deg / ok : 0.0);
+  for (const std::string& m : TcpMethodNames()) {
+    if (out.count[m] == 0) {
+      std::printf(" - |");
+    } else {
+      std::printf(" %.4f |", std::sqrt(out.sum_sq[m] / out.count[m]));
+    }
+  }
+  std::printf(
+      " %.4f | %d/%d%s |\n", ok > 0 ? out.sum_sigma / ok : 0.0, out.unreliable,
+      out.trials,
+      out.failed > 0 ? (" (" + std::to_string(out.failed) + " failed)").c_str() : "");
+  std::fflush(stdout);
+}
+
 }  // namespace
 
-int RunBenchTcp(int argc, char** argv) {
-  int trials = 200;
-#ifdef RETROTRACK_SOURCE_DIR
-  std::string calib = std::string(RETROTRACK_SOURCE_DIR) + "/calib";
-#else
-  std::string calib = "calib";
-#endif
-  CLI::App app{"Monte Carlo of the TCP methods on simulated probing",
-               "retrotrack bench tcp"};
-  app.add_option("--trials", trials, "trials per scenario (200)");
-  app.add_option("--calib", calib, "folder with cube.json and artefact.json");
-  return RunCommand(app, argc, argv, [&] {
-    const ObjectModel cube = ReadObjectFile(calib + "/cube.json");
-    const ObjectModel artefact = ReadObjectFile(calib + "/artefact.json");
-    const Eigen::Vector3d truth = artefact.FindFeature("tcp")->xyz;
-    const std::vector<std::string> methods = TcpMethodNames();
-    const auto start = std::chrono::steady_clock::now();
-    std::printf(
-        "| factor | value | frames | cone deg | contact | lsq | paper1 | paper2 | "
-        "paper2_z3 | contact sigma | unreliable |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for (const Scenario& s : Scenarios()) {
-      Outcome out;
-      for (int t = 0; t < trials; ++t) {
-        TcpMotionOptions motion = s.motion;
-        motion.seed = 1000 + t;
-        TrackingNoiseOptions noise = s.noise;
-        noise.seed = 5000 + t;
-        const auto log = SimulateProbingLog(cube, artefact, motion, noise);
-        TcpOptions options;
-        options.radius_mm = *cube.FindFeature("sphere")->radius_mm;
-        options.bootstrap_samples = 0;
-        ++out.trials;
-        try {
-          const TcpReport report =
-              CalibrateTcp(ProbingFrames(log, cube, artefact), options);
-          out.frames = static_cast<int>(log.size() / 2);
-          for (const std::string& m : methods) {
-            const auto it = report.methods.find(m);
-            if (it == report.methods.end()) continue;
-            out.sum_sq[m] += (it->second.tcp - truth).squaredNorm();
-            out.count[m] += 1;
-          }
-          const auto& d = report.methods.at("contact").extra["diagnostics"];
-          out.sum_cone_deg += d["cone_half_angle_deg"].get<double>();
-          out.sum_sigma += report.sigma ? report.sigma->norm() : 0.0;
-          out.unreliable += report.extra["reliable"].get<bool>() ? 0 : 1;
-        } catch (const InputError&) {
-          ++out.failed;
-        }
-      }
-      const int ok = out.trials - out.failed;
-      std::printf("| %s | %s | %d | %.1f |", s.factor.c_str(), s.value.c_str(),
-                  out.frames, ok > 0 ? out.sum_cone_deg / ok : 0.0);
-      for (const std::string& m : methods) {
-        if (out.count[m] == 0) {
-          std::printf(" - |");
-        } else {
-          std::printf(" %.4f |", std::sqrt(out.sum_sq[m] / out.count[m]));
-        }
-      }
-      std::printf(" %.4f | %d/%d%s |\n", ok > 0 ? out.sum_sigma / ok : 0.0,
-                  out.unreliable, out.trials,
-                  out.failed > 0
-                      ? (" (" + std::to_string(out.failed) + " failed)").c_str()
-                      : "");
-      std::fflush(stdout);
-    }
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::printf(
-        "\nRMS of |TCP - truth| in mm over %d trials per row; cone: contact cone "
-        "half-angle in the tool frame; contact sigma: |1-sigma| reported; "
-        "%.1f s.\n",
-        trials, seconds);
-    return 0;
-  });
+void AddTcpBenchFlags(CLI::App* app, TcpBenchOptions* options) {
+  app->add_option("--trials", options->trials, "trials per scenario (200)");
+  app->add_option("--calib", options->calib_dir,
+                  "folder with cube.json and artefact.json");
+}
+
+int RunTcpBench(const TcpBenchOptions& options) {
+  const std::string calib = options.calib_dir.empty()
+                                ? std::string(RETROTRACK_SOURCE_DIR) + "/calib"
+                                : options.calib_dir;
+  const ObjectModel cube = ReadObjectFile(calib + "/cube.json");
+  const ObjectModel artefact = ReadObjectFile(calib + "/artefact.json");
+  const Eigen::Vector3d truth = artefact.FindFeature("tcp")->xyz;
+  const auto start = std::chrono::steady_clock::now();
+  std::printf(
+      "| factor | value | frames | cone deg | contact | lsq | paper1 | paper2 | "
+      "paper2_z3 | contact sigma | unreliable |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const Scenario& s : Scenarios()) {
+    Outcome out;
+    for (int t = 0; t < options.trials; ++t)
+      RunTrial(s, t, cube, artefact, truth, &out);
+    PrintRow(s, out);
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf(
+      "\nRMS of |TCP - truth| in mm over %d trials per row; cone: contact cone "
+      "half-angle in the tool frame; contact sigma: |1-sigma| reported; "
+      "%.1f s.\n",
+      options.trials, seconds);
+  return 0;
 }
 
 }  // namespace retrotrack

@@ -19,3 +19,9 @@ file(READ ${PROJECT_SOURCE_DIR}/calib/artefact.json RETROTRACK_ARTEFACT_JSON)
 configure_file(default_objects.h.in ${CMAKE_BINARY_DIR}/generated/modules/sim/default_objects.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/calib/cube.json ${PROJECT_SOURCE_DIR}/calib/artefact.json)
+
+# Simulated probing pose logs (the TCP tests and bench): the sim's motions
+# with modules/tcp's tracking noise, so only what probes links the TCP module.
+retrotrack_add_library(retrotrack_sim_probing
+  SRCS probing.cc
+  DEPS retrotrack_sim retrotrack_tcp)

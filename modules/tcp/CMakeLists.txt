@@ -1,9 +1,17 @@
 retrotrack_add_library(retrotrack_tcp
   SRCS
     contact_frames.cc
+    contact_method.cc
+    contact_model.cc
+    fit_common.cc
+    paper_and_lsq_methods.cc
+    pivot_fit.cc
     robust_stats.cc
     sphere_fit.cc
     tcp_calibration.cc
+    tcp_from_pose_log.cc
+    tcp_report_json.cc
+    tcp_summary.cc
     tracking_noise.cc
   DEPS
     retrotrack_core

@@ -13,6 +13,22 @@ bool PoseFinite(const Rigid3d& T) {
   return T.translation.allFinite() && T.rotation.coeffs().allFinite();
 }
 
+// The row of `frame` in `rows` when it has a pose; otherwise null, with the
+// reason ("no row for the tool", "reference lost", ...) in *why.
+const PoseRecord* UsableRow(const std::map<int, const PoseRecord*>& rows, int frame,
+                            const std::string& role, std::string* why) {
+  const auto it = rows.find(frame);
+  if (it == rows.end()) {
+    *why = "no row for the " + role;
+    return nullptr;
+  }
+  if (!it->second->ok()) {
+    *why = role + " " + it->second->status;
+    return nullptr;
+  }
+  return it->second;
+}
+
 }  // namespace
 
 ContactFrameSet ExtractContactFrames(const std::vector<PoseRecord>& log,
@@ -61,38 +77,29 @@ ContactFrameSet ExtractContactFrames(const std::vector<PoseRecord>& log,
   set.frames_in_log = static_cast<int>(frame_order.size());
 
   for (int frame : frame_order) {
-    const auto tool_it = tool_rows.find(frame);
-    if (tool_it == tool_rows.end()) {
-      set.skipped.push_back({frame, "no row for the tool"});
-      continue;
-    }
-    const PoseRecord& t = *tool_it->second;
-    if (!t.ok()) {
-      set.skipped.push_back({frame, "tool " + t.status});
+    std::string why;
+    const PoseRecord* t = UsableRow(tool_rows, frame, "tool", &why);
+    if (t == nullptr) {
+      set.skipped.push_back({frame, why});
       continue;
     }
     ContactFrame f;
     f.frame = frame;
-    f.time = t.time;
-    f.tags = t.tags;
-    f.T_world_tool = t.T_world_object;
+    f.time = t->time;
+    f.tags = t->tags;
+    f.T_world_tool = t->T_world_object;
     if (reference.empty()) {
       f.T_sphere_tool = f.T_world_tool;
     } else {
-      const auto ref_it = reference_rows.find(frame);
-      if (ref_it == reference_rows.end()) {
-        set.skipped.push_back({frame, "no row for the reference"});
-        continue;
-      }
-      const PoseRecord& ref = *ref_it->second;
-      if (!ref.ok()) {
-        set.skipped.push_back({frame, "reference " + ref.status});
+      const PoseRecord* ref = UsableRow(reference_rows, frame, "reference", &why);
+      if (ref == nullptr) {
+        set.skipped.push_back({frame, why});
         continue;
       }
       // T_S_ref: the reference's axes, origin at the sphere centre.
       const Rigid3d T_sphere_ref(Eigen::Quaterniond::Identity(),
                                  -sphere_centre_reference);
-      f.T_sphere_tool = T_sphere_ref * ref.T_world_object.Inverse() * f.T_world_tool;
+      f.T_sphere_tool = T_sphere_ref * ref->T_world_object.Inverse() * f.T_world_tool;
       f.sphere_centre_tool = f.T_sphere_tool.Inverse().translation;
     }
     f.tool_origin_sphere = f.T_sphere_tool.translation;

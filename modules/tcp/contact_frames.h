@@ -31,7 +31,7 @@ struct ContactFrame {
 
 struct SkippedFrame {
   int frame = 0;
-  std::string reason;  // "tool lost", "no reference row", ...
+  std::string reason;  // "no row for the tool", "reference lost", ...
 };
 
 struct ContactFrameSet {

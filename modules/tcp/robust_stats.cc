@@ -9,9 +9,6 @@ namespace retrotrack {
 
 namespace {
 
-// Median of chi-square with 3 degrees of freedom.
-constexpr double kChiSquare3Median = 2.365973884375338;
-
 // Bisection of a decreasing function f on [lo, hi] for f(x) = target.
 template <typename F>
 double SolveDecreasing(F f, double target, double lo, double hi) {

@@ -16,6 +16,9 @@
 
 namespace retrotrack {
 
+// Median of chi-square with 3 degrees of freedom.
+constexpr double kChiSquare3Median = 2.365973884375338;
+
 // Median of values (copied; NaN-free input).
 double Median(std::vector<double> values);
 // 1.4826 * median(|v - median(v)|): the standard deviation for Gaussian data.

@@ -3,17 +3,16 @@
 #include <cmath>
 #include <random>
 
-#include "modules/core/errors.h"
+#include "modules/core/check.h"
 
 namespace retrotrack {
 
 void TrackingNoiseOptions::Check() const {
-  if (!(sigma_mm >= 0.0) || !(sigma_deg >= 0.0) || !(outlier_mm >= 0.0)) {
-    throw UsageError("tracking noise: sigmas and outlier size must be >= 0");
-  }
-  if (!(outlier_fraction >= 0.0 && outlier_fraction <= 1.0)) {
-    throw UsageError("tracking noise: outlier fraction must be in [0, 1]");
-  }
+  CHECK_OPTION("TrackingNoiseOptions", sigma_mm, sigma_mm >= 0.0);
+  CHECK_OPTION("TrackingNoiseOptions", sigma_deg, sigma_deg >= 0.0);
+  CHECK_OPTION("TrackingNoiseOptions", outlier_mm, outlier_mm >= 0.0);
+  CHECK_OPTION("TrackingNoiseOptions", outlier_fraction,
+               outlier_fraction >= 0.0 && outlier_fraction <= 1.0);
 }
 
 void AddTrackingNoise(std::vector<PoseRecord>* records,

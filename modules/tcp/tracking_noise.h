@@ -20,7 +20,7 @@ struct TrackingNoiseOptions {
   std::string outlier_object;     // empty: any object
   uint64_t seed = 1;
 
-  void Check() const;  // throws UsageError
+  void Check() const;  // throws OptionError naming the field
 };
 
 // Perturbs the ok rows in place, T_world_object <- T_world_object * dT with

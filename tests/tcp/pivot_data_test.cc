@@ -16,6 +16,7 @@
 #include "modules/core/pose_log.h"
 #include "modules/tcp/contact_frames.h"
 #include "modules/tcp/tcp_calibration.h"
+#include "modules/tcp/tcp_report_json.h"
 
 namespace retrotrack {
 namespace {
@@ -28,10 +29,6 @@ const Eigen::Vector3d kPublishedPivot(-805.285, -85.448, -2112.066);
 constexpr double kPublishedResidual = 1.838;
 constexpr double kFigureTolerance = 0.005;  // the figure, mm
 
-Eigen::Vector3d Vec(const nlohmann::json& j) {
-  return Eigen::Vector3d(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
-}
-
 class PivotData : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -42,43 +39,43 @@ class PivotData : public ::testing::Test {
     options.method = "lsq";
     options.radius_mm = 0.0;
     options.bootstrap_samples = 100;
-    report_ = new TcpReport(CalibrateTcp(data, options));
+    report_ = new TcpCalibration(CalibrateTcp(data, options));
   }
   static void TearDownTestSuite() { delete report_; }
-  static TcpReport* report_;
+  static TcpCalibration* report_;
 };
 
-TcpReport* PivotData::report_ = nullptr;
+TcpCalibration* PivotData::report_ = nullptr;
 
 TEST_F(PivotData, LeastSquaresMatchesPublishedExpectation) {
-  const TcpReport& r = *report_;
+  const TcpCalibration& r = *report_;
   EXPECT_EQ(r.method, "lsq");
-  ASSERT_TRUE(r.pivot.has_value());
+  ASSERT_TRUE(r.pivot_world_mm.has_value());
   std::cout.precision(7);
-  std::cout << "lsq tip " << r.tcp.transpose() << "  pivot " << r.pivot->transpose()
-            << "  rms_per_axis "
-            << r.methods.at("lsq").extra["rms_per_axis"].get<double>() << "\n";
+  std::cout << "lsq tip " << r.tcp_mm.transpose() << "  pivot "
+            << r.pivot_world_mm->transpose() << "  rms_per_axis "
+            << r.methods.at("lsq").rms_per_axis_mm.value() << "\n";
   for (int k = 0; k < 3; ++k) {
-    EXPECT_NEAR(r.tcp[k], kPublishedTip[k], kFigureTolerance) << "tip axis " << k;
-    EXPECT_NEAR((*r.pivot)[k], kPublishedPivot[k], kFigureTolerance)
+    EXPECT_NEAR(r.tcp_mm[k], kPublishedTip[k], kFigureTolerance) << "tip axis " << k;
+    EXPECT_NEAR((*r.pivot_world_mm)[k], kPublishedPivot[k], kFigureTolerance)
         << "pivot axis " << k;
   }
-  EXPECT_NEAR(r.methods.at("lsq").extra["rms_per_axis"].get<double>(),
-              kPublishedResidual, 0.0005);
-  EXPECT_EQ(r.methods.at("lsq").extra["used"].get<int>(), 1151);
+  EXPECT_NEAR(r.methods.at("lsq").rms_per_axis_mm.value(), kPublishedResidual, 0.0005);
+  EXPECT_EQ(r.methods.at("lsq").num_used_frames.value(), 1151);
 }
 
 TEST_F(PivotData, ContactRejectsFramesAndStaysNearLeastSquares) {
-  const TcpMethodResult& contact = report_->methods.at("contact");
-  const TcpMethodResult& lsq = report_->methods.at("lsq");
-  std::cout << "contact tip " << contact.tcp.transpose() << " pivot "
-            << Vec(contact.extra["pivot"]).transpose() << " used "
-            << contact.extra["used"] << " rejected " << contact.extra["rejected"]
-            << " rms " << contact.extra["rms"] << "\n"
-            << contact.extra["diagnostics"].dump() << "\n";
-  EXPECT_GT(contact.extra["rejected"].get<int>(), 0);
-  EXPECT_LT((contact.tcp - lsq.tcp).norm(), 3.0);
-  EXPECT_TRUE(contact.sigma.has_value());
+  const TcpMethodSolution& contact = report_->methods.at("contact");
+  const TcpMethodSolution& lsq = report_->methods.at("lsq");
+  std::cout << "contact tip " << contact.tcp_mm.transpose() << " pivot "
+            << contact.pivot_world_mm->transpose() << " used "
+            << *contact.num_used_frames << " rejected " << *contact.num_rejected_frames
+            << " rms " << *contact.rms_mm << "\n"
+            << ToTcpReport(*report_).methods.at("contact").extra["diagnostics"].dump()
+            << "\n";
+  EXPECT_GT(contact.num_rejected_frames.value(), 0);
+  EXPECT_LT((contact.tcp_mm - lsq.tcp_mm).norm(), 3.0);
+  EXPECT_TRUE(contact.sigma_mm.has_value());
   EXPECT_TRUE(report_->methods.count("paper1"));
 }
 

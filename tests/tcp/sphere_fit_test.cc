@@ -1,4 +1,5 @@
 #include "modules/tcp/sphere_fit.h"
+#include "modules/tcp/pivot_fit.h"
 
 #include <cmath>
 #include <random>

@@ -8,9 +8,11 @@
 
 #include <gtest/gtest.h>
 
-#include "bench/tcp_probing.h"
+#include "modules/core/check.h"
 #include "modules/core/errors.h"
 #include "modules/core/object.h"
+#include "modules/sim/probing.h"
+#include "modules/tcp/tcp_report_json.h"
 
 namespace retrotrack {
 namespace {
@@ -21,11 +23,7 @@ ObjectModel Artefact() {
 }
 
 TrackingNoiseOptions IssueNoise(uint64_t seed) {
-  TrackingNoiseOptions noise;
-  noise.sigma_mm = 0.01;
-  noise.sigma_deg = 0.004;
-  noise.outlier_fraction = 0.01;
-  noise.outlier_mm = 1.5;
+  TrackingNoiseOptions noise = IssueTrackingNoise();
   noise.seed = seed;
   return noise;
 }
@@ -59,14 +57,15 @@ TEST_F(Probing, ExactDataAllContactMethodsExact) {
   const auto log = SimulateProbingLog(cube_, artefact_, motion, none);
   TcpOptions options = Options();
   options.bootstrap_samples = 0;
-  const TcpReport report = CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
-  EXPECT_LT((report.methods.at("lsq").tcp - truth_).norm(), 1e-9);
-  EXPECT_LT((report.methods.at("contact").tcp - truth_).norm(), 1e-9);
-  EXPECT_EQ(report.methods.at("contact").extra["rejected"].get<int>(), 0);
+  const TcpCalibration report =
+      CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
+  EXPECT_LT((report.methods.at("lsq").tcp_mm - truth_).norm(), 1e-9);
+  EXPECT_LT((report.methods.at("contact").tcp_mm - truth_).norm(), 1e-9);
+  EXPECT_EQ(report.methods.at("contact").num_rejected_frames.value(), 0);
   // Method 2 is exact on exact data too; method 1 is not (it assumes the
   // tool points at the sphere centre).
-  EXPECT_LT((report.methods.at("paper2").tcp - truth_).norm(), 1e-6);
-  EXPECT_GT((report.methods.at("paper1").tcp - truth_).norm(), 0.1);
+  EXPECT_LT((report.methods.at("paper2").tcp_mm - truth_).norm(), 1e-6);
+  EXPECT_GT((report.methods.at("paper1").tcp_mm - truth_).norm(), 0.1);
 }
 
 TEST_F(Probing, RecommendedTcpWithinTenMicronsWithTrackingNoiseAndOutliers) {
@@ -89,9 +88,9 @@ TEST_F(Probing, RecommendedTcpWithinTenMicronsWithTrackingNoiseAndOutliers) {
     }
     TcpOptions options = Options();
     options.expected_tcp = truth_;
-    const TcpReport report =
+    const TcpCalibration report =
         CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
-    const double contact_error = (report.tcp - truth_).norm();
+    const double contact_error = (report.tcp_mm - truth_).norm();
     std::cout << "seed " << seed << ": " << outliers << " outliers in "
               << log.size() / 2 << " frames\n"
               << FormatTcpSummary(report);
@@ -100,14 +99,14 @@ TEST_F(Probing, RecommendedTcpWithinTenMicronsWithTrackingNoiseAndOutliers) {
     ASSERT_TRUE(report.methods.count("paper1"));
     ASSERT_TRUE(report.methods.count("paper2"));
     ASSERT_TRUE(report.methods.count("paper2_z3"));
-    EXPECT_GT((report.methods.at("paper2").tcp - truth_).norm(), contact_error);
-    EXPECT_GT((report.methods.at("paper1").tcp - truth_).norm(), contact_error);
-    EXPECT_GE(report.methods.at("contact").extra["rejected"].get<int>(), outliers);
-    EXPECT_LE(report.methods.at("contact").extra["rejected"].get<int>(), outliers + 5);
-    EXPECT_TRUE(report.extra["reliable"].get<bool>());
+    EXPECT_GT((report.methods.at("paper2").tcp_mm - truth_).norm(), contact_error);
+    EXPECT_GT((report.methods.at("paper1").tcp_mm - truth_).norm(), contact_error);
+    EXPECT_GE(report.methods.at("contact").num_rejected_frames.value(), outliers);
+    EXPECT_LE(report.methods.at("contact").num_rejected_frames.value(), outliers + 5);
+    EXPECT_TRUE(report.reliable);
     // 1-sigma of a 10 micron level result is microns, and covers the error.
-    ASSERT_TRUE(report.sigma.has_value());
-    EXPECT_LT(report.sigma->maxCoeff(), 0.005);
+    ASSERT_TRUE(report.sigma_mm.has_value());
+    EXPECT_LT(report.sigma_mm->maxCoeff(), 0.005);
   }
 }
 
@@ -116,12 +115,12 @@ TEST_F(Probing, BootstrapAgreesWithCovariance) {
       SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(11));
   TcpOptions options = Options();
   options.bootstrap_samples = 400;
-  const TcpReport report = CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
-  const auto& bootstrap =
-      report.methods.at("contact").extra["diagnostics"]["bootstrap"];
-  ASSERT_TRUE(bootstrap.is_object());
+  const TcpCalibration report =
+      CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
+  const auto& bootstrap = report.methods.at("contact").contact->bootstrap;
+  ASSERT_TRUE(bootstrap.has_value());
   for (int k = 0; k < 3; ++k) {
-    const double ratio = bootstrap["ratio_to_covariance"][k].get<double>();
+    const double ratio = bootstrap->ratio_to_covariance[k];
     EXPECT_GT(ratio, 0.6) << "axis " << k;
     EXPECT_LT(ratio, 1.6) << "axis " << k;
   }
@@ -139,10 +138,10 @@ TEST_F(Probing, CovarianceSigmaMatchesScatterOverTrials) {
     const auto log = SimulateProbingLog(cube_, artefact_, motion, IssueNoise(100 + t));
     TcpOptions options = Options();
     options.bootstrap_samples = 0;
-    const TcpReport report =
+    const TcpCalibration report =
         CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
-    sum_sq += (report.tcp - truth_).cwiseAbs2();
-    sum_sigma2 += report.sigma->cwiseAbs2();
+    sum_sq += (report.tcp_mm - truth_).cwiseAbs2();
+    sum_sigma2 += report.sigma_mm->cwiseAbs2();
   }
   for (int k = 0; k < 3; ++k) {
     const double ratio = std::sqrt(sum_sq[k] / sum_sigma2[k]);
@@ -158,22 +157,23 @@ TEST_F(Probing, GroupsAndErrorTable) {
   options.group_by = {"position", "repeat"};
   options.expected_tcp = truth_;
   options.bootstrap_samples = 50;
-  const TcpReport report = CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
+  const TcpCalibration report =
+      CalibrateTcp(ProbingFrames(log, cube_, artefact_), options);
   ASSERT_EQ(report.groups.size(), 6u);
-  for (const TcpGroup& g : report.groups) {
+  for (const TcpGroupSolution& g : report.groups) {
     EXPECT_EQ(g.tags.size(), 2u);
-    ASSERT_TRUE(g.methods.count("contact")) << g.extra.dump();
-    EXPECT_LT((g.methods.at("contact").tcp - truth_).norm(), 0.03);
+    ASSERT_TRUE(g.methods.count("contact")) << g.error.value_or("");
+    EXPECT_LT((g.methods.at("contact").tcp_mm - truth_).norm(), 0.03);
   }
   // One row per method for "all" and for each group.
-  EXPECT_EQ(report.extra["errors"].size(), 7u * 5u);
-  EXPECT_EQ(report.extra["errors"][0]["group"], "all");
+  EXPECT_EQ(report.errors.size(), 7u * 5u);
+  EXPECT_EQ(report.errors[0].group, "all");
   const std::string summary = FormatTcpSummary(report);
   EXPECT_NE(summary.find("position=2;repeat=3"), std::string::npos);
   // The report round-trips through the file format.
-  const TcpReport back = TcpReportFromJson(TcpReportToJson(report), "mem");
+  const TcpReport back = TcpReportFromJson(TcpReportToJson(ToTcpReport(report)), "mem");
   EXPECT_EQ(back.groups.size(), 6u);
-  EXPECT_LT((back.tcp - report.tcp).norm(), 1e-12);
+  EXPECT_LT((back.tcp - report.tcp_mm).norm(), 1e-12);
 }
 
 TEST_F(Probing, AllContactsFromOneDirectionIsAnError) {
@@ -201,14 +201,16 @@ TEST_F(Probing, NarrowConeIsFlaggedUnreliableWithAdvice) {
   motion.min_tilt_deg = 2.0;
   motion.max_tilt_deg = 5.0;
   const auto log = SimulateProbingLog(cube_, artefact_, motion, IssueNoise(4));
-  const TcpReport report =
+  const TcpCalibration report =
       CalibrateTcp(ProbingFrames(log, cube_, artefact_), Options());
-  EXPECT_FALSE(report.extra["reliable"].get<bool>());
+  EXPECT_FALSE(report.reliable);
   bool advice = false;
-  for (const auto& w : report.extra["warnings"]) {
-    advice = advice || w.get<std::string>().find("tilt the tool") != std::string::npos;
+  std::string warnings;
+  for (const std::string& w : report.warnings) {
+    advice = advice || w.find("tilt the tool") != std::string::npos;
+    warnings += w + "\n";
   }
-  EXPECT_TRUE(advice) << report.extra["warnings"].dump();
+  EXPECT_TRUE(advice) << warnings;
 }
 
 TEST_F(Probing, FewerThanFourFramesIsAnError) {
@@ -223,15 +225,21 @@ TEST_F(Probing, FewerThanFourFramesIsAnError) {
   }
 }
 
-TEST(TcpOptions, Check) {
+TEST(TcpOptions, CheckNamesTheFieldOutOfRange) {
   TcpOptions options;
   options.method = "magic";
-  EXPECT_THROW(options.Check(true), UsageError);
+  EXPECT_THROW(options.Check(true), OptionError);
   options.method = "paper2";
-  EXPECT_THROW(options.Check(false), UsageError);
+  EXPECT_THROW(options.Check(false), OptionError);
   EXPECT_NO_THROW(options.Check(true));
   options.radius_mm = -1;
-  EXPECT_THROW(options.Check(true), UsageError);
+  try {
+    options.Check(true);
+    FAIL() << "expected OptionError";
+  } catch (const OptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("TcpOptions.radius_mm"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

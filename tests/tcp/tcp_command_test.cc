@@ -10,9 +10,9 @@
 
 #include <gtest/gtest.h>
 
-#include "bench/tcp_probing.h"
 #include "modules/core/object.h"
 #include "modules/core/tcp_report.h"
+#include "modules/sim/probing.h"
 
 namespace retrotrack {
 namespace {

@@ -1,0 +1,27 @@
+// The TCP methods one by one (tcp_calibration.h describes them); each throws
+// InputError when it cannot solve `frames`. SolveTcpMethods runs them all.
+#pragma once
+
+#include <vector>
+
+#include "modules/tcp/contact_frames.h"
+#include "modules/tcp/tcp_options.h"
+#include "modules/tcp/tcp_solution.h"
+
+namespace retrotrack {
+
+// lsq: the contact model by plain least squares over all frames.
+TcpMethodSolution SolveLsq(const std::vector<ContactFrame>& frames, bool has_reference,
+                           const TcpOptions& options);
+// paper1: the mean of the per-frame paths to the centre of the tool origins'
+// sphere, shortened by r.
+TcpMethodSolution SolvePaper1(const std::vector<ContactFrame>& frames,
+                              bool has_reference, const TcpOptions& options);
+// paper2: the centre of the free-radius algebraic sphere of the x_i.
+TcpMethodSolution SolvePaper2(const std::vector<ContactFrame>& frames,
+                              const TcpOptions& options);
+// contact: the robust, stop-aware fit (contact_method.cc).
+TcpMethodSolution SolveContact(const std::vector<ContactFrame>& frames,
+                               bool has_reference, const TcpOptions& options);
+
+}  // namespace retrotrack

@@ -1,0 +1,42 @@
+// Options of the TCP calibration (tcp_calibration.h) and the names of its
+// methods.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace retrotrack {
+
+struct TcpOptions {
+  std::string method = "contact";     // the recommended estimate in the report
+  double radius_mm = 0.0;             // contact radius (0: tip in a divot)
+  std::vector<std::string> group_by;  // tags; one solution per combination
+  std::optional<Eigen::Vector3d> expected_tcp;  // gives an error table
+  std::string direction_tag = "direction";
+  double family_alpha = 0.01;   // of the outlier tests
+  double min_scale_mm = 1e-4;   // floor of robust scales
+  int bootstrap_samples = 200;  // 0: no bootstrap
+  uint64_t seed = 1;            // RANSAC and bootstrap
+  // Coverage of the contact directions (cone half-angle in the tool frame):
+  // below `min_cone_half_angle_deg` the result is flagged unreliable, below
+  // `degenerate_cone_half_angle_deg` it is an error.
+  double min_cone_half_angle_deg = 10.0;
+  double degenerate_cone_half_angle_deg = 1.0;
+  double max_condition_number = 50.0;  // above: flagged unreliable
+  int min_frames = 4;
+
+  // Throws OptionError naming the field out of range; method must be one of
+  // ApplicableTcpMethods(has_reference).
+  void Check(bool has_reference) const;
+};
+
+// Every method name, in report order.
+const std::vector<std::string>& TcpMethodNames();
+// The methods that apply: without a reference paper2 and paper2_z3 do not.
+std::vector<std::string> ApplicableTcpMethods(bool has_reference);
+
+}  // namespace retrotrack
