@@ -1,3 +1,7 @@
+# Boost.Math (header-only): the normal and chi-square quantiles of
+# robust_stats.cc; not in any public header, so linked privately.
+find_package(Boost 1.74 REQUIRED)
+
 retrotrack_add_library(retrotrack_tcp
   SRCS
     contact_frames.cc
@@ -19,3 +23,4 @@ retrotrack_add_library(retrotrack_tcp
     Eigen3::Eigen
     nlohmann_json::nlohmann_json
 )
+target_link_libraries(retrotrack_tcp PRIVATE Boost::headers)

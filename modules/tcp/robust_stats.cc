@@ -3,27 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
-#include "modules/core/errors.h"
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/normal.hpp>
+
+#include "modules/core/check.h"
 
 namespace retrotrack {
-
-namespace {
-
-// Bisection of a decreasing function f on [lo, hi] for f(x) = target.
-template <typename F>
-double SolveDecreasing(F f, double target, double lo, double hi) {
-  for (int i = 0; i < 200; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    if (f(mid) > target) {
-      lo = mid;
-    } else {
-      hi = mid;
-    }
-  }
-  return 0.5 * (lo + hi);
-}
-
-}  // namespace
 
 double Median(std::vector<double> values) {
   if (values.empty()) return 0.0;
@@ -42,31 +27,25 @@ double MadScale(const std::vector<double>& values) {
   return 1.482602218505602 * Median(std::move(deviations));
 }
 
+// Boost.Math's distributions are accurate to a few ulp; upper tails go
+// through complement() so that tails of 1e-10 keep their digits.
 double NormalUpperQuantile(double upper_tail) {
-  if (!(upper_tail > 0.0 && upper_tail < 1.0)) {
-    throw InputError("normal quantile: tail probability must be in (0, 1)");
-  }
-  return SolveDecreasing([](double z) { return 0.5 * std::erfc(z / std::sqrt(2.0)); },
-                         upper_tail, -40.0, 40.0);
+  THROW_CHECK(upper_tail > 0.0 && upper_tail < 1.0);
+  return boost::math::quantile(
+      boost::math::complement(boost::math::normal(), upper_tail));
 }
 
-double ChiSquare3UpperTail(double x) {
+double ChiSquareUpperTail(int dof, double x) {
+  THROW_CHECK_GE(dof, 1);
   if (x <= 0.0) return 1.0;
-  return std::erfc(std::sqrt(x / 2.0)) + std::sqrt(2.0 * x / M_PI) * std::exp(-x / 2.0);
+  return boost::math::cdf(boost::math::complement(boost::math::chi_squared(dof), x));
 }
 
 double ChiSquareUpperQuantile(int dof, double upper_tail) {
-  if (dof == 1) {
-    const double z = NormalUpperQuantile(upper_tail / 2.0);
-    return z * z;
-  }
-  if (dof == 3) {
-    if (!(upper_tail > 0.0 && upper_tail < 1.0)) {
-      throw InputError("chi-square quantile: tail probability must be in (0, 1)");
-    }
-    return SolveDecreasing(ChiSquare3UpperTail, upper_tail, 0.0, 2000.0);
-  }
-  throw InputError("chi-square quantile: only 1 or 3 degrees of freedom");
+  THROW_CHECK_GE(dof, 1);
+  THROW_CHECK(upper_tail > 0.0 && upper_tail < 1.0);
+  return boost::math::quantile(
+      boost::math::complement(boost::math::chi_squared(dof), upper_tail));
 }
 
 OutlierTestResult BonferroniOutlierTest(const std::vector<double>& residuals,
@@ -74,6 +53,8 @@ OutlierTestResult BonferroniOutlierTest(const std::vector<double>& residuals,
                                         double family_alpha, double min_scale,
                                         const std::vector<bool>& active,
                                         int num_parameters) {
+  // The robust scale below is defined for signed residuals and 3-D norms.
+  THROW_CHECK(dof == 1 || dof == 3);
   const size_t n = residuals.size();
   OutlierTestResult result;
   result.inlier.assign(n, true);

@@ -1,6 +1,7 @@
 // Robust statistics for outlier rejection in the TCP solvers: medians, the
-// MAD scale, quantiles of the normal and chi-square (3 dof) laws, and the
-// outlier test the `contact` method states in its report:
+// MAD scale, tails and quantiles of the normal and chi-square laws (any
+// degrees of freedom, Boost.Math), and the outlier test the `contact` method
+// states in its report:
 //
 //   A residual e_i with weight w_i (w_i = frames averaged into it) is
 //   standardised as z_i = e_i sqrt(w_i) / s, with s a robust scale (1.4826
@@ -24,11 +25,13 @@ double Median(std::vector<double> values);
 // 1.4826 * median(|v - median(v)|): the standard deviation for Gaussian data.
 double MadScale(const std::vector<double>& values);
 
-// Upper quantile z of the standard normal law: P(Z > z) = upper_tail.
+// Upper quantile z of the standard normal law: P(Z > z) = upper_tail, which
+// must be in (0, 1).
 double NormalUpperQuantile(double upper_tail);
-// Upper tail P(X > x) of chi-square with 3 degrees of freedom.
-double ChiSquare3UpperTail(double x);
-// x with P(X > x) = upper_tail for chi-square with dof 1 or 3.
+// Upper tail P(X > x) of chi-square with dof >= 1 degrees of freedom.
+double ChiSquareUpperTail(int dof, double x);
+// x with P(X > x) = upper_tail for chi-square with dof >= 1 degrees of
+// freedom; upper_tail must be in (0, 1).
 double ChiSquareUpperQuantile(int dof, double upper_tail);
 
 struct OutlierTestResult {
@@ -38,7 +41,8 @@ struct OutlierTestResult {
   int num_rejected = 0;
 };
 
-// residuals: signed (dof 1) or non-negative norms of 3-D residuals (dof 3).
+// residuals: signed (dof 1) or non-negative norms of 3-D residuals (dof 3);
+// other dof are not supported (the scale is defined for these two).
 // weights may be empty (all 1). The scale is at least min_scale.
 // `active` (may be empty: all) selects the residuals that determine the scale;
 // all residuals are tested. num_parameters (fitted to these residuals)

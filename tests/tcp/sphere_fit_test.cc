@@ -60,7 +60,11 @@ TEST(RobustStats, Quantiles) {
   EXPECT_NEAR(NormalUpperQuantile(0.025), 1.959963985, 1e-8);
   EXPECT_NEAR(ChiSquareUpperQuantile(1, 0.05), 3.841458821, 1e-8);
   EXPECT_NEAR(ChiSquareUpperQuantile(3, 0.05), 7.814727903, 1e-8);
-  EXPECT_NEAR(ChiSquare3UpperTail(7.814727903), 0.05, 1e-9);
+  EXPECT_NEAR(ChiSquareUpperTail(3, 7.814727903), 0.05, 1e-9);
+  // Any degrees of freedom (tables of the chi-square law).
+  EXPECT_NEAR(ChiSquareUpperQuantile(2, 0.05), 5.991464547, 1e-8);
+  EXPECT_NEAR(ChiSquareUpperQuantile(6, 0.01), 16.81189383, 1e-7);
+  EXPECT_NEAR(ChiSquareUpperTail(2, 5.991464547), 0.05, 1e-9);
   EXPECT_DOUBLE_EQ(Median({3, 1, 2}), 2.0);
   EXPECT_DOUBLE_EQ(Median({4, 1, 3, 2}), 2.5);
 }
