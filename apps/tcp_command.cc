@@ -59,14 +59,12 @@ struct TcpCommandOptions {
   std::string reference;
   std::vector<std::string> object_files;
   std::optional<double> radius_mm;
-  std::string method = "contact";
+  // --method, --alpha, --bootstrap and --seed set these directly.
+  TcpOptions tcp;
   std::string group_by;
   std::string expected;
   std::string out_path;
   bool quiet = false;
-  double alpha = 0.01;
-  int bootstrap = 200;
-  uint64_t seed = 1;
   std::string noise;            // "MM,DEG": add tracking noise (simulation)
   double noise_outliers = 0.0;  // fraction of tool poses off by 1.5 mm
 };
@@ -135,7 +133,7 @@ std::optional<TrackingNoiseOptions> NoiseOf(const TcpCommandOptions& o) {
     }
   }
   noise.outlier_fraction = o.noise_outliers;
-  noise.seed = o.seed;
+  noise.seed = o.tcp.seed;
   if (!(noise.sigma_mm >= 0.0) || !(noise.sigma_deg >= 0.0)) {
     throw UsageError("tracking noise: sigmas and outlier size must be >= 0");
   }
@@ -146,11 +144,7 @@ std::optional<TrackingNoiseOptions> NoiseOf(const TcpCommandOptions& o) {
 }
 
 int Run(const TcpCommandOptions& o) {
-  TcpOptions options;
-  options.method = o.method;
-  options.family_alpha = o.alpha;
-  options.bootstrap_samples = o.bootstrap;
-  options.seed = o.seed;
+  TcpOptions options = o.tcp;
   options.group_by = SplitComma(o.group_by);
   if (!o.expected.empty()) options.expected_tcp = ParseExpected(o.expected);
   TcpPoseLogInput input;
@@ -200,7 +194,7 @@ int RunTcp(int argc, char** argv) {
                  "contact radius in mm (default: the reference sphere's radius, or 0 "
                  "without --reference)");
   app.add_option(
-      "--method", o.method,
+      "--method", o.tcp.method,
       "recommended estimate: contact (default), lsq, paper1, paper2, paper2_z3");
   app.add_option(
       "--group-by", o.group_by,
@@ -208,9 +202,11 @@ int RunTcp(int argc, char** argv) {
   app.add_option("--expected", o.expected, "known TCP X,Y,Z (mm): adds an error table");
   app.add_option("--out", o.out_path, "TCP report to write (JSON)")->required();
   app.add_flag("--quiet", o.quiet, "no summary on stdout");
-  app.add_option("--alpha", o.alpha, "family-wise alpha of the outlier tests (0.01)");
-  app.add_option("--bootstrap", o.bootstrap, "bootstrap resamples (200; 0: none)");
-  app.add_option("--seed", o.seed, "seed of RANSAC, bootstrap and --noise (1)");
+  app.add_option("--alpha", o.tcp.family_alpha,
+                 "family-wise alpha of the outlier tests (0.01)");
+  app.add_option("--bootstrap", o.tcp.bootstrap_samples,
+                 "bootstrap resamples (200; 0: none)");
+  app.add_option("--seed", o.tcp.seed, "seed of RANSAC, bootstrap and --noise (1)");
   app.add_option(
       "--noise", o.noise,
       "simulation: add tracking noise MM,DEG (1-sigma per axis) to the log first");

@@ -85,6 +85,11 @@ std::vector<Scenario> Scenarios() {
   return list;
 }
 
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
 // One trial of a scenario into the outcome: simulate, calibrate, accumulate.
 void RunTrial(const Scenario& s, int t, const ObjectModel& cube,
               const ObjectModel& artefact, const Eigen::Vector3d& truth, Outcome* out) {
@@ -163,13 +168,11 @@ int RunTcpBench(const TcpBenchOptions& options) {
       RunTrial(s, t, cube, artefact, truth, &out);
     PrintRow(s, out);
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf(
       "\nRMS of |TCP - truth| in mm over %d trials per row; cone: contact cone "
       "half-angle in the tool frame; contact sigma: |1-sigma| reported; "
       "%.1f s.\n",
-      options.trials, seconds);
+      options.trials, SecondsSince(start));
   return 0;
 }
 

@@ -64,6 +64,14 @@ void CheckWeights(size_t n, const std::vector<double>& weights, const char* what
   }
 }
 
+RadialResidual RadialResidualOf(const Eigen::Vector3d& v, double radius_mm) {
+  RadialResidual r;
+  const double dist = v.norm();
+  r.e = dist - radius_mm;
+  r.u = dist > 0 ? Eigen::Vector3d(v / dist) : Eigen::Vector3d::Zero();
+  return r;
+}
+
 int CountInliersOrAll(size_t n, std::vector<bool>* inlier) {
   if (inlier->size() != n) inlier->assign(n, true);
   int used = 0;

@@ -36,6 +36,15 @@ std::vector<int> MaskIndices(const std::vector<bool>& mask);
 // finite values.
 void CheckWeights(size_t n, const std::vector<double>& weights, const char* what);
 
+// The radial residual of an offset v from a centre, e = |v| - r, and the
+// unit direction u = v / |v| (zero at v = 0): the Jacobian row of e is
+// -u^T with respect to the centre.
+struct RadialResidual {
+  double e = 0.0;
+  Eigen::Vector3d u = Eigen::Vector3d::Zero();
+};
+RadialResidual RadialResidualOf(const Eigen::Vector3d& v, double radius_mm);
+
 // Sets *inlier to all true unless it has n entries already; returns how many
 // are true.
 int CountInliersOrAll(size_t n, std::vector<bool>* inlier);

@@ -126,13 +126,11 @@ void FinishPivotFit(const std::vector<Rigid3d>& T_world_tool,
   for (int i = 0; i < n; ++i) {
     if (!fit->inlier[i]) continue;
     const double w = Weight(weights, i);
-    const Eigen::Vector3d v = T_world_tool[i] * fit->tip_tool - fit->pivot_world;
-    const double dist = v.norm();
-    const double e = dist - fit->radius_mm;
-    sum_we2 += w * e * e;
+    const RadialResidual r = RadialResidualOf(
+        T_world_tool[i] * fit->tip_tool - fit->pivot_world, fit->radius_mm);
+    sum_we2 += w * r.e * r.e;
     sum_w += w;
-    const Eigen::Vector3d u =
-        dist > 0 ? Eigen::Vector3d(v / dist) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d& u = r.u;
     const double sw = std::sqrt(w);
     J.row(row).segment<3>(0) = sw * u.transpose() * T_world_tool[i].RotationMatrix();
     J.row(row).segment<3>(3) = -sw * u.transpose();

@@ -62,14 +62,10 @@ void FinishSphereFit(const std::vector<Eigen::Vector3d>& points,
   for (int i = 0; i < n; ++i) {
     if (!fit->inlier[i]) continue;
     const double w = Weight(weights, i);
-    const Eigen::Vector3d d = points[i] - fit->centre;
-    const double dist = d.norm();
-    const double e = dist - fit->radius_mm;
-    sum_we2 += w * e * e;
+    const RadialResidual r = RadialResidualOf(points[i] - fit->centre, fit->radius_mm);
+    sum_we2 += w * r.e * r.e;
     sum_w += w;
-    const Eigen::Vector3d u =
-        dist > 0 ? Eigen::Vector3d(d / dist) : Eigen::Vector3d::Zero();
-    J.row(row).head<3>() = -std::sqrt(w) * u.transpose();
+    J.row(row).head<3>() = -std::sqrt(w) * r.u.transpose();
     J(row, 3) = -std::sqrt(w);
     ++row;
   }
@@ -141,6 +137,20 @@ void CheckPoints(const std::vector<Eigen::Vector3d>& points, const char* what) {
       throw InputError(std::string(what) + ": point " + std::to_string(i) +
                        " is not finite");
     }
+  }
+}
+
+// Finite points, valid weights and at least min_points of them; the messages
+// start with `what`.
+void CheckSphereInput(const std::vector<Eigen::Vector3d>& points,
+                      const std::vector<double>& weights, size_t min_points,
+                      const char* what) {
+  CheckPoints(points, what);
+  CheckWeights(points.size(), weights, what);
+  if (points.size() < min_points) {
+    throw InputError(std::string(what) + ": need at least " +
+                     std::to_string(min_points) + " points, got " +
+                     std::to_string(points.size()));
   }
 }
 
@@ -267,12 +277,7 @@ std::vector<double> SphereResiduals(const std::vector<Eigen::Vector3d>& points,
 
 SphereFit FitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points,
                              const std::vector<double>& weights) {
-  CheckPoints(points, "algebraic sphere fit");
-  CheckWeights(points.size(), weights, "algebraic sphere fit");
-  if (points.size() < 4) {
-    throw InputError("algebraic sphere fit: need at least 4 points, got " +
-                     std::to_string(points.size()));
-  }
+  CheckSphereInput(points, weights, 4, "algebraic sphere fit");
   SphereFit fit;
   if (!SolveAlgebraicSphere(points, weights, AllIndices(points.size()), &fit.centre,
                             &fit.radius_mm)) {
@@ -286,12 +291,7 @@ SphereFit FitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points,
 SphereFit FitSphereGeometric(const std::vector<Eigen::Vector3d>& points,
                              const std::vector<double>& weights,
                              const std::optional<Eigen::Vector4d>& initial) {
-  CheckPoints(points, "geometric sphere fit");
-  CheckWeights(points.size(), weights, "geometric sphere fit");
-  if (points.size() < 4) {
-    throw InputError("geometric sphere fit: need at least 4 points, got " +
-                     std::to_string(points.size()));
-  }
+  CheckSphereInput(points, weights, 4, "geometric sphere fit");
   SphereFit fit;
   if (initial) {
     fit.centre = initial->head<3>();
@@ -330,15 +330,10 @@ SphereFit FitSphereRobust(const std::vector<Eigen::Vector3d>& points,
                           const std::vector<double>& weights,
                           const RobustFitOptions& options) {
   options.Check();
-  CheckPoints(points, "robust sphere fit");
-  CheckWeights(points.size(), weights, "robust sphere fit");
   const bool fixed = options.radius_mm.has_value();
   const size_t n = points.size();
   const size_t p = fixed ? 3 : 4;
-  if (n < p) {
-    throw InputError("robust sphere fit: need at least " + std::to_string(p) +
-                     " points, got " + std::to_string(n));
-  }
+  CheckSphereInput(points, weights, p, "robust sphere fit");
   // RANSAC with LMedS scoring.
   std::mt19937_64 rng(options.seed);
   std::uniform_int_distribution<size_t> pick(0, n - 1);

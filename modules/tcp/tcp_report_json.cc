@@ -173,11 +173,12 @@ TcpReport ToTcpReport(const TcpCalibration& c) {
   report.tool = c.tool;
   report.reference = c.reference;
   report.method = c.method;
+  report.methods = MethodResults(c.methods);
+  for (const TcpGroupSolution& g : c.groups) report.groups.push_back(GroupResult(g));
+  // The recommended method's TCP and sigma, and the fixed point.
   report.tcp = c.tcp_mm;
   report.sigma = c.sigma_mm;
   report.pivot = c.pivot_world_mm;
-  report.methods = MethodResults(c.methods);
-  for (const TcpGroupSolution& g : c.groups) report.groups.push_back(GroupResult(g));
   json& extra = report.extra;
   extra["radius_mm"] = c.radius_mm;
   extra["frames"] = {{"in_log", c.num_frames_in_log},

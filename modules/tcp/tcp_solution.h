@@ -60,11 +60,6 @@ struct StopResidual {
   bool rejected = false;
 };
 
-struct DirectionResidual {
-  int num_stops = 0;
-  double rms_mm = 0.0;
-};
-
 // The free-radius fit: a radius far from the nominal one means the tip does
 // not touch the sphere the object file describes. r = 0 has nothing to fit.
 struct RadiusCheck {
@@ -72,6 +67,11 @@ struct RadiusCheck {
   std::optional<double> fitted_mm;  // r > 0 and the fit succeeded
   double sigma_mm = 0.0;
   std::string error;  // r > 0 and the fit failed
+};
+
+struct DirectionResidual {
+  int num_stops = 0;
+  double rms_mm = 0.0;
 };
 
 struct BootstrapSummary {

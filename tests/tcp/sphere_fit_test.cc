@@ -144,7 +144,7 @@ TEST(SphereFit, RobustFreeAndFixedRecoverExactSphereAmongOutliers) {
   }
 }
 
-TEST(SphereFit, DegenerateInputThrows) {
+TEST(SphereFit, CoplanarTooFewOrNanPointsThrow) {
   std::vector<Eigen::Vector3d> coplanar;
   for (int i = 0; i < 10; ++i) coplanar.emplace_back(std::cos(i), std::sin(i), 0.0);
   EXPECT_THROW(FitSphereAlgebraic(coplanar), InputError);
@@ -189,12 +189,6 @@ TEST(PivotFit, OneRotationThrows) {
       10, Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1, 2, 3)));
   EXPECT_THROW(FitPivot(poses, {}), InputError);
 }
-
-}  // namespace
-}  // namespace retrotrack
-
-namespace retrotrack {
-namespace {
 
 TEST(SphereFit, ZeroRadiusIsTheMeanWithItsStandardError) {
   std::mt19937_64 rng(12);

@@ -28,6 +28,24 @@ TrackingNoiseOptions IssueNoise(uint64_t seed) {
   return noise;
 }
 
+TrackingNoiseOptions NoNoise() {
+  TrackingNoiseOptions noise;
+  noise.sigma_mm = 0.0;
+  noise.sigma_deg = 0.0;
+  return noise;
+}
+
+// Runs `body`, which must throw E with `text` in its message.
+template <typename E, typename F>
+void ExpectErrorContaining(F&& body, const std::string& text) {
+  try {
+    body();
+    FAIL() << "expected an error with '" << text << "'";
+  } catch (const E& e) {
+    EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
+  }
+}
+
 TcpOptions Options(double radius = 3.0) {
   TcpOptions options;
   options.radius_mm = radius;
@@ -51,10 +69,7 @@ TEST_F(Probing, ExactDataAllContactMethodsExact) {
   motion.vibration_deg = 0.0;
   motion.contact_jitter_mm = 0.0;
   motion.repeatability_mm = 0.0;
-  TrackingNoiseOptions none;
-  none.sigma_mm = 0.0;
-  none.sigma_deg = 0.0;
-  const auto log = SimulateProbingLog(cube_, artefact_, motion, none);
+  const auto log = SimulateProbingLog(cube_, artefact_, motion, NoNoise());
   TcpOptions options = Options();
   options.bootstrap_samples = 0;
   const TcpCalibration report =
@@ -69,12 +84,8 @@ TEST_F(Probing, ExactDataAllContactMethodsExact) {
 }
 
 TEST_F(Probing, RecommendedTcpWithinTenMicronsWithTrackingNoiseAndOutliers) {
-  const auto clean = SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), [] {
-    TrackingNoiseOptions n;
-    n.sigma_mm = 0;
-    n.sigma_deg = 0;
-    return n;
-  }());
+  const auto clean =
+      SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), NoNoise());
   for (uint64_t seed = 1; seed <= 3; ++seed) {
     const auto log =
         SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(seed));
@@ -187,13 +198,9 @@ TEST_F(Probing, AllContactsFromOneDirectionIsAnError) {
     }
   }
   ASSERT_GE(one_direction.size(), 8u);
-  try {
-    CalibrateTcp(ProbingFrames(one_direction, cube_, artefact_), Options());
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("one direction"), std::string::npos)
-        << e.what();
-  }
+  ExpectErrorContaining<InputError>(
+      [&] { CalibrateTcp(ProbingFrames(one_direction, cube_, artefact_), Options()); },
+      "one direction");
 }
 
 TEST_F(Probing, NarrowConeIsFlaggedUnreliableWithAdvice) {
@@ -216,13 +223,9 @@ TEST_F(Probing, NarrowConeIsFlaggedUnreliableWithAdvice) {
 TEST_F(Probing, FewerThanFourFramesIsAnError) {
   auto log = SimulateProbingLog(cube_, artefact_, TcpMotionOptions(), IssueNoise(5));
   log.resize(6);  // three frames of cube and artefact
-  try {
-    CalibrateTcp(ProbingFrames(log, cube_, artefact_), Options());
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("only 3 usable frames"), std::string::npos)
-        << e.what();
-  }
+  ExpectErrorContaining<InputError>(
+      [&] { CalibrateTcp(ProbingFrames(log, cube_, artefact_), Options()); },
+      "only 3 usable frames");
 }
 
 TEST(TcpOptions, CheckNamesTheFieldOutOfRange) {
@@ -233,13 +236,8 @@ TEST(TcpOptions, CheckNamesTheFieldOutOfRange) {
   EXPECT_THROW(options.Check(false), OptionError);
   EXPECT_NO_THROW(options.Check(true));
   options.radius_mm = -1;
-  try {
-    options.Check(true);
-    FAIL() << "expected OptionError";
-  } catch (const OptionError& e) {
-    EXPECT_NE(std::string(e.what()).find("TcpOptions.radius_mm"), std::string::npos)
-        << e.what();
-  }
+  ExpectErrorContaining<OptionError>([&] { options.Check(true); },
+                                     "TcpOptions.radius_mm");
 }
 
 }  // namespace
