@@ -1,4 +1,8 @@
-// TCP reports (spec section 8).
+// TCP reports (spec section 8): the file's model as it is read and written.
+// Beyond the TCP and its sigma, a method's keys and the report's diagnostics
+// are kept as the file's JSON (`extra`), since the file is the contract;
+// modules/tcp fills them from its typed results in one place, ToTcpReport
+// (modules/tcp/tcp_report_json.h).
 #pragma once
 
 #include <map>

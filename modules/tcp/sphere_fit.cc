@@ -252,6 +252,104 @@ bool Circumcircle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
   return true;
 }
 
+// The start of the robust sphere fit: RANSAC over minimal sets (4 points
+// free, 3 points fixed radius; up to two candidate spheres each) scored by the
+// least median of squared residuals, and the points within 2.5 robust sigma
+// of the best; without any minimal set defining a sphere, the algebraic fit
+// of all points and all points.
+struct RobustSphereStart {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  double radius_mm = 0.0;
+  bool from_minimal_sets = false;
+  std::vector<bool> inlier;
+};
+
+RobustSphereStart RansacSphere(const std::vector<Eigen::Vector3d>& points,
+                               const std::vector<double>& weights,
+                               const RobustFitOptions& options) {
+  const bool fixed = options.radius_mm.has_value();
+  const size_t n = points.size();
+  const size_t p = fixed ? 3 : 4;
+  // RANSAC with LMedS scoring.
+  std::mt19937_64 rng(options.seed);
+  std::uniform_int_distribution<size_t> pick(0, n - 1);
+  double best_score = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d best_centre = Eigen::Vector3d::Zero();
+  double best_radius = fixed ? *options.radius_mm : 0.0;
+  std::vector<double> scores(n);
+  const auto score_of = [&](const Eigen::Vector3d& c, double r) {
+    for (size_t i = 0; i < n; ++i) {
+      const double e = (points[i] - c).norm() - r;
+      scores[i] = Weight(weights, i) * e * e;
+    }
+    return Median(scores);
+  };
+  const auto consider = [&](const Eigen::Vector3d& c, double r) {
+    if (!c.allFinite() || !std::isfinite(r)) return;
+    const double s = score_of(c, r);
+    if (s < best_score) {
+      best_score = s;
+      best_centre = c;
+      best_radius = r;
+    }
+  };
+  std::vector<int> sample(p);
+  for (int k = 0; k < options.num_samples; ++k) {
+    DrawDistinctSample(&rng, &pick, &sample);
+    if (fixed) {
+      const double r = *options.radius_mm;
+      if (r == 0.0) {
+        consider(points[sample[0]], 0.0);
+        continue;
+      }
+      Eigen::Vector3d cc, normal;
+      double rho;
+      if (!Circumcircle(points[sample[0]], points[sample[1]], points[sample[2]], &cc,
+                        &rho, &normal)) {
+        continue;
+      }
+      const double h = std::sqrt(std::max(r * r - rho * rho, 0.0));
+      consider(cc + h * normal, r);
+      consider(cc - h * normal, r);
+    } else {
+      Eigen::Vector3d c;
+      double r;
+      if (SolveAlgebraicSphere(points, {}, sample, &c, &r)) consider(c, r);
+    }
+  }
+  RobustSphereStart start;
+  start.inlier.assign(n, true);
+  if (std::isfinite(best_score)) {
+    const double dof = std::max<double>(1.0, static_cast<double>(n) - p);
+    const double sigma0 = std::max(1.4826 * (1.0 + 5.0 / dof) * std::sqrt(best_score),
+                                   options.min_scale_mm);
+    size_t count = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const double e = ((points[i] - best_centre).norm() - best_radius) *
+                       std::sqrt(Weight(weights, i));
+      start.inlier[i] = std::abs(e) <= kLmedsInlierSigma * sigma0;
+      count += start.inlier[i] ? 1 : 0;
+    }
+    if (count < p + 1) start.inlier.assign(n, true);
+  } else {
+    // No minimal set defined a sphere: start from all points.
+    Eigen::Vector3d c;
+    double r;
+    if (!SolveAlgebraicSphere(points, weights, AllIndices(n), &c, &r)) {
+      if (!fixed) {
+        throw InputError("robust sphere fit: the points are coplanar or coincident");
+      }
+    } else {
+      best_centre = c;
+      best_radius = fixed ? *options.radius_mm : r;
+    }
+  }
+  start.from_minimal_sets = std::isfinite(best_score);
+  start.centre = best_centre;
+  start.radius_mm = best_radius;
+  return start;
+}
+
 }  // namespace
 
 void RobustFitOptions::Check() const {
@@ -331,92 +429,19 @@ SphereFit FitSphereRobust(const std::vector<Eigen::Vector3d>& points,
                           const RobustFitOptions& options) {
   options.Check();
   const bool fixed = options.radius_mm.has_value();
-  const size_t n = points.size();
   const size_t p = fixed ? 3 : 4;
   CheckSphereInput(points, weights, p, "robust sphere fit");
-  // RANSAC with LMedS scoring.
-  std::mt19937_64 rng(options.seed);
-  std::uniform_int_distribution<size_t> pick(0, n - 1);
-  double best_score = std::numeric_limits<double>::infinity();
-  Eigen::Vector3d best_centre = Eigen::Vector3d::Zero();
-  double best_radius = fixed ? *options.radius_mm : 0.0;
-  std::vector<double> scores(n);
-  const auto score_of = [&](const Eigen::Vector3d& c, double r) {
-    for (size_t i = 0; i < n; ++i) {
-      const double e = (points[i] - c).norm() - r;
-      scores[i] = Weight(weights, i) * e * e;
-    }
-    return Median(scores);
-  };
-  const auto consider = [&](const Eigen::Vector3d& c, double r) {
-    if (!c.allFinite() || !std::isfinite(r)) return;
-    const double s = score_of(c, r);
-    if (s < best_score) {
-      best_score = s;
-      best_centre = c;
-      best_radius = r;
-    }
-  };
-  std::vector<int> sample(p);
-  for (int k = 0; k < options.num_samples; ++k) {
-    DrawDistinctSample(&rng, &pick, &sample);
-    if (fixed) {
-      const double r = *options.radius_mm;
-      if (r == 0.0) {
-        consider(points[sample[0]], 0.0);
-        continue;
-      }
-      Eigen::Vector3d cc, normal;
-      double rho;
-      if (!Circumcircle(points[sample[0]], points[sample[1]], points[sample[2]], &cc,
-                        &rho, &normal)) {
-        continue;
-      }
-      const double h = std::sqrt(std::max(r * r - rho * rho, 0.0));
-      consider(cc + h * normal, r);
-      consider(cc - h * normal, r);
-    } else {
-      Eigen::Vector3d c;
-      double r;
-      if (SolveAlgebraicSphere(points, {}, sample, &c, &r)) consider(c, r);
-    }
-  }
-  std::vector<bool> inlier(n, true);
-  if (std::isfinite(best_score)) {
-    const double dof = std::max<double>(1.0, static_cast<double>(n) - p);
-    const double sigma0 = std::max(1.4826 * (1.0 + 5.0 / dof) * std::sqrt(best_score),
-                                   options.min_scale_mm);
-    size_t count = 0;
-    for (size_t i = 0; i < n; ++i) {
-      const double e = ((points[i] - best_centre).norm() - best_radius) *
-                       std::sqrt(Weight(weights, i));
-      inlier[i] = std::abs(e) <= kLmedsInlierSigma * sigma0;
-      count += inlier[i] ? 1 : 0;
-    }
-    if (count < p + 1) inlier.assign(n, true);
-  } else {
-    // No minimal set defined a sphere: start from all points.
-    Eigen::Vector3d c;
-    double r;
-    if (!SolveAlgebraicSphere(points, weights, AllIndices(n), &c, &r)) {
-      if (!fixed) {
-        throw InputError("robust sphere fit: the points are coplanar or coincident");
-      }
-    } else {
-      best_centre = c;
-      best_radius = fixed ? *options.radius_mm : r;
-    }
-  }
-
+  const RobustSphereStart ransac = RansacSphere(points, weights, options);
+  std::vector<bool> inlier = ransac.inlier;
   SphereFit fit;
-  fit.centre = best_centre;
-  fit.radius_mm = best_radius;
+  fit.centre = ransac.centre;
+  fit.radius_mm = ransac.radius_mm;
   for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
     const std::vector<int> idx = MaskIndices(inlier);
     if (fixed) {
       const std::optional<Eigen::Vector3d> start =
-          std::isfinite(best_score) ? std::optional<Eigen::Vector3d>(fit.centre)
-                                    : std::nullopt;
+          ransac.from_minimal_sets ? std::optional<Eigen::Vector3d>(fit.centre)
+                                   : std::nullopt;
       SphereFit f = FixedRadiusOver(points, weights, idx, *options.radius_mm, start);
       fit.centre = f.centre;
       fit.converged = f.converged;
