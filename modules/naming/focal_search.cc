@@ -8,6 +8,11 @@ namespace naming {
 
 namespace {
 
+// A golden-section minimum within this fraction of the bracket's width from
+// an end is taken as lying beyond it.
+constexpr double kInteriorFraction = 0.02;
+constexpr int kMaxBracketMoves = 4;
+
 CameraSetup WithoutIntrinsics(const NamingModel& model, const Camera& camera,
                               bool established) {
   CameraSetup setup;
@@ -53,10 +58,13 @@ double GridSearch(const NamingModel& model, const ImageBlobs& blobs,
 
 // Golden-section search of log f in [best_f / step, best_f * step] on the
 // reprojection error of the matches in results, each object's pose
-// re-solved at every f.
+// re-solved at every f. *interior: the minimum lies inside the bracket, not
+// at an end (where the error still falls beyond it: a small object far away
+// trades focal length for distance, and its image barely tells them apart).
 double GoldenSectionFocal(const NamingModel& model, const ImageBlobs& blobs,
                           const std::vector<PoseResult>& results, const Camera& camera,
-                          bool established, double best_f, double step) {
+                          bool established, double best_f, double step,
+                          bool* interior) {
   auto cost = [&](double f) {
     Camera c = camera;
     c.fx = c.fy = f;
@@ -75,7 +83,8 @@ double GoldenSectionFocal(const NamingModel& model, const ImageBlobs& blobs,
     return sum;
   };
   const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
-  double a = std::log(best_f / step), b = std::log(best_f * step);
+  const double lo = std::log(best_f / step), hi = std::log(best_f * step);
+  double a = lo, b = hi;
   double c1 = b - phi * (b - a), c2 = a + phi * (b - a);
   double f1 = cost(std::exp(c1)), f2 = cost(std::exp(c2));
   for (int it = 0; it < 24; ++it) {
@@ -93,7 +102,10 @@ double GoldenSectionFocal(const NamingModel& model, const ImageBlobs& blobs,
       f2 = cost(std::exp(c2));
     }
   }
-  return std::exp(0.5 * (a + b));
+  const double x = 0.5 * (a + b);
+  *interior =
+      x - lo > kInteriorFraction * (hi - lo) && hi - x > kInteriorFraction * (hi - lo);
+  return std::exp(x);
 }
 
 }  // namespace
@@ -124,23 +136,34 @@ std::vector<PoseResult> NameWithoutIntrinsics(
   results = NameAllObjects(
       ObjectNamer(model, WithoutIntrinsics(model, *camera, established), blobs),
       model.objects.size(), seeds);
-  bool any = false;
+  bool any = false, interior = false;
   for (const PoseResult& r : results) any = any || r.count > 0;
   if (any) {
-    camera->fx = camera->fy =
-        GoldenSectionFocal(model, blobs, results, *camera, established, best_f, step);
+    // A minimum at the bracket's end lies beyond it: the bracket moves
+    // there, a few times at most.
+    double centre = best_f;
+    for (int round = 0; round < kMaxBracketMoves && !interior; ++round) {
+      centre = GoldenSectionFocal(model, blobs, results, *camera, established, centre,
+                                  step, &interior);
+    }
+    camera->fx = camera->fy = centre;
     results = NameAllObjects(
         ObjectNamer(model, WithoutIntrinsics(model, *camera, established), blobs),
         model.objects.size(), seeds, established ? unconfirmed : nullptr);
   }
   // Confident images (an object confirmed by two tile readings, or accepted
-  // under the strict rule before the focal length was established) feed the
-  // focal length history.
+  // under the strict rule before the focal length was established) whose
+  // focal length the image determines (a minimum inside the bracket) feed
+  // the focal length history. At the bracket's end an estimate is only a
+  // bound: from the independent renders' first images such bounds (a third
+  // of the true focal length) made medians that each later image could only
+  // leave by focal_tolerance, and without intrinsics 6% fewer targets were
+  // named.
   bool confident = false;
   for (const PoseResult& r : results) {
     confident = confident || (r.count > 0 && (!established || r.tiles >= 2));
   }
-  if (confident) history->Add(camera->fx);
+  if (confident && interior) history->Add(camera->fx);
   return results;
 }
 
