@@ -4,11 +4,19 @@
 #pragma once
 
 #include <functional>
+#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 namespace retrotrack {
+
+// A command line that does not parse or names impossible options (exit 2).
+// Only commands throw it; libraries throw OptionError (modules/core/check.h).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;

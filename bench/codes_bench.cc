@@ -10,10 +10,11 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
-#include "modules/core/thread_pool.h"
-#include "modules/naming/identify.h"
+#include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/core/thread_pool.h"
 #include "modules/detect/detect.h"
+#include "modules/naming/identify.h"
 #include "modules/sim/cell.h"
 #include "modules/sim/render.h"
 #include "modules/sim/simulate.h"
@@ -360,10 +361,14 @@ void NamingTally::Merge(const NamingTally& o, size_t max_examples) {
   }
 }
 
+void CodesBenchOptions::Check() const {
+  CHECK_OPTION("CodesBenchOptions", scenes, scenes > 0);
+  CHECK_OPTION("CodesBenchOptions", cameras, cameras > 0);
+  CHECK_OPTION("CodesBenchOptions", streams, streams > 0);
+}
+
 CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
-  if (options.scenes <= 0 || options.cameras <= 0) {
-    throw UsageError("bench codes: --scenes and --cameras must be positive");
-  }
+  options.Check();
   const std::vector<ObjectModel> objects = {DefaultCube(), DefaultArtefact()};
   CellOptions cell;
   cell.num_cameras = options.cameras;

@@ -27,6 +27,8 @@ struct CodesBenchOptions {
   int print_wrong = 10;  // examples of wrong names printed
   int print_missed = 0;  // examples of detected but unnamed targets printed
   int dump_scene = -1;   // >= 0: print truth, blobs and names of this scene
+
+  void Check() const;  // OptionError naming the field
 };
 
 // Outcome of one naming mode over all views.

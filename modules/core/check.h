@@ -14,19 +14,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "modules/core/errors.h"
+
 namespace retrotrack {
-
-// A broken invariant inside retrotrack (a bug, not bad input).
-class InternalError : public std::logic_error {
- public:
-  using std::logic_error::logic_error;
-};
-
-// A tuning option out of its range; the message names "Struct.field".
-class OptionError : public std::invalid_argument {
- public:
-  using std::invalid_argument::invalid_argument;
-};
 
 namespace check_internal {
 

@@ -1,6 +1,6 @@
-// Error types of retrotrack. Library code throws these; the apps catch them at
-// the top and map them to exit codes (FormatError, IoError -> 1,
-// UsageError -> 2). Every message names the file, frame, camera or key at
+// Error types of retrotrack. Library code throws these; the apps catch them at the top
+// and map them to exit codes (FormatError, IoError, InputError -> 1; a bad option -> 2,
+// like the apps' own UsageError). Every message names the file, frame, camera or key at
 // fault, so that a user can act on the one line printed.
 #pragma once
 
@@ -27,10 +27,17 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// A command line that does not parse or names impossible options.
-class UsageError : public std::runtime_error {
+// A tuning option out of its range (CHECK_OPTION, modules/core/check.h);
+// the message names "Struct.field". Commands map it to exit code 2.
+class OptionError : public std::invalid_argument {
  public:
-  using std::runtime_error::runtime_error;
+  using std::invalid_argument::invalid_argument;
+};
+
+// A broken invariant inside retrotrack: a bug, not bad input (THROW_CHECK).
+class InternalError : public std::logic_error {
+ public:
+  using std::logic_error::logic_error;
 };
 
 }  // namespace retrotrack
