@@ -63,21 +63,25 @@ double GridSearch(const NamingModel& model, const ImageBlobs& blobs,
 // trades focal length for distance, and its image barely tells them apart).
 double GoldenSectionFocal(const NamingModel& model, const ImageBlobs& blobs,
                           const std::vector<PoseResult>& results, const Camera& camera,
-                          bool established, double best_f, double step,
-                          bool* interior) {
+                          double best_f, double step, bool* interior) {
+  // Only the matched blobs' normalized centres change with f.
+  std::vector<Eigen::Vector2d> xn(blobs.uv.size());
   auto cost = [&](double f) {
     Camera c = camera;
     c.fx = c.fy = f;
-    const ObjectNamer namer(model, WithoutIntrinsics(model, c, established), blobs);
     double sum = 0;
     for (size_t o = 0; o < results.size(); ++o) {
       if (results[o].count == 0) continue;
+      for (int b : results[o].blob_of_target) {
+        if (b >= 0) xn[b] = c.ImageToNormalized(blobs.uv[b]);
+      }
       Rigid3d T = results[o].T_camera_object;
       T.translation *= f / camera.fx;  // keeps the image scale
-      if (!namer.Refine(model.objects[o], results[o].blob_of_target, &T)) return 1e18;
+      if (!RefineMatches(model.objects[o], results[o].blob_of_target, xn, &T))
+        return 1e18;
       int k = 0;
-      const double rms =
-          namer.Residuals(model.objects[o], T, results[o].blob_of_target, &k);
+      const double rms = MatchResiduals(model.objects[o], c, T,
+                                        results[o].blob_of_target, blobs.uv, &k);
       sum += rms * rms * k;
     }
     return sum;
@@ -143,8 +147,8 @@ std::vector<PoseResult> NameWithoutIntrinsics(
     // there, a few times at most.
     double centre = best_f;
     for (int round = 0; round < kMaxBracketMoves && !interior; ++round) {
-      centre = GoldenSectionFocal(model, blobs, results, *camera, established, centre,
-                                  step, &interior);
+      centre =
+          GoldenSectionFocal(model, blobs, results, *camera, centre, step, &interior);
     }
     camera->fx = camera->fy = centre;
     results = NameAllObjects(

@@ -1,11 +1,13 @@
 // Naming targets in one image: which blob is which target of which object.
 //
-// Stages (each in its own file):
-//   1. Tiles. dot4 tiles are read from blob centres alone (dot4_decode.h);
-//      AprilTag tiles by libapriltag on the image, their dots predicted by the
-//      tag's homography and matched to blobs (apriltag_tile.h). A reading
-//      pairs a tile's four targets with four blobs: a seed.
-//   2. Pose. Each seed gives the object's pose in the camera (IPPE on the
+// Stages (identify.cc runs them in order; each lives in its own file):
+//   1. Tiles (modules/codes). dot4 tiles are read from blob centres alone
+//      (dot4_decode.h); AprilTag tiles by libapriltag on the image, their
+//      dots predicted by the tag's homography and matched to blobs
+//      (apriltag_tile.h). A reading pairs a tile's four targets with four
+//      blobs: a seed.
+//   2. Pose (object_namer.cc, matching.cc; the pose maths in modules/pose).
+//      Each seed gives the object's pose in the camera (IPPE on the
 //      four coplanar dots, both solutions tried); the pose predicts every
 //      target of the object that faces the camera, uncoded ones included,
 //      which are matched to blobs with a gate and a separation test (the
@@ -22,19 +24,21 @@
 //   2a. A pose that fits but lacks confirmation or coverage may be confirmed
 //      by the fits of stage 4 (split.confirm_by_fits).
 //   3. Objects. A blob claimed by two objects loses both names.
-//   4. Images without a blob of their own (merged, or too faint for the
-//      detector) of named objects are measured by fitting their predicted
-//      images (split.enabled, split.hostless).
-// Without intrinsics (camera == nullptr, the calibration stage) the camera
-// is taken as a pinhole with square pixels, the principal point at the image
-// centre and no distortion; its focal length is found by a search over a
-// geometric grid (the focal length that lets the most targets agree with the
-// seeds' poses), then refined by golden-section search on the reprojection
-// error, and gates are wider (gate_no_intrinsics_px) for the lens distortion
-// this camera ignores. Objects need two or more tiles, or a tile and
-// confirming uncoded targets, in view to be named (once the focal length is
-// established, also targets stage 4 measures); lone tiles are not named
-// unless name_unconfirmed_tiles is set.
+//   4. Images without a blob of their own (split_images.cc: merged, or
+//      too faint for the detector) of named objects are measured by
+//      fitting their predicted images (split.enabled, split.hostless).
+// Without intrinsics (camera == nullptr, the calibration stage;
+// focal_search.cc) the camera is taken as a pinhole with square pixels, the
+// principal point at the image centre and no distortion; its focal length
+// is found by a search over a geometric grid (the focal length that lets the
+// most targets agree with the seeds' poses), then refined by golden-section
+// search on the reprojection error, and gates are wider
+// (match.gate_no_intrinsics_px) for the lens distortion this camera ignores.
+// Objects need two or more tiles, or a tile and confirming uncoded targets,
+// in view to be named (once the focal length is established, also targets
+// stage 4 measures); lone tiles are not named unless
+// accept.name_unconfirmed_tiles is set. The identifier learns each
+// camera's focal length from image to image: use one per camera.
 //
 // Names are "object/target". Usage:
 //   TargetIdentifier identifier(objects, IdentifyOptions(), files);  // validates codes

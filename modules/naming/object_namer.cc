@@ -70,7 +70,7 @@ void BlobGrid::Build(const std::vector<Eigen::Vector2d>& uv,
 
 ObjectNamer::ObjectNamer(const NamingModel& model, const CameraSetup& setup,
                          const ImageBlobs& blobs)
-    : model_(model), setup_(setup), blobs_(blobs), params_(setup.camera.Params()) {
+    : model_(model), setup_(setup), blobs_(blobs) {
   xn_.resize(blobs.uv.size());
   for (size_t i = 0; i < blobs.uv.size(); ++i) {
     if (blobs.usable[i]) xn_[i] = setup_.camera.ImageToNormalized(blobs.uv[i]);
@@ -115,13 +115,13 @@ void ObjectNamer::PredictWithSigmas(const ObjectModel& object, const Rigid3d& T,
   }
 }
 
-bool ObjectNamer::Refine(const ObjectModel& object,
-                         const std::vector<int>& blob_of_target, Rigid3d* T) const {
+bool RefineMatches(const ObjectModel& object, const std::vector<int>& blob_of_target,
+                   const std::vector<Eigen::Vector2d>& xn, Rigid3d* T) {
   PoseView view;
   view.camera = &NormalizedCamera();
   for (size_t k = 0; k < blob_of_target.size(); ++k) {
     if (blob_of_target[k] >= 0)
-      view.AddObservation(object.targets[k].xyz, xn_[blob_of_target[k]]);
+      view.AddObservation(object.targets[k].xyz, xn[blob_of_target[k]]);
   }
   // Six plain steps from a seed's pose; the gates shrink between
   // refinements (see PoseSolver::kGaussNewton).
@@ -135,21 +135,23 @@ bool ObjectNamer::Refine(const ObjectModel& object,
   return true;
 }
 
-double ObjectNamer::Residuals(const ObjectModel& object, const Rigid3d& T,
-                              const std::vector<int>& blob_of_target, int* count,
-                              double* max_px) const {
+double MatchResiduals(const ObjectModel& object, const Camera& camera, const Rigid3d& T,
+                      const std::vector<int>& blob_of_target,
+                      const std::vector<Eigen::Vector2d>& uv, int* count,
+                      double* max_px) {
+  const auto params = camera.Params();
   double sum = 0, worst = 0;
   int n = 0;
   for (size_t t = 0; t < blob_of_target.size(); ++t) {
     const int b = blob_of_target[t];
     if (b < 0) continue;
     const Eigen::Vector3d X = T * object.targets[t].xyz;
-    double uv[2];
-    if (!OpenCVProject(params_.data(), X.data(), uv)) {
+    double p[2];
+    if (!OpenCVProject(params.data(), X.data(), p)) {
       if (max_px != nullptr) *max_px = 1e9;
       return 1e9;
     }
-    const double d = (Eigen::Vector2d(uv[0], uv[1]) - blobs_.uv[b]).norm();
+    const double d = (Eigen::Vector2d(p[0], p[1]) - uv[b]).norm();
     sum += d * d;
     worst = std::max(worst, d);
     ++n;
@@ -157,6 +159,18 @@ double ObjectNamer::Residuals(const ObjectModel& object, const Rigid3d& T,
   if (count != nullptr) *count = n;
   if (max_px != nullptr) *max_px = worst;
   return n > 0 ? std::sqrt(sum / n) : 0.0;
+}
+
+bool ObjectNamer::Refine(const ObjectModel& object,
+                         const std::vector<int>& blob_of_target, Rigid3d* T) const {
+  return RefineMatches(object, blob_of_target, xn_, T);
+}
+
+double ObjectNamer::Residuals(const ObjectModel& object, const Rigid3d& T,
+                              const std::vector<int>& blob_of_target, int* count,
+                              double* max_px) const {
+  return MatchResiduals(object, setup_.camera, T, blob_of_target, blobs_.uv, count,
+                        max_px);
 }
 
 bool ObjectNamer::Evaluate(const Seed& seed, const Rigid3d& T0,

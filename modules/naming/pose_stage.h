@@ -150,10 +150,21 @@ class ObjectNamer {
   const NamingModel& model_;
   CameraSetup setup_;
   const ImageBlobs& blobs_;
-  std::array<double, Camera::kNumParams> params_;
   std::vector<Eigen::Vector2d> xn_;  // undistorted normalized blob centres
   PredictOptions predict_;
 };
+
+// Gauss-Newton (modules/pose/refine.h) on the undistorted normalized
+// reprojection error of the matches (blob b at xn[b]) from T; false when it
+// fails or puts the object behind the camera. ObjectNamer::Refine.
+bool RefineMatches(const ObjectModel& object, const std::vector<int>& blob_of_target,
+                   const std::vector<Eigen::Vector2d>& xn, Rigid3d* T);
+// Reprojection residuals of the matches (blob b at uv[b]) through the full
+// camera model; ObjectNamer::Residuals.
+double MatchResiduals(const ObjectModel& object, const Camera& camera, const Rigid3d& T,
+                      const std::vector<int>& blob_of_target,
+                      const std::vector<Eigen::Vector2d>& uv, int* count = nullptr,
+                      double* max_px = nullptr);
 
 // Runs the pose stage for every object; results[o].count == 0 when object o
 // is not named, and then (*unconfirmed)[o] holds its poses that fit but

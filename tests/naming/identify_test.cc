@@ -1,6 +1,7 @@
 // Naming every target of the cube and the artefact in single images of the
-// simulated cell (blob lists from the true image points): no wrong name, at
-// least 97% named, with and without intrinsics.
+// simulated cell (blob lists from the true image points): no wrong name, and
+// of the separable targets at least 98% named with intrinsics, 97% without
+// (measured 98.57% and 98.07%), 87% under adversarial clutter (88.66%).
 #include "modules/naming/identify.h"
 
 #include <cstdio>
@@ -99,7 +100,7 @@ TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
   // sphere, 21.5 x 12.6 px, named B4) went with the elongation check of
   // SizeAgrees: the sphere's image is round.
   EXPECT_EQ(t.wrong, 0);
-  EXPECT_GE(t.Rate(), 0.80);
+  EXPECT_GE(t.Rate(), 0.97);
 }
 
 // The artefact's top face (tiles A5 and A6, eight coplanar dots) seen
@@ -107,7 +108,7 @@ TEST(Identify, NamesCalibObjectsWithoutIntrinsics) {
 // about the face's own centre is not measured to first order and the two
 // pose branches fit the face alike. Every dot of the face must be named,
 // and nothing wrongly. (On rendered views, bench codes, such faces were
-// left unnamed before the pose prior of PredictionSigmas; these truth-point
+// left unnamed before the pose prior of PredictImageSigmas; these truth-point
 // blobs name them either way, so this guards the case, not that fix.)
 TEST(Identify, NamesAFaceOfTilesSeenFrontally) {
   const std::vector<ObjectModel> objects = CalibObjects();
@@ -173,9 +174,10 @@ TEST(Identify, HeavyClutterNeverNamesWrongly) {
   // target, 15% of dots dropped. Three wrong names were left before the
   // leave-one-out residuals (DropLeveragedOutliers): distractors 2.2-2.6 px
   // from a dropped target's image, matched by poses their leverage pulled
-  // onto them, and one dot named 45 px away; none is now.
+  // onto them, and one dot named 45 px away; none is now. Fewer are named:
+  // a dropped dot can take its tile's reading with it.
   EXPECT_EQ(t.wrong, 0);
-  EXPECT_GE(t.Rate(), 0.80);
+  EXPECT_GE(t.Rate(), 0.87);
 }
 
 }  // namespace
