@@ -11,7 +11,7 @@ namespace {
 // A golden-section minimum within this fraction of the bracket's width from
 // an end is taken as lying beyond it.
 constexpr double kInteriorFraction = 0.02;
-constexpr int kMaxBracketMoves = 4;
+constexpr int kMaxBracketMoves = 8;  // steps of the walk (MinimizeFocal)
 
 CameraSetup WithoutIntrinsics(const NamingModel& model, const Camera& camera,
                               bool established) {
@@ -32,6 +32,7 @@ double GridSearch(const NamingModel& model, const ImageBlobs& blobs,
   const double gate = model.options.match.gate_no_intrinsics_px;
   double best_f = 0;
   int best_score = 0;
+  Prediction scratch;
   for (double f = o.min_focal_widths * camera.width;
        f <= o.max_focal_widths * camera.width; f *= step) {
     camera.fx = camera.fy = f;
@@ -40,10 +41,10 @@ double GridSearch(const NamingModel& model, const ImageBlobs& blobs,
     for (const Seed& seed : seeds) {
       const int obj = model.book.tiles[seed.tile].object;
       for (const Rigid3d& T : namer.SeedPoses(seed)) {
-        per_object[obj] =
-            std::max(per_object[obj],
-                     namer.CountAgreeing(model.objects[obj], T,
-                                         model.options.match.seed_gate_factor * gate));
+        per_object[obj] = std::max(
+            per_object[obj],
+            namer.CountAgreeing(model.objects[obj], T,
+                                model.options.match.seed_gate_factor * gate, &scratch));
       }
     }
     int score = 0;
@@ -56,38 +57,53 @@ double GridSearch(const NamingModel& model, const ImageBlobs& blobs,
   return best_f;
 }
 
-// Golden-section search of log f in [best_f / step, best_f * step] on the
-// reprojection error of the matches in results, each object's pose
-// re-solved at every f. *interior: the minimum lies inside the bracket, not
-// at an end (where the error still falls beyond it: a small object far away
-// trades focal length for distance, and its image barely tells them apart).
-double GoldenSectionFocal(const NamingModel& model, const ImageBlobs& blobs,
-                          const std::vector<PoseResult>& results, const Camera& camera,
-                          double best_f, double step, bool* interior) {
-  // Only the matched blobs' normalized centres change with f.
-  std::vector<Eigen::Vector2d> xn(blobs.uv.size());
-  auto cost = [&](double f) {
-    Camera c = camera;
+// The reprojection error of the matches in results at focal length f, each
+// object's pose re-solved from its pose at the camera's focal length.
+class FocalCost {
+ public:
+  FocalCost(const NamingModel& model, const ImageBlobs& blobs,
+            const std::vector<PoseResult>& results, const Camera& camera)
+      : model_(model),
+        blobs_(blobs),
+        results_(results),
+        camera_(camera),
+        xn_(blobs.uv.size()) {}
+
+  double operator()(double f) {
+    Camera c = camera_;
     c.fx = c.fy = f;
     double sum = 0;
-    for (size_t o = 0; o < results.size(); ++o) {
-      if (results[o].count == 0) continue;
-      for (int b : results[o].blob_of_target) {
-        if (b >= 0) xn[b] = c.ImageToNormalized(blobs.uv[b]);
+    for (size_t o = 0; o < results_.size(); ++o) {
+      const PoseResult& r = results_[o];
+      if (r.count == 0) continue;
+      // Only the matched blobs' normalized centres change with f.
+      for (int b : r.blob_of_target) {
+        if (b >= 0) xn_[b] = c.ImageToNormalized(blobs_.uv[b]);
       }
-      Rigid3d T = results[o].T_camera_object;
-      T.translation *= f / camera.fx;  // keeps the image scale
-      if (!RefineMatches(model.objects[o], results[o].blob_of_target, xn, &T))
-        return 1e18;
+      Rigid3d T = r.T_camera_object;
+      T.translation *= f / camera_.fx;  // keeps the image scale
+      if (!RefineMatches(model_.objects[o], r.blob_of_target, xn_, &T)) return 1e18;
       int k = 0;
-      const double rms = MatchResiduals(model.objects[o], c, T,
-                                        results[o].blob_of_target, blobs.uv, &k);
+      const double rms =
+          MatchResiduals(model_.objects[o], c, T, r.blob_of_target, blobs_.uv, &k);
       sum += rms * rms * k;
     }
     return sum;
-  };
+  }
+
+ private:
+  const NamingModel& model_;
+  const ImageBlobs& blobs_;
+  const std::vector<PoseResult>& results_;
+  const Camera& camera_;
+  std::vector<Eigen::Vector2d> xn_;
+};
+
+// Golden-section search of log f in [centre / step, centre * step].
+// *interior: the minimum lies inside the bracket, not at an end.
+double GoldenSection(FocalCost& cost, double centre, double step, bool* interior) {
   const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
-  const double lo = std::log(best_f / step), hi = std::log(best_f * step);
+  const double lo = std::log(centre / step), hi = std::log(centre * step);
   double a = lo, b = hi;
   double c1 = b - phi * (b - a), c2 = a + phi * (b - a);
   double f1 = cost(std::exp(c1)), f2 = cost(std::exp(c2));
@@ -110,6 +126,25 @@ double GoldenSectionFocal(const NamingModel& model, const ImageBlobs& blobs,
   *interior =
       x - lo > kInteriorFraction * (hi - lo) && hi - x > kInteriorFraction * (hi - lo);
   return std::exp(x);
+}
+
+// The focal length of least reprojection error near best_f. A minimum at
+// the bracket's end lies beyond it (a small object far away trades focal
+// length for distance, and its image barely tells them apart): the search
+// then walks on in steps while the error falls, a few at most, and brackets
+// again. *interior: the image determines its focal length.
+double MinimizeFocal(FocalCost& cost, double best_f, double step, bool* interior) {
+  double f = GoldenSection(cost, best_f, step, interior);
+  if (*interior) return f;
+  const double dir = f > best_f ? step : 1.0 / step;
+  double at = cost(f);
+  for (int k = 0; k < kMaxBracketMoves; ++k) {
+    const double next = cost(f * dir);
+    if (!(next < at)) break;
+    f *= dir;
+    at = next;
+  }
+  return GoldenSection(cost, f, step, interior);
 }
 
 }  // namespace
@@ -143,14 +178,8 @@ std::vector<PoseResult> NameWithoutIntrinsics(
   bool any = false, interior = false;
   for (const PoseResult& r : results) any = any || r.count > 0;
   if (any) {
-    // A minimum at the bracket's end lies beyond it: the bracket moves
-    // there, a few times at most.
-    double centre = best_f;
-    for (int round = 0; round < kMaxBracketMoves && !interior; ++round) {
-      centre =
-          GoldenSectionFocal(model, blobs, results, *camera, centre, step, &interior);
-    }
-    camera->fx = camera->fy = centre;
+    FocalCost cost(model, blobs, results, *camera);
+    camera->fx = camera->fy = MinimizeFocal(cost, best_f, step, &interior);
     results = NameAllObjects(
         ObjectNamer(model, WithoutIntrinsics(model, *camera, established), blobs),
         model.objects.size(), seeds, established ? unconfirmed : nullptr);

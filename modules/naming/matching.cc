@@ -82,9 +82,9 @@ int ObjectNamer::Match(const Prediction& p, double gate_all, double separation,
   return count;
 }
 
-int ObjectNamer::CountAgreeing(const ObjectModel& object, const Rigid3d& T,
-                               double gate) const {
-  Prediction p;
+int ObjectNamer::CountAgreeing(const ObjectModel& object, const Rigid3d& T, double gate,
+                               Prediction* scratch) const {
+  Prediction& p = *scratch;
   Predict(object, T, &p);
   int count = 0;
   const double g2 = gate * gate;

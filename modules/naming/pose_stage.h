@@ -121,8 +121,10 @@ class ObjectNamer {
                   std::vector<PoseResult>* unconfirmed = nullptr) const;
 
   // Targets of `object` that match a blob under pose T at a gate, counting
-  // nearest blobs only (the focal-length search).
-  int CountAgreeing(const ObjectModel& object, const Rigid3d& T, double gate) const;
+  // nearest blobs only (the focal-length search); *scratch is the caller's
+  // buffer for the prediction.
+  int CountAgreeing(const ObjectModel& object, const Rigid3d& T, double gate,
+                    Prediction* scratch) const;
 
   // Names of a and b (blob per target) that conflict: a target named two
   // blobs, or a blob named as two targets.
