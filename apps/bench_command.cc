@@ -1,4 +1,4 @@
-// retrotrack bench detect|render [--json] ...: benchmarks against peers.
+// retrotrack bench detect|render|tcp|codes [--json] ...: benchmarks against peers.
 #include <cstdio>
 #include <cstring>
 

@@ -12,7 +12,8 @@
 namespace retrotrack {
 
 // A command line that does not parse or names impossible options (exit 2).
-// Only commands throw it; libraries throw OptionError (modules/core/check.h).
+// Only commands throw it; libraries throw OptionError (modules/core/errors.h, by
+// CHECK_OPTION).
 class UsageError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

@@ -132,8 +132,9 @@ int RunDetect(int argc, char** argv) {
     if (!objects.empty() && network_path.empty() && !quiet) {
       std::fprintf(
           stderr,
-          "retrotrack detect: naming without --network: each image's pinhole is "
-          "estimated, its distortion ignored; about 2%% fewer targets are named\n");
+          "retrotrack detect: naming without --network: each camera's pinhole is "
+          "estimated from its images, its distortion ignored; 0.3-1.6%% fewer "
+          "targets are named\n");
     }
     FramePipeline frames(dataset, objects, object_files,
                          network_path.empty() ? nullptr : &network, pipeline);
@@ -167,7 +168,8 @@ int RunDetect(int argc, char** argv) {
         tally.named, seconds, seconds > 0 ? tally.images / seconds : 0.0);
     if (tally.failed > 0) {
       std::fprintf(stderr,
-                   "retrotrack detect: %lld image(s) could not be read; see above\n",
+                   "retrotrack detect: %lld image(s) could not be used (unreadable or "
+                   "wrongly sized); see above\n",
                    tally.failed);
       return kExitFailure;
     }

@@ -249,9 +249,9 @@ void PrintTally(const char* mode, const NamingTally& t, double detect_ms_per_ima
       "0.5 px\n",
       t.missed_object_unnamed, t.missed_no_tile, t.missed_target, t.biased);
   std::printf(
-      "  targets measured by splitting merged blobs: %lld (%.2f per image), %lld of "
-      "them "
-      "named correctly, centre error rms %.3f px, max %.3f px (other named: rms %.3f "
+      "  targets measured by stage 4's fits (merged blobs, images in none): %lld "
+      "(%.2f per image), %lld of them named correctly, centre error rms %.3f px, max "
+      "%.3f px (other named: rms %.3f "
       "px)\n",
       t.deblended, t.images ? double(t.deblended) / t.images : 0.0, t.deblended_named,
       t.deblended_named ? std::sqrt(t.deblended_err2 / t.deblended_named) : 0.0,

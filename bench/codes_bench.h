@@ -48,13 +48,14 @@ struct NamingTally {
   long long missed_no_tile =
       0;  // of those: no tile of the object had its four dots detected
   long long missed_target = 0;
-  // Visible but not detected, by cause: inside an accepted blob that is not
-  // its image (merged with a neighbour), inside a rejected component (by
-  // RejectReason), or no component at all (below threshold).
-  long long deblended = 0;        // blobs made by splitting merged ones (IdentifyStats)
+  // Blobs made by stage 4's fits (merged blobs split, images in none).
+  long long deblended = 0;
   long long deblended_named = 0;  // of those, named correctly: their centre errors
   double deblended_err2 = 0, deblended_max = 0;
   double err2 = 0;  // centre errors of the other correctly named blobs
+  // Visible but not detected, by cause: inside an accepted blob that is not
+  // its image (merged with a neighbour), inside a rejected component (by
+  // RejectReason), or no component at all (below threshold).
   long long undetected_in_blob = 0;
   long long undetected_of_named_object = 0;
   long long undetected_rejected[16] = {};
@@ -65,7 +66,7 @@ struct NamingTally {
   double naming_ms = 0;  // summed over images
   double tiles_ms = 0;   // of which tile reading (IdentifyStats)
   double pose_ms = 0;    // and the pose stage
-  double split_ms = 0;   // and splitting merged blobs
+  double split_ms = 0;   // and stage 4's fits
   long long seeds = 0;
   std::vector<std::string> wrong_examples;
   std::vector<std::string> missed_examples;

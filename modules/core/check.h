@@ -4,10 +4,10 @@
 // right: a failure is a bug of retrotrack, thrown as InternalError with the
 // file, line and expression (and the values compared).
 //
-// CHECK_OPTION(options, field, cond) guards a tuning value a caller set: a
+// CHECK_OPTION(struct_name, field, cond) guards a tuning value a caller set: a
 // failure throws OptionError naming the struct's field, so that a command can
 // tell the user which flag or setting is at fault. In a Check() method:
-//   CHECK_OPTION("IdentifyOptions", gate_px, gate_px > 0);
+//   CHECK_OPTION(name, gate_px, gate_px > 0);  // "IdentifyOptions.match.gate_px"
 #pragma once
 
 #include <sstream>

@@ -79,8 +79,17 @@ void ThreadPool::WorkerLoop(int slot) {
 void ThreadPool::ParallelFor(int n, const std::function<void(int, int)>& fn) {
   if (n <= 0) return;
   if (current_slot >= 0 || workers_.empty() || n == 1) {
-    const int slot = current_slot >= 0 ? current_slot : 0;
-    for (int i = 0; i < n; ++i) fn(i, slot);
+    // Serially, on this thread's slot (0 outside a loop), which a loop
+    // nested in fn then keeps.
+    const int outer = current_slot;
+    current_slot = outer >= 0 ? outer : 0;
+    try {
+      for (int i = 0; i < n; ++i) fn(i, current_slot);
+    } catch (...) {
+      current_slot = outer;
+      throw;
+    }
+    current_slot = outer;
     return;
   }
   std::lock_guard<std::mutex> loop_lock(loop_mutex_);

@@ -1,7 +1,7 @@
 // The one thread pool of retrotrack. Every parallel loop of the project (the
 // frame pipeline, the simulator's renders, the benchmarks) runs on
-// GlobalThreadPool(), so a process never holds more worker threads than
-// cores, and `--threads` sets them in one place.
+// GlobalThreadPool(): a process holds one set of workers, sized in one place
+// by `--threads` (default: the cores).
 //
 // Usage:
 //   SetGlobalThreadCount(threads);  // optional, before first use; 0: all cores

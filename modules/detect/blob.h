@@ -38,7 +38,7 @@ struct Blob {
   int area_px = 0;         // pixels above threshold
   bool saturated = false;  // pixels at the maximum value
   double quality = 0;      // 0..1: roundness, fill, signal-to-noise combined
-  bool deblended = false;  // measured by DeblendImages from a merged blob (naming)
+  bool deblended = false;  // measured by DeblendImages (naming: merged, or in no blob)
   RejectReason reject = RejectReason::kNone;
 };
 

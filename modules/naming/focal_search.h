@@ -3,7 +3,7 @@
 // principal point at the image centre and no distortion; its focal length
 // is the one of a geometric grid that lets the most targets agree with the
 // seeds' poses, refined by golden-section search on the reprojection error
-// of the matches. Gates are wider (gate_no_intrinsics_px) for the lens
+// of the matches. Gates are wider (match.gate_no_intrinsics_px) for the lens
 // distortion this camera ignores.
 #pragma once
 
@@ -34,7 +34,8 @@ class FocalHistory {
 
 // Names with the camera `*model` (its size and principal point set): sets
 // its focal length, feeds *history, and returns the pose stage's results
-// (and, once the focal length is established, the unconfirmed poses).
+// (and, once the focal length is established and some object is named, the
+// unconfirmed poses).
 std::vector<PoseResult> NameWithoutIntrinsics(
     const NamingModel& model, const ImageBlobs& blobs, const std::vector<Seed>& seeds,
     Camera* camera, FocalHistory* history,

@@ -34,7 +34,7 @@ double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-// The pose stage's camera for stage 2a and 4.
+// The pose stage's camera: stage 2 with intrinsics, and stages 2a and 4.
 CameraSetup SplitSetup(const IdentifyOptions& options, const Camera& camera,
                        bool intrinsics) {
   CameraSetup setup;
@@ -187,7 +187,7 @@ Camera PinholeGuess(const Image& image, const FocalSearchOptions& options) {
   if (model.width <= 0 || model.height <= 0) {
     throw InputError(
         "identify: without intrinsics the image size is needed (an image, or "
-        "IdentifyOptions::focal.image_width/height)");
+        "IdentifyOptions.focal.image_width/height)");
   }
   model.cx = (model.width - 1) / 2.0;
   model.cy = (model.height - 1) / 2.0;

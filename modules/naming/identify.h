@@ -16,9 +16,9 @@
 //      matches refines the pose and matching is repeated with the final gate;
 //      with intrinsics, a match its own leverage hides (its leave-one-out
 //      residual) is dropped and the pose refitted. A pose is accepted only
-//      when targets outside its seed tile confirm it (min_confirming_targets)
+//      when targets outside its seed tile confirm it (accept.min_confirming_targets)
 //      at a small rms and it matches enough of what it predicts
-//      (min_coverage), and no competing pose of the object with conflicting
+//      (accept.min_coverage), and no competing pose of the object with conflicting
 //      names comes close. Names come from the pose alone: a tile reading
 //      that disagrees with it is dropped.
 //   2a. A pose that fits but lacks confirmation or coverage may be confirmed
@@ -131,8 +131,8 @@ struct PoseAcceptOptions {
 struct SplitImagesOptions {
   bool enabled = true;
   // An object whose pose fits its matches but lacks confirmation
-  // (min_confirming_targets, outside its seed tile) or coverage
-  // (min_coverage) is named when the targets stage 4 measures at its
+  // (accept.min_confirming_targets, outside its seed tile) or coverage
+  // (accept.min_coverage) is named when the targets stage 4 measures at its
   // predicted images make up for it, for only one of its poses, with no pose
   // naming the blobs otherwise as good, and still after stage 4 has fitted
   // every object's images: a lone tile in view whose neighbours are film at
@@ -173,8 +173,10 @@ struct FocalSearchOptions {
   // The search range in image widths.
   double min_focal_widths = 0.4;
   double max_focal_widths = 10.0;
-  // Confident focal estimates of earlier images (see Identify) that
-  // establish the focal length, and how far one image may depart from it.
+  // Confident focal estimates of earlier images (FocalHistory,
+  // focal_search.h) that establish the focal length, and the half-width of
+  // the bracket about it (1 + focal_tolerance either way), which moves on
+  // while an image's minimum lies at its end.
   int min_focal_history = 3;
   double focal_tolerance = 0.05;
 
@@ -222,13 +224,14 @@ struct IdentifyStats {
   int tiles_dropped = 0;    // readings the pose disagreed with
   int conflicts = 0;        // blobs claimed by two objects (unnamed)
   int named = 0;
-  int deblended = 0;          // targets measured by splitting merged blobs (stage 4)
+  int deblended =
+      0;  // targets measured by stage 4's fits (merged blobs, images in none)
   int confirmed_by_fits = 0;  // objects named on the fits of stage 4 (confirm_by_fits)
   double focal_px = 0;  // the camera's, or the estimate without intrinsics (0: none)
   std::vector<ObjectSighting> sightings;
   double tiles_ms = 0;  // dot4 grouping and decoding
   double apriltag_ms = 0;
-  double pose_ms = 0;   // poses and names (stage 2 and 3)
+  double pose_ms = 0;   // stages 2 (with the focal search), 2a, 2b and 3
   double split_ms = 0;  // stage 4
   double total_ms = 0;
 };
@@ -245,7 +248,8 @@ class TargetIdentifier {
   // Names aligned with blobs ("object/target" or ""). `image` may be empty
   // (then no AprilTags are read); `camera` may be nullptr (see above).
   // Blobs the detector rejected may be included: they are never named, but
-  // stage 4 splits merged ones. Not thread safe: one identifier per thread.
+  // stage 4 splits merged ones. Not thread safe; it learns the camera's focal
+  // length, so use one identifier per camera, called by one thread at a time.
   std::vector<std::string> Identify(const Image& image, const std::vector<Blob>& blobs,
                                     const Camera* camera,
                                     IdentifyStats* stats = nullptr);

@@ -181,7 +181,7 @@ bool ObjectNamer::Evaluate(const Seed& seed, const Rigid3d& T0,
   Rigid3d T = T0;
   std::vector<int> match;
   Prediction p;
-  // Wide to narrow; the separation is the stage's gate, so a rough pose
+  // Wide to narrow; the separation is the round's gate, so a rough pose
   // does not pick among close dots (a tile at a grazing view).
   const double gates[3] = {model_.options.match.seed_gate_factor * gate_px,
                            2.0 * gate_px, gate_px};

@@ -120,9 +120,9 @@ class ObjectNamer {
   bool NameObject(int object_index, const std::vector<Seed>& seeds, PoseResult* best,
                   std::vector<PoseResult>* unconfirmed = nullptr) const;
 
-  // Targets of `object` that match a blob under pose T at a gate, counting
-  // nearest blobs only (the focal-length search); *scratch is the caller's
-  // buffer for the prediction.
+  // Sought targets of `object` at pose T with some usable blob within `gate`
+  // (no separation or size test: the focal-length search); *scratch is the
+  // caller's buffer for the prediction.
   int CountAgreeing(const ObjectModel& object, const Rigid3d& T, double gate,
                     Prediction* scratch) const;
 

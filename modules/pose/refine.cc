@@ -187,6 +187,15 @@ bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& opt
     Eigen::Matrix3d R_trial = R;
     Eigen::Vector3d t_trial = t;
     ApplyStep(delta, &R_trial, &t_trial);
+    // A last plain step needs no linearization unless a summary asks for
+    // the residuals there.
+    if (options.solver == PoseSolver::kGaussNewton &&
+        it + 1 == options.max_iterations && summary == nullptr &&
+        !options.compute_covariance) {
+      R = R_trial;
+      t = t_trial;
+      break;
+    }
     Linearization trial;
     const bool small =
         delta.norm() < options.step_tolerance * std::max(1.0, t_trial.norm());

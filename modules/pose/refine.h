@@ -18,9 +18,9 @@
 //   summary.covariance, summary.rms_px, summary.max_px
 //
 // Levenberg-Marquardt's damping starts at options.initial_lambda (times the
-// normal matrix's diagonal); with 0, every step that lowers the cost is a
-// plain Gauss-Newton step, and damping (1e-4, times 10 per refused step)
-// only enters where such a step would raise the cost.
+// normal matrix's diagonal); with 0, steps are plain Gauss-Newton until one
+// would raise the cost; damping then starts at 1e-4, times 10 per refused
+// step and divided by 10 per accepted one (down to 1e-12, never 0 again).
 #pragma once
 
 #include <vector>
@@ -97,8 +97,9 @@ struct PoseSummary {
 };
 
 // Refines *T_world_object from its starting value; false (and *T unchanged)
-// when there are too few observations, a target falls behind a camera, or the
-// normal matrix is singular. Each view's camera must be set.
+// when there are too few observations, a target falls behind a camera, or a
+// step is not finite (a singular normal matrix is not reliably detected:
+// LDLT solves it in the least-squares sense). Each view's camera must be set.
 bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& options,
                 Rigid3d* T_world_object, PoseSummary* summary = nullptr);
 

@@ -43,6 +43,19 @@ TEST(ThreadPool, NestedLoopsRunSeriallyOnTheOuterSlot) {
   EXPECT_EQ(wrong_slot.load(), 0);
 }
 
+TEST(ThreadPool, ALoopNestedInAOneIndexLoopStaysOnItsSlot) {
+  ThreadPool pool(2);
+  std::atomic<int> total{0}, wrong_slot{0};
+  pool.ParallelFor(1, [&](int, int outer) {
+    pool.ParallelFor(50, [&](int, int inner) {
+      ++total;
+      if (inner != outer) ++wrong_slot;
+    });
+  });
+  EXPECT_EQ(total.load(), 50);
+  EXPECT_EQ(wrong_slot.load(), 0);
+}
+
 TEST(ThreadPool, TheFirstExceptionIsRethrownAfterTheOthersFinish) {
   ThreadPool pool(2);
   std::atomic<int> done{0};
@@ -78,11 +91,11 @@ TEST(Check, InvariantsAndOptionsNameWhatFailed) {
   }
   const double gate_px = -1.0;
   try {
-    CHECK_OPTION("IdentifyOptions", gate_px, gate_px > 0);
+    CHECK_OPTION("IdentifyOptions.match", gate_px, gate_px > 0);
     FAIL();
   } catch (const OptionError& e) {
     EXPECT_EQ(std::string(e.what()),
-              "IdentifyOptions.gate_px = -1 is out of range (needs gate_px > 0)");
+              "IdentifyOptions.match.gate_px = -1 is out of range (needs gate_px > 0)");
   }
 }
 

@@ -1,6 +1,6 @@
 // Naming on rendered images (ImageRenderer + DetectBlobs, bench/codes_bench.h):
-// 100 scenes of the cube and the artefact, 4 cameras, glints; no wrong name
-// with intrinsics (without: see the bound below). `retrotrack bench codes` runs the
+// 100 scenes of the cube and the artefact, 4 cameras, glints; no wrong name,
+// with or without intrinsics. `retrotrack bench codes` runs the
 // same on more views and prints the rates.
 #include "bench/codes_bench.h"
 

@@ -134,7 +134,7 @@ TEST(RefinePose, HuberLossResistsAGrossOutlier) {
   EXPECT_LT(PositionErrorMm(huber, truth), 0.3 * PositionErrorMm(least, truth));
 }
 
-TEST(RefinePose, TooFewObservationsOrNoCameraAreRefused) {
+TEST(RefinePose, TooFewObservationsAreRefusedAndBadOptionsThrow) {
   Camera camera = TestCamera("a", 0.0);
   PoseView view;
   view.camera = &camera;
