@@ -66,14 +66,20 @@ bool Linearize(const std::vector<PoseView>& views, const PoseRefineOptions& opti
     const bool pinhole = IsPinhole(cam);
     const Eigen::Matrix3d R_cw = view.T_camera_world.RotationMatrix();
     const Eigen::Vector3d& t_cw = view.T_camera_world.translation;
+    // A single camera whose frame is the world (naming): no transform.
+    const bool world_is_camera = view.T_camera_world.translation.isZero(0.0) &&
+                                 R_cw == Eigen::Matrix3d::Identity();
     const auto params = cam.Params();
     for (int k = 0; k < view.size(); ++k) {
       const Eigen::Vector3d X_w = R * view.xyz_object[k] + t;
-      const Eigen::Vector3d X = R_cw * X_w + t_cw;
+      const Eigen::Vector3d X =
+          world_is_camera ? X_w : Eigen::Vector3d(R_cw * X_w + t_cw);
       if (X.z() <= 1e-6) return false;
       // d(x/z, y/z) of the camera point for the update in the world frame.
-      const Eigen::Matrix<double, 2, 3> dp_w =
-          NormalizedProjectionJacobian(X).rightCols<3>() * R_cw;
+      const double iz = 1.0 / X.z();
+      Eigen::Matrix<double, 2, 3> dp_w;
+      dp_w << iz, 0, -X.x() * iz * iz, 0, iz, -X.y() * iz * iz;
+      if (!world_is_camera) dp_w = dp_w * R_cw;
       Eigen::Matrix3d skew;  // dX_w/dw = w x X_w
       skew << 0, X_w.z(), -X_w.y(), -X_w.z(), 0, X_w.x(), X_w.y(), -X_w.x(), 0;
       Eigen::Matrix<double, 2, 6> J;
@@ -81,7 +87,6 @@ bool Linearize(const std::vector<PoseView>& views, const PoseRefineOptions& opti
       J.rightCols<3>() = dp_w;
       Eigen::Vector2d r;
       if (pinhole) {
-        const double iz = 1.0 / X.z();
         r = Eigen::Vector2d(cam.fx * (X.x() * iz) + cam.cx - view.uv_px[k].x(),
                             cam.fy * (X.y() * iz) + cam.cy - view.uv_px[k].y());
         J.row(0) *= cam.fx;
