@@ -132,10 +132,11 @@ double GoldenSection(FocalCost& cost, double centre, double step, bool* interior
 // the bracket's end lies beyond it (a small object far away trades focal
 // length for distance, and its image barely tells them apart): the search
 // then walks on in steps while the error falls, a few at most, and brackets
-// again. *interior: the image determines its focal length.
-double MinimizeFocal(FocalCost& cost, double best_f, double step, bool* interior) {
-  double f = GoldenSection(cost, best_f, step, interior);
-  if (*interior) return f;
+// again.
+double MinimizeFocal(FocalCost& cost, double best_f, double step) {
+  bool interior = false;
+  double f = GoldenSection(cost, best_f, step, &interior);
+  if (interior) return f;
   const double dir = f > best_f ? step : 1.0 / step;
   double at = cost(f);
   for (int k = 0; k < kMaxBracketMoves; ++k) {
@@ -144,7 +145,7 @@ double MinimizeFocal(FocalCost& cost, double best_f, double step, bool* interior
     f *= dir;
     at = next;
   }
-  return GoldenSection(cost, f, step, interior);
+  return GoldenSection(cost, f, step, &interior);
 }
 
 }  // namespace
@@ -175,28 +176,27 @@ std::vector<PoseResult> NameWithoutIntrinsics(
   results = NameAllObjects(
       ObjectNamer(model, WithoutIntrinsics(model, *camera, established), blobs),
       model.objects.size(), seeds);
-  bool any = false, interior = false;
+  bool any = false;
   for (const PoseResult& r : results) any = any || r.count > 0;
   if (any) {
     FocalCost cost(model, blobs, results, *camera);
-    camera->fx = camera->fy = MinimizeFocal(cost, best_f, step, &interior);
+    camera->fx = camera->fy = MinimizeFocal(cost, best_f, step);
     results = NameAllObjects(
         ObjectNamer(model, WithoutIntrinsics(model, *camera, established), blobs),
         model.objects.size(), seeds, established ? unconfirmed : nullptr);
   }
   // Confident images (an object confirmed by two tile readings, or accepted
-  // under the strict rule before the focal length was established) whose
-  // focal length the image determines (a minimum inside the bracket) feed
-  // the focal length history. At the bracket's end an estimate is only a
-  // bound: from the independent renders' first images such bounds (a third
-  // of the true focal length) made medians that each later image could only
-  // leave by focal_tolerance, and without intrinsics 6% fewer targets were
-  // named.
+  // under the strict rule before the focal length was established) feed the
+  // focal length history. (Before MinimizeFocal walked on from a bracket's
+  // end, such an end was taken as the estimate: from the independent
+  // renders' first images, bounds at a third of the true focal length made
+  // medians that each later image could only leave by focal_tolerance, and
+  // one identifier per camera named 6% fewer targets without intrinsics.)
   bool confident = false;
   for (const PoseResult& r : results) {
     confident = confident || (r.count > 0 && (!established || r.tiles >= 2));
   }
-  if (confident && interior) history->Add(camera->fx);
+  if (confident) history->Add(camera->fx);
   return results;
 }
 
