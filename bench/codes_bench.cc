@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <mutex>
 #include <random>
 
@@ -379,7 +380,7 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
   CodesBenchResult result;
   std::mutex mutex;
   // Stream k names scenes k, k + streams, ... in order, with identifiers of
-  // its own (without intrinsics each learns the focal length over them).
+  // its own (without intrinsics one per camera learns its focal length).
   auto work = [&](int stream) {
     CodesBenchResult local;
     ImageRenderer renderer{RenderOptions()};
@@ -387,8 +388,13 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
     IdentifyOptions identify_options;
     identify_options.focal.image_width = cell.width;
     identify_options.focal.image_height = cell.height;
-    TargetIdentifier with(objects, identify_options),
-        without(objects, identify_options);
+    // With intrinsics the identifier keeps nothing between images; without,
+    // one per camera learns that camera's focal length, as in the pipeline.
+    TargetIdentifier with(objects, identify_options);
+    std::vector<std::unique_ptr<TargetIdentifier>> without;
+    for (size_t c = 0; c < network.cameras.size(); ++c) {
+      without.push_back(std::make_unique<TargetIdentifier>(objects, identify_options));
+    }
     Image image;
     std::vector<Blob> blobs, rejected, all_blobs, named_blobs;
     DetectOptions keep_rejected;
@@ -420,7 +426,7 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options) {
           IdentifyStats stats;
           named_blobs = all_blobs;
           const std::vector<std::string> all_names =
-              (mode == 0 ? with : without)
+              (mode == 0 ? with : *without[c])
                   .Identify(image, &named_blobs, mode == 0 ? &node.camera : nullptr,
                             &stats);
           tally.naming_ms += Ms(a, Clock::now());

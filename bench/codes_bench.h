@@ -19,8 +19,9 @@ struct CodesBenchOptions {
   int cameras = 4;
   uint64_t seed = 1;
   // Scenes are named in this many independent streams, each with its own
-  // identifiers (without intrinsics each learns the focal length over its
-  // scenes): fixed, so that the figures do not depend on the core count.
+  // identifiers (without intrinsics one per camera, learning its focal
+  // length over the stream's scenes): fixed, so that the figures do not
+  // depend on the core count.
   int streams = 2;
   bool without_intrinsics = true;  // also name with camera == nullptr
   bool json = false;

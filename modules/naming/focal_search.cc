@@ -12,6 +12,7 @@ namespace {
 // an end is taken as lying beyond it.
 constexpr double kInteriorFraction = 0.02;
 constexpr int kMaxBracketMoves = 8;  // steps of the walk (MinimizeFocal)
+constexpr int kEdgeIterations = 8;
 
 CameraSetup WithoutIntrinsics(const NamingModel& model, const Camera& camera,
                               bool established) {
@@ -108,6 +109,12 @@ double GoldenSection(FocalCost& cost, double centre, double step, bool* interior
   double c1 = b - phi * (b - a), c2 = a + phi * (b - a);
   double f1 = cost(std::exp(c1)), f2 = cost(std::exp(c2));
   for (int it = 0; it < 24; ++it) {
+    // Still against an end after kEdgeIterations: the minimum lies there or
+    // beyond, and the caller walks on.
+    if (it == kEdgeIterations && (a == lo || b == hi)) {
+      *interior = false;
+      return std::exp(a == lo ? lo : hi);
+    }
     if (f1 < f2) {
       b = c2;
       c2 = c1;

@@ -119,6 +119,11 @@ bool RefineMatches(const ObjectModel& object, const std::vector<int>& blob_of_ta
                    const std::vector<Eigen::Vector2d>& xn, Rigid3d* T) {
   PoseView view;
   view.camera = &NormalizedCamera();
+  const size_t n = blob_of_target.size() -
+                   std::count(blob_of_target.begin(), blob_of_target.end(), -1);
+  view.xyz_object.reserve(n);
+  view.uv_px.reserve(n);
+  view.sigma_px.reserve(n);
   for (size_t k = 0; k < blob_of_target.size(); ++k) {
     if (blob_of_target[k] >= 0)
       view.AddObservation(object.targets[k].xyz, xn[blob_of_target[k]]);

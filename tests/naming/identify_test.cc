@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -52,9 +53,14 @@ Tally RunScenes(int scenes, uint64_t seed, bool intrinsics, const BlobNoise& noi
   IdentifyOptions options;
   options.focal.image_width = cell.width;
   options.focal.image_height = cell.height;
-  TargetIdentifier identifier(objects, options);
   cell.seed = seed;
   const Network network = MakeCell(cell);
+  // One identifier per camera, as the frame pipeline has: without
+  // intrinsics each learns its camera's focal length.
+  std::vector<std::unique_ptr<TargetIdentifier>> identifiers;
+  for (size_t c = 0; c < network.cameras.size(); ++c) {
+    identifiers.push_back(std::make_unique<TargetIdentifier>(objects, options));
+  }
   std::mt19937_64 rng(seed);
   Tally tally;
   tally.coincident_px = coincident_px;
@@ -62,7 +68,8 @@ Tally RunScenes(int scenes, uint64_t seed, bool intrinsics, const BlobNoise& noi
   int images = 0;
   for (int s = 0; s < scenes; ++s) {
     const std::vector<Rigid3d> poses = RandomPoses(2, rng);
-    for (const NetworkCamera& node : network.cameras) {
+    for (size_t c = 0; c < network.cameras.size(); ++c) {
+      const NetworkCamera& node = network.cameras[c];
       std::vector<TruthPoint> all;
       const std::vector<TruthPoint> truth =
           ProjectScene(node.camera, node.T_camera_world, {&objects[0], &objects[1]},
@@ -72,7 +79,7 @@ Tally RunScenes(int scenes, uint64_t seed, bool intrinsics, const BlobNoise& noi
           MakeBlobs(truth, node.camera, noise, rng, &truth_of_blob);
       IdentifyStats stats;
       Image no_image;
-      const std::vector<std::string> names = identifier.Identify(
+      const std::vector<std::string> names = identifiers[c]->Identify(
           no_image, blobs, intrinsics ? &node.camera : nullptr, &stats);
       ms += stats.total_ms;
       ++images;
