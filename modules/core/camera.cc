@@ -39,6 +39,8 @@ Eigen::Vector2d Camera::NormalizedToImage(const Eigen::Vector2d& xy) const {
 
 Eigen::Vector2d Camera::ImageToNormalized(const Eigen::Vector2d& uv) const {
   const Eigen::Vector2d target((uv.x() - cx) / fx, (uv.y() - cy) / fy);
+  // A pinhole: Newton's method would return the target itself.
+  if (distortion == std::array<double, 5>{0, 0, 0, 0, 0}) return target;
   const double k1 = distortion[0], k2 = distortion[1], p1 = distortion[2],
                p2 = distortion[3], k3 = distortion[4];
   // Newton's method on F(x, y) = distort(x, y) - target with the analytic
