@@ -239,24 +239,4 @@ bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& opt
   return true;
 }
 
-double ReprojectionRms(const Camera& camera, const Rigid3d& T_camera_object,
-                       const std::vector<Eigen::Vector3d>& xyz_object,
-                       const std::vector<Eigen::Vector2d>& uv_px, double* max_px) {
-  const auto params = camera.Params();
-  double sum = 0, worst = 0;
-  for (size_t k = 0; k < xyz_object.size(); ++k) {
-    const Eigen::Vector3d X = T_camera_object * xyz_object[k];
-    double uv[2];
-    if (!OpenCVProject(params.data(), X.data(), uv)) {
-      if (max_px != nullptr) *max_px = 1e9;
-      return 1e9;
-    }
-    const double d = (Eigen::Vector2d(uv[0], uv[1]) - uv_px[k]).norm();
-    sum += d * d;
-    worst = std::max(worst, d);
-  }
-  if (max_px != nullptr) *max_px = worst;
-  return xyz_object.empty() ? 0.0 : std::sqrt(sum / xyz_object.size());
-}
-
 }  // namespace retrotrack

@@ -110,12 +110,4 @@ Eigen::Matrix<double, 2, 6> NormalizedProjectionJacobian(const Eigen::Vector3d& 
 // The camera model's d(u, v) / d(x, y) at normalized coordinates (x, y).
 Eigen::Matrix2d DistortionJacobian(const Camera& camera, const Eigen::Vector2d& xy);
 
-// Reprojection residuals |uv - project(T_camera_object p)| of points p with
-// images uv, through the full model: RMS (returned), largest (*max_px).
-// 1e9 (and *max_px 1e9) when a point falls behind the camera.
-double ReprojectionRms(const Camera& camera, const Rigid3d& T_camera_object,
-                       const std::vector<Eigen::Vector3d>& xyz_object,
-                       const std::vector<Eigen::Vector2d>& uv_px,
-                       double* max_px = nullptr);
-
 }  // namespace retrotrack

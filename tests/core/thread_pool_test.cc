@@ -30,30 +30,20 @@ TEST(ThreadPool, EveryIndexRunsOnceAndSlotsAreExclusive) {
   EXPECT_EQ(clashes.load(), 0);
 }
 
+// Nested in a parallel loop (8 outer indices) and in a serial one (1).
 TEST(ThreadPool, NestedLoopsRunSeriallyOnTheOuterSlot) {
   ThreadPool pool(2);
-  std::atomic<int> total{0}, wrong_slot{0};
-  pool.ParallelFor(8, [&](int, int outer) {
-    pool.ParallelFor(5, [&](int, int inner) {
-      ++total;
-      if (inner != outer) ++wrong_slot;
+  for (int outer_n : {8, 1}) {
+    std::atomic<int> total{0}, wrong_slot{0};
+    pool.ParallelFor(outer_n, [&](int, int outer) {
+      pool.ParallelFor(5, [&](int, int inner) {
+        ++total;
+        if (inner != outer) ++wrong_slot;
+      });
     });
-  });
-  EXPECT_EQ(total.load(), 40);
-  EXPECT_EQ(wrong_slot.load(), 0);
-}
-
-TEST(ThreadPool, ALoopNestedInAOneIndexLoopStaysOnItsSlot) {
-  ThreadPool pool(2);
-  std::atomic<int> total{0}, wrong_slot{0};
-  pool.ParallelFor(1, [&](int, int outer) {
-    pool.ParallelFor(50, [&](int, int inner) {
-      ++total;
-      if (inner != outer) ++wrong_slot;
-    });
-  });
-  EXPECT_EQ(total.load(), 50);
-  EXPECT_EQ(wrong_slot.load(), 0);
+    EXPECT_EQ(total.load(), 5 * outer_n);
+    EXPECT_EQ(wrong_slot.load(), 0);
+  }
 }
 
 TEST(ThreadPool, TheFirstExceptionIsRethrownAfterTheOthersFinish) {

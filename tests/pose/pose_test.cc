@@ -148,6 +148,22 @@ TEST(RefinePose, TooFewObservationsAreRefusedAndBadOptionsThrow) {
   EXPECT_THROW(bad.Check(), OptionError);
 }
 
+TEST(DistortionJacobian, MatchesCentralDifferences) {
+  const Camera camera = TestCamera("a", -0.12);
+  for (const Eigen::Vector2d xy :
+       {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(-0.45, 0.35)}) {
+    const Eigen::Matrix2d J = DistortionJacobian(camera, xy);
+    const double h = 1e-6;
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector2d d = Eigen::Vector2d::Unit(k) * h;
+      const Eigen::Vector2d numeric =
+          (camera.NormalizedToImage(xy + d) - camera.NormalizedToImage(xy - d)) /
+          (2 * h);
+      EXPECT_LT((J.col(k) - numeric).norm(), 1e-4) << "column " << k;  // px per unit
+    }
+  }
+}
+
 TEST(PlanarPoses, OneOfThePosesIsTheTruth) {
   const std::array<Eigen::Vector3d, 4> tile = {
       Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(30, 0, 0), Eigen::Vector3d(30, 22, 0),
