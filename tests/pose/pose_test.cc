@@ -150,7 +150,7 @@ TEST(RefinePose, TooFewObservationsAreRefusedAndBadOptionsThrow) {
 
 TEST(DistortionJacobian, MatchesCentralDifferences) {
   const Camera camera = TestCamera("a", -0.12);
-  for (const Eigen::Vector2d xy :
+  for (const Eigen::Vector2d& xy :
        {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(-0.45, 0.35)}) {
     const Eigen::Matrix2d J = DistortionJacobian(camera, xy);
     const double h = 1e-6;
