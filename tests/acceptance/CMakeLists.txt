@@ -36,7 +36,7 @@ if(TARGET retrotrack)
   # visible targets with the network (issue 4's 97%); any wrong name fails.
   # Measured on 10 seeds of 60 scenes (2400 views): 97.6% with the network
   # (97.3-98.3% by seed), 96.0% without (94.5-97.6%), 0 wrong; on the 20
-  # scenes run here 97.5% and 94.85%.
+  # scenes run here 97.5% and 95.2%.
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>
