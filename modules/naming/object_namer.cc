@@ -134,7 +134,7 @@ bool RefineMatches(const ObjectModel& object, const std::vector<int>& blob_of_ta
   options.solver = PoseSolver::kGaussNewton;
   options.max_iterations = 6;
   Rigid3d refined = *T;
-  if (!RefinePose({view}, options, &refined)) return false;
+  if (!RefinePose(view, options, &refined)) return false;
   if (!(refined.translation.z() > 0)) return false;
   *T = refined;
   return true;

@@ -10,13 +10,6 @@
 
 namespace retrotrack {
 
-double TargetImage::RadiusAlong(const Eigen::Vector2d& u) const {
-  const double a = 0.5 * size_px.x(), b = std::max(0.5 * size_px.y(), 1e-3);
-  if (minor_dir.isZero()) return a;
-  const double c = u.dot(minor_dir);
-  return 1.0 / std::sqrt(c * c / (b * b) + (1.0 - c * c) / (a * a));
-}
-
 void PredictTargetImages(const ObjectModel& object, const Camera& camera,
                          const Rigid3d& T, const PredictOptions& options,
                          std::vector<TargetImage>* images) {

@@ -12,6 +12,8 @@
 //                      PosePrior(), &images);  // images[t].sigma_px
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -44,8 +46,14 @@ struct TargetImage {
   double view_cos = 1.0;  // cosine of a disc's view angle (1 for spheres)
   double sigma_px = 0.0;  // 1-sigma of uv_px, larger axis (PredictImageSigmas)
 
-  // Half-extent of the image along the unit image direction u.
-  double RadiusAlong(const Eigen::Vector2d& u) const;
+  // Half-extent of the image along the unit image direction u (inline:
+  // matching calls it for every pair of predicted images).
+  double RadiusAlong(const Eigen::Vector2d& u) const {
+    const double a = 0.5 * size_px.x(), b = std::max(0.5 * size_px.y(), 1e-3);
+    if (minor_dir.isZero()) return a;
+    const double c = u.dot(minor_dir);
+    return 1.0 / std::sqrt(c * c / (b * b) + (1.0 - c * c) / (a * a));
+  }
 };
 
 struct PredictOptions {

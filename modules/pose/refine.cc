@@ -58,7 +58,15 @@ struct Linearization {
 };
 
 // False when a point falls behind its camera.
-bool Linearize(const std::vector<PoseView>& views, const PoseRefineOptions& options,
+// The views as a range without copies (one view, or a vector of them).
+struct Views {
+  const PoseView* begin_;
+  const PoseView* end_;
+  const PoseView* begin() const { return begin_; }
+  const PoseView* end() const { return end_; }
+};
+
+bool Linearize(const Views& views, const PoseRefineOptions& options,
                const Eigen::Matrix3d& R, const Eigen::Vector3d& t, Linearization* lin) {
   *lin = Linearization();
   for (const PoseView& view : views) {
@@ -164,8 +172,8 @@ Eigen::Matrix2d DistortionJacobian(const Camera& camera, const Eigen::Vector2d& 
   return D;
 }
 
-bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& options,
-                Rigid3d* T_world_object, PoseSummary* summary) {
+static bool Refine(const Views& views, const PoseRefineOptions& options,
+                   Rigid3d* T_world_object, PoseSummary* summary) {
   THROW_CHECK(T_world_object != nullptr);
   int n = 0;
   for (const PoseView& view : views) {
@@ -237,6 +245,17 @@ bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& opt
   }
   if (summary != nullptr) *summary = s;
   return true;
+}
+
+bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& options,
+                Rigid3d* T_world_object, PoseSummary* summary) {
+  return Refine(Views{views.data(), views.data() + views.size()}, options,
+                T_world_object, summary);
+}
+
+bool RefinePose(const PoseView& view, const PoseRefineOptions& options,
+                Rigid3d* T_world_object, PoseSummary* summary) {
+  return Refine(Views{&view, &view + 1}, options, T_world_object, summary);
 }
 
 }  // namespace retrotrack

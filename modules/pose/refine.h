@@ -14,7 +14,7 @@
 //   view.AddObservation(target.xyz, uv_px, sigma_px);
 //   PoseRefineOptions options;             // least squares, Levenberg-Marquardt
 //   PoseSummary summary;
-//   if (RefinePose({view}, options, &T_camera_object, &summary)) ...
+//   if (RefinePose(view, options, &T_camera_object, &summary)) ...
 //   summary.covariance, summary.rms_px, summary.max_px
 //
 // Levenberg-Marquardt's damping starts at options.initial_lambda (times the
@@ -101,6 +101,9 @@ struct PoseSummary {
 // step is not finite (a singular normal matrix is not reliably detected:
 // LDLT solves it in the least-squares sense). Each view's camera must be set.
 bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& options,
+                Rigid3d* T_world_object, PoseSummary* summary = nullptr);
+// The same for one camera.
+bool RefinePose(const PoseView& view, const PoseRefineOptions& options,
                 Rigid3d* T_world_object, PoseSummary* summary = nullptr);
 
 // d(x/z, y/z) of a point X (camera frame) for the left update of its pose:

@@ -142,7 +142,7 @@ TEST(RefinePose, TooFewObservationsAreRefusedAndBadOptionsThrow) {
   view.AddObservation({10, 0, 0}, {1220, 1000});
   view.AddObservation({0, 10, 0}, {1200, 1020});
   Rigid3d T = Pose(0, 0, 0, {0, 0, 1000});
-  EXPECT_FALSE(RefinePose({view}, PoseRefineOptions(), &T));
+  EXPECT_FALSE(RefinePose(view, PoseRefineOptions(), &T));
   PoseRefineOptions bad;
   bad.max_iterations = 0;
   EXPECT_THROW(bad.Check(), OptionError);
