@@ -53,7 +53,7 @@ struct Linearization {
   Matrix6d JtWJ = Matrix6d::Zero();
   Vector6d JtWr = Vector6d::Zero();
   double cost = 0;
-  double sum_sq_px = 0, max_px = 0;
+  double sum_sq_px = 0, max_sq_px = 0;
   int n = 0;
 };
 
@@ -106,14 +106,16 @@ bool Linearize(const Views& views, const PoseRefineOptions& options,
         J = DistortionJacobian(cam, X.head<2>() / X.z()) * J;
       }
       const double sigma = view.sigma_px[k];
-      const double d = r.norm();
-      double cost = 0;
-      const double w = RobustWeight(options, d / sigma, &cost) / (sigma * sigma);
+      const double d2 = r.squaredNorm();
+      double w = 1.0 / (sigma * sigma), cost = 0.5 * d2 * w;
+      if (options.loss != PoseLoss::kLeastSquares) {
+        w *= RobustWeight(options, std::sqrt(d2) / sigma, &cost);
+      }
       lin->JtWJ += w * (J.transpose() * J);
       lin->JtWr += w * (J.transpose() * r);
       lin->cost += cost;
-      lin->sum_sq_px += d * d;
-      lin->max_px = std::max(lin->max_px, d);
+      lin->sum_sq_px += d2;
+      lin->max_sq_px = std::max(lin->max_sq_px, d2);
       ++lin->n;
     }
   }
@@ -238,7 +240,7 @@ static bool Refine(const Views& views, const PoseRefineOptions& options,
   s.final_cost = lin.cost;
   s.observations = lin.n;
   s.rms_px = lin.n > 0 ? std::sqrt(lin.sum_sq_px / lin.n) : 0.0;
-  s.max_px = lin.max_px;
+  s.max_px = std::sqrt(lin.max_sq_px);
   if (options.compute_covariance) {
     const Eigen::LDLT<Matrix6d> ldlt(lin.JtWJ);
     if (ldlt.info() == Eigen::Success) s.covariance = ldlt.solve(Matrix6d::Identity());
