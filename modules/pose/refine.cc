@@ -97,10 +97,8 @@ bool Linearize(const Views& views, const PoseRefineOptions& options,
       if (pinhole) {
         r = Eigen::Vector2d(cam.fx * (X.x() * iz) + cam.cx - view.uv_px[k].x(),
                             cam.fy * (X.y() * iz) + cam.cy - view.uv_px[k].y());
-        if (cam.fx != 1.0 || cam.fy != 1.0) {  // naming refines in normalized units
-          J.row(0) *= cam.fx;
-          J.row(1) *= cam.fy;
-        }
+        J.row(0) *= cam.fx;
+        J.row(1) *= cam.fy;
       } else {
         double uv[2] = {0, 0};
         OpenCVProject(params.data(), X.data(), uv);
@@ -113,13 +111,8 @@ bool Linearize(const Views& views, const PoseRefineOptions& options,
       if (options.loss != PoseLoss::kLeastSquares) {
         w *= RobustWeight(options, std::sqrt(d2) / sigma, &cost);
       }
-      if (w == 1.0) {  // unit sigmas: naming's refinement, called very often
-        lin->JtWJ += J.transpose() * J;
-        lin->JtWr += J.transpose() * r;
-      } else {
-        lin->JtWJ += w * (J.transpose() * J);
-        lin->JtWr += w * (J.transpose() * r);
-      }
+      lin->JtWJ += w * (J.transpose() * J);
+      lin->JtWr += w * (J.transpose() * r);
       lin->cost += cost;
       lin->sum_sq_px += d2;
       lin->max_sq_px = std::max(lin->max_sq_px, d2);
