@@ -35,8 +35,8 @@ double Ms(Clock::time_point a, Clock::time_point b) {
 }
 
 // The pose stage's camera: stage 2 with intrinsics, and stages 2a and 4.
-CameraSetup SplitSetup(const IdentifyOptions& options, const Camera& camera,
-                       bool intrinsics) {
+CameraSetup NamingSetup(const IdentifyOptions& options, const Camera& camera,
+                        bool intrinsics) {
   CameraSetup setup;
   setup.camera = camera;
   setup.intrinsics = setup.lens_known = intrinsics;
@@ -368,7 +368,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   std::vector<std::vector<PoseResult>> unconfirmed;
   if (!w.seeds.empty()) {
     if (intrinsics) {
-      CameraSetup setup = SplitSetup(options_, cam, true);
+      CameraSetup setup = NamingSetup(options_, cam, true);
       results = naming::NameAllObjects(ObjectNamer(model, setup, w.blobs),
                                        objects_.size(), w.seeds, &unconfirmed);
     } else {
@@ -384,7 +384,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   std::optional<ObjectNamer> split_namer;
   auto namer_for_fits = [&]() -> const ObjectNamer& {
     if (!split_namer)
-      split_namer.emplace(model, SplitSetup(options_, cam, intrinsics), w.blobs);
+      split_namer.emplace(model, NamingSetup(options_, cam, intrinsics), w.blobs);
     return *split_namer;
   };
   std::vector<char> promoted(objects_.size(), 0);

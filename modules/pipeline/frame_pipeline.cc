@@ -57,6 +57,14 @@ FramePipeline::FramePipeline(const Dataset& dataset,
 
 FramePipeline::~FramePipeline() = default;
 
+std::string FramePipeline::SizeError(int frame, int camera, int width,
+                                     int height) const {
+  return dataset_.ImagePath(dataset_.cameras[camera], frame) + ": image is " +
+         std::to_string(width) + "x" + std::to_string(height) + ", camera " +
+         dataset_.cameras[camera] + " is " + std::to_string(width_[camera]) + "x" +
+         std::to_string(height_[camera]);
+}
+
 void FramePipeline::ReadAndDetect(int frame, int camera, Slot* slot, CameraImage* out,
                                   Image* image) {
   *out = CameraImage();
@@ -75,10 +83,7 @@ void FramePipeline::ReadAndDetect(int frame, int camera, Slot* slot, CameraImage
   // With a network the sizes are known, and a wrong image is not detected.
   if (cameras_[camera] != nullptr &&
       (image->width != width_[camera] || image->height != height_[camera])) {
-    out->error = path + ": image is " + std::to_string(image->width) + "x" +
-                 std::to_string(image->height) + ", camera " +
-                 dataset_.cameras[camera] + " is " + std::to_string(width_[camera]) +
-                 "x" + std::to_string(height_[camera]);
+    out->error = SizeError(frame, camera, image->width, image->height);
     return;
   }
   DetectBlobs(*image, options_.detect, &slot->workspace, &out->blobs);
@@ -97,11 +102,7 @@ void FramePipeline::NameImages(int camera, std::vector<FrameResult>* batch,
       height_[camera] = im.height;
     } else if (im.width != width_[camera] || im.height != height_[camera]) {
       im.status = CameraImage::Status::kFailed;
-      im.error =
-          dataset_.ImagePath(dataset_.cameras[camera], (*batch)[f].frame->frame) +
-          ": image is " + std::to_string(im.width) + "x" + std::to_string(im.height) +
-          ", camera " + dataset_.cameras[camera] + " is " +
-          std::to_string(width_[camera]) + "x" + std::to_string(height_[camera]);
+      im.error = SizeError((*batch)[f].frame->frame, camera, im.width, im.height);
       im.blobs.clear();
       continue;
     }

@@ -78,6 +78,8 @@ class FramePipeline {
  private:
   struct Slot;
   void ReadAndDetect(int frame, int camera, Slot* slot, CameraImage* out, Image* image);
+  // "PATH: image is WxH, camera C is WxH".
+  std::string SizeError(int frame, int camera, int width, int height) const;
   void NameImages(int camera, std::vector<FrameResult>* batch,
                   std::vector<Image>* images);
 
