@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Independent renderer for the naming acceptance test.
+"""Independent renderer for the naming and tracking acceptance tests.
 
 Renders views of the cube and the artefact (object files with a "body" box) at
 random poses, seen by a ring of cameras, and writes a dataset (spec section 4),
@@ -9,7 +9,12 @@ model with `retrotrack simulate`, so a detector tuned to that simulator's
 quirks does not pass here for free.
 
 usage: render_views.py OUT_DIR [--scenes N] [--cameras 4] [--seed S]
-                       [--objects DIR] [--jobs J]
+                       [--objects DIR] [--jobs J] [--rig ring|mixed]
+                       [--max-tilt-deg T] [--min-cameras M]
+
+Without the last three options (the defaults: --rig ring, uniform random
+rotations, every camera) the output for a seed is the same as before they
+existed, image for image and byte for byte; the options only add to it.
 
 Model (all numbers drawn per camera unless said otherwise):
 - Camera: 2448 x 2048 px, fx ~ 3000-3400 px, OpenCV distortion k1 in
@@ -42,6 +47,43 @@ Model (all numbers drawn per camera unless said otherwise):
 - Occlusion: a target is hidden when the segment from the camera centre to it
   crosses an object's body box; a disc ignores its own object's box (it sits on
   a face), a sphere does not.
+
+Opt-in models (for the tracking acceptance test, issue 12):
+- --rig mixed: camera i has lens MIXED_RIG[i % 5] (--cameras 5: one of each),
+  azimuths as for the ring, 18-35 degrees elevation, roll +-5 degrees:
+    sensor (px)   fx (px)     distance (mm)  d1 (px)
+    2448 x 2048   3100-3400   1550-1800      -70 .. -30
+    2048 x 1536   2050-2300   1300-1500      -120 .. -50
+    3072 x 2048   4300-4700   2050-2300      +10 .. +40  (pincushion)
+    1920 x 1200   1350-1500   1150-1300      -150 .. -60
+    2592 x 1944   3000-3300   1600-1850      -90 .. -40
+  (the image's shorter half-side covers about 500 mm at the volume centre for
+  each). fy = fx (1 +- 1e-3); principal point 15-60 px off the image centre
+  in each axis (random sign). Distortion [k1, k2, p1, p2, k3] (written to the
+  network in that, OpenCV's, order), drawn as pixel displacements at the
+  pinhole corner radius r_c (normalised, farthest corner): d1 = fx k1 r_c^3 in
+  the table's range, d2 = fx k2 r_c^5 up to +-0.3 |d1|, d3 = fx k3 r_c^7 3-15
+  px with random sign; p1, p2 in +-1.5e-3. Resampled until the image corners
+  undistort (cv2.undistortPointsIter, reprojecting within 1e-6 px) and the
+  radial map stays monotonic, d r_d / d r >= 0.25, up to 1.5 x the largest
+  undistorted corner radius; that radius (not the pinhole one) is r_corner,
+  the field limit (1.2 x) for rendering and listing targets. The largest
+  corner displacement comes out at about 10-40 px (3072 x 2048) to 100-190 px
+  (1920 x 1200); the vignetting (cos^4 of the field angle, as for the ring)
+  is about 0.33-0.36 in the corners of the 1920 x 1200 camera, 0.7 in the
+  3072 x 2048 one.
+  The rule that each object's body centre projects into every image (and each
+  object has a listed target in every image) is kept: with five mixed cameras
+  about 70% of the drawn scenes pass it, so sampling takes milliseconds and
+  there was no need to relax it; --min-cameras M relaxes it to "at least M
+  cameras" per object, should a rig need it.
+- --max-tilt-deg T: each object's rotation is Rz(yaw) * R_tilt instead of a
+  uniform random rotation: yaw uniform in [0, 360), R_tilt a rotation by the
+  tilt angle about a horizontal axis of uniform direction, with cos(tilt)
+  uniform in [cos T, 1], so the object's z axis is uniform over the spherical
+  cap of half-angle T around world up (mean tilt about 30 degrees for T = 45).
+- truth.json's "render" then also carries "rig", "max_tilt_deg" and
+  "min_cameras" for the options given.
 
 Truth rows (image_point_columns): camera, frame, target, u, v, diameter_px
 (f * diameter / depth), centroid_du, centroid_dv (noise-free intensity centroid
@@ -85,6 +127,21 @@ def random_rotation(rng):
     q = rng.standard_normal(4)
     q /= np.linalg.norm(q)
     return quat_to_matrix(q)
+
+
+def tilted_rotation(rng, max_tilt_deg):
+    """Rz(yaw) * a tilt of the z axis away from world up: yaw uniform in
+    [0, 360) degrees, the tilted z axis uniform over the spherical cap of
+    half-angle max_tilt_deg around world up (cos(tilt) uniform in
+    [cos(max), 1], tilt direction uniform)."""
+    yaw = rng.uniform(0, 2 * math.pi)
+    phi = rng.uniform(0, 2 * math.pi)
+    tilt = math.acos(rng.uniform(math.cos(math.radians(max_tilt_deg)), 1.0))
+    axis = np.array([math.cos(phi), math.sin(phi), 0.0])
+    R_tilt = cv2.Rodrigues(tilt * axis)[0]
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1.0]])
+    return Rz @ R_tilt
 
 
 def quat_to_matrix(q):
@@ -140,7 +197,58 @@ def perpendicular_basis(n):
 
 # ------------------------------------------------------------------ cameras
 
+# Lenses of the mixed rig (--rig mixed), camera i gets MIXED_RIG[i % 5]:
+# sensor size (px), focal length range (px), distance from the volume centre
+# (mm), and the radial distortion as pixel displacements at the pinhole corner
+# radius r_c: d1 = fx k1 r_c^3 (range, signed), |d2| = |fx k2 r_c^5| up to
+# d2_rel * |d1|, |d3| = |fx k3 r_c^7| in d3 (px), signs of d2, d3 random.
+MIXED_RIG = [
+    {"size": (2448, 2048), "fx": (3100, 3400), "rad": (1550, 1800), "d1": (-70, -30)},
+    {"size": (2048, 1536), "fx": (2050, 2300), "rad": (1300, 1500), "d1": (-120, -50)},
+    {"size": (3072, 2048), "fx": (4300, 4700), "rad": (2050, 2300), "d1": (10, 40)},
+    {"size": (1920, 1200), "fx": (1350, 1500), "rad": (1150, 1300), "d1": (-150, -60)},
+    {"size": (2592, 1944), "fx": (3000, 3300), "rad": (1600, 1850), "d1": (-90, -40)},
+]
+MIXED_D2_REL = 0.3
+MIXED_D3 = (3.0, 15.0)
+MIXED_PP = (15.0, 60.0)      # |principal point offset| from the image centre, px, per axis
+MIXED_EL = (18.0, 35.0)      # elevation range, degrees
+MIXED_MIN_SLOPE = 0.25       # d r_d / d r >= this up to 1.5 x the undistorted corner radius
+
+
+def ring_pose(rng, idx, n_cams, el_range, rad_range, roll_deg):
+    """Camera on the ring looking at the volume centre: (R_cw, t_cw, C)."""
+    az = 2 * math.pi * idx / n_cams + math.radians(rng.uniform(-10, 10))
+    el = math.radians(rng.uniform(*el_range))
+    rad = rng.uniform(*rad_range)
+    C = rad * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    look = rng.normal(0, 20, 3)
+    z = look - C
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0, 0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    roll = math.radians(rng.uniform(-roll_deg, roll_deg))
+    x, y = math.cos(roll) * x + math.sin(roll) * y, -math.sin(roll) * x + math.cos(roll) * y
+    R_cw = np.vstack([x, y, z])
+    t_cw = -R_cw @ C
+    return R_cw, t_cw, C
+
+
+def camera_dict(rng, idx, W, H, K, dist, pose, r_corner):
+    R_cw, t_cw, C = pose
+    return {
+        "id": "node%d" % (idx + 1), "W": W, "H": H, "K": K, "dist": dist, "R": R_cw, "t": t_cw, "C": C,
+        "rvec": cv2.Rodrigues(R_cw)[0].ravel(), "r_corner": r_corner,
+        "psf": rng.uniform(0.5, 1.0), "peak_1500": rng.uniform(150, 250),
+        "gain": rng.uniform(3, 6), "read_noise": rng.uniform(1, 2),
+        "bg": rng.uniform(10, 20), "bg_grad": rng.uniform(-3, 3, 2),
+        "seed": int(rng.integers(1 << 31)),
+    }
+
+
 def make_camera(rng, idx, n_cams):
+    """A camera of the default ring (identical 2448 x 2048 cameras)."""
     while True:
         k1 = rng.uniform(-0.11, -0.06)
         k2 = rng.uniform(-0.02, 0.08)
@@ -157,34 +265,48 @@ def make_camera(rng, idx, n_cams):
         disp = np.linalg.norm(proj.reshape(-1, 2) - corners, axis=1).max()
         if 20.0 <= disp <= 40.0:
             break
-    az = 2 * math.pi * idx / n_cams + math.radians(rng.uniform(-10, 10))
-    el = math.radians(rng.uniform(18, 32))
-    rad = rng.uniform(1550, 1800)
-    C = rad * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-    look = rng.normal(0, 20, 3)
-    z = look - C
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0, 0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    roll = math.radians(rng.uniform(-3, 3))
-    x, y = math.cos(roll) * x + math.sin(roll) * y, -math.sin(roll) * x + math.cos(roll) * y
-    R_cw = np.vstack([x, y, z])
-    t_cw = -R_cw @ C
+    pose = ring_pose(rng, idx, n_cams, (18, 32), (1550, 1800), 3)
     r_corner = math.hypot(max(cx + 0.5, W - 0.5 - cx) / fx, max(cy + 0.5, H - 0.5 - cy) / fy)
-    return {
-        "id": "node%d" % (idx + 1), "K": K, "dist": dist, "R": R_cw, "t": t_cw, "C": C,
-        "rvec": cv2.Rodrigues(R_cw)[0].ravel(), "r_corner": r_corner,
-        "psf": rng.uniform(0.5, 1.0), "peak_1500": rng.uniform(150, 250),
-        "gain": rng.uniform(3, 6), "read_noise": rng.uniform(1, 2),
-        "bg": rng.uniform(10, 20), "bg_grad": rng.uniform(-3, 3, 2),
-        "seed": int(rng.integers(1 << 31)),
-    }
+    return camera_dict(rng, idx, W, H, K, dist, pose, r_corner)
+
+
+def make_mixed_camera(rng, idx, n_cams):
+    """A camera of the mixed rig: lens MIXED_RIG[idx % 5] (documented above)."""
+    lens = MIXED_RIG[idx % len(MIXED_RIG)]
+    Wc, Hc = lens["size"]
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-14)
+    while True:
+        fx = rng.uniform(*lens["fx"])
+        fy = fx * (1 + rng.uniform(-1e-3, 1e-3))
+        off = rng.uniform(*MIXED_PP, 2) * rng.choice([-1.0, 1.0], 2)
+        cx = (Wc - 1) / 2 + off[0]
+        cy = (Hc - 1) / 2 + off[1]
+        r_c = math.hypot(max(cx + 0.5, Wc - 0.5 - cx) / fx, max(cy + 0.5, Hc - 0.5 - cy) / fy)
+        d1 = rng.uniform(*lens["d1"])
+        d2 = rng.uniform(-MIXED_D2_REL, MIXED_D2_REL) * abs(d1)
+        d3 = rng.uniform(*MIXED_D3) * rng.choice([-1.0, 1.0])
+        k1, k2, k3 = d1 / (fx * r_c ** 3), d2 / (fx * r_c ** 5), d3 / (fx * r_c ** 7)
+        p1, p2 = rng.uniform(-1.5e-3, 1.5e-3, 2)
+        dist = np.array([k1, k2, p1, p2, k3])
+        K = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+        # Undistorted radius of the image corners (the field the image covers).
+        corners = np.array([[-0.5, -0.5], [Wc - 0.5, -0.5], [-0.5, Hc - 0.5], [Wc - 0.5, Hc - 0.5]])
+        xn = cv2.undistortPointsIter(corners.reshape(-1, 1, 2), K, dist, None, None, crit).reshape(-1, 2)
+        back, _ = cv2.projectPoints(np.c_[xn, np.ones(4)], np.zeros(3), np.zeros(3), K, dist)
+        if np.abs(back.reshape(-1, 2) - corners).max() > 1e-6:
+            continue
+        r_corner = max(r_c, float(np.hypot(xn[:, 0], xn[:, 1]).max()))
+        r = np.linspace(0.0, 1.5 * r_corner, 200)
+        slope = 1 + 3 * k1 * r ** 2 + 5 * k2 * r ** 4 + 7 * k3 * r ** 6
+        if slope.min() >= MIXED_MIN_SLOPE:
+            break
+    pose = ring_pose(rng, idx, n_cams, MIXED_EL, lens["rad"], 5)
+    return camera_dict(rng, idx, Wc, Hc, K, dist, pose, r_corner)
 
 
 def camera_json(c):
     K = c["K"]
-    return {"id": c["id"], "image_size": [W, H], "model": "opencv",
+    return {"id": c["id"], "image_size": [c["W"], c["H"]], "model": "opencv",
             "fx": float(K[0, 0]), "fy": float(K[1, 1]), "cx": float(K[0, 2]), "cy": float(K[1, 2]),
             "distortion": [float(v) for v in c["dist"]],
             "T_camera_world": transform_json(c["R"], c["t"])}
@@ -273,44 +395,56 @@ def geometry(objs, wt, c):
 
 
 def listed(c, g):
+    W, H = c["W"], c["H"]
     u, v = g["uv"]
     return (g["z"] > 0 and g["rn"] < 1.2 * c["r_corner"] and g["angle"] < 90.0
             and not g["hidden"]
             and BORDER - 0.5 <= u <= W - 0.5 - BORDER and BORDER - 0.5 <= v <= H - 0.5 - BORDER)
 
 
-def sample_scene(rng, objs, cams, max_tries=2000):
+def sample_scene(rng, objs, cams, max_tries=2000, rotation=random_rotation, min_cams=None):
+    """Object poses; each object in view of every camera (min_cams None) or of
+    at least min_cams cameras: its body centre projects 30 px inside the image
+    and it has a listed target there."""
     lo = np.array([-300.0, -300.0, -200.0])
     hi = -lo
+    need = len(cams) if min_cams is None else min(min_cams, len(cams))
     for _ in range(max_tries):
         t = [rng.uniform(lo, hi) for _ in objs.objs]
         if any(np.linalg.norm(t[a] - t[b]) < 260.0
                for a in range(len(t)) for b in range(a + 1, len(t))):
             continue
-        poses = [(random_rotation(rng), ti) for ti in t]
+        poses = [(rotation(rng), ti) for ti in t]
         wt = world_targets(objs, poses)
-        ok = True
-        for c in cams:
+        seen = np.zeros(len(objs.objs), int)
+        for ci, c in enumerate(cams):
+            inside = np.ones(len(objs.objs), bool)
             for k, o in enumerate(objs.objs):
                 R, tk = poses[k]
                 centre = R @ (0.5 * (o["bmin"] + o["bmax"])) + tk if o["bmin"] is not None else tk
                 uv = project(c, centre[None])[0]
                 zc = (c["R"] @ centre + c["t"])[2]
-                if not (zc > 0 and 30 <= uv[0] <= W - 30 and 30 <= uv[1] <= H - 30):
-                    ok = False
-                    break
-            if not ok:
+                if not (zc > 0 and 30 <= uv[0] <= c["W"] - 30 and 30 <= uv[1] <= c["H"] - 30):
+                    inside[k] = False
+                    if need == len(cams):
+                        break
+            if need == len(cams) and not inside.all():
                 break
-            g = geometry(objs, wt, c)
-            for k in range(len(objs.objs)):
-                if not any(listed(c, r) for r in g if r["obj"] == k):
-                    ok = False
-                    break
-            if not ok:
+            if inside.any():
+                g = geometry(objs, wt, c)
+                for k in range(len(objs.objs)):
+                    if inside[k] and any(listed(c, r) for r in g if r["obj"] == k):
+                        seen[k] += 1
+                    elif need == len(cams):
+                        break
+            if need == len(cams) and seen.min() <= ci:
                 break
-        if ok:
+            if (seen + (len(cams) - 1 - ci)).min() < need:
+                break       # cannot reach `need` any more
+        if seen.min() >= need:
             return poses
-    raise RuntimeError("could not place the objects in view of every camera")
+    raise RuntimeError("could not place the objects in view of %s camera(s)"
+                       % ("every" if need == len(cams) else "%d" % need))
 
 
 # ---------------------------------------------------------------- rendering
@@ -354,6 +488,7 @@ def sample_points_on_target(c, g, us, vs):
 def render_target(c, g, objs, wt):
     """Noise-free image of one target (before brightness): coverage blurred by
     the PSF, on a patch. Returns (x0, y0, patch, unoccluded_area) or None."""
+    W, H = c["W"], c["H"]
     rim = rim_points(c, g)
     poly = project(c, rim)
     margin = 3.5 * c["psf"] + 2
@@ -395,6 +530,7 @@ def render_target(c, g, objs, wt):
 
 
 def add_patch(img, x0, y0, patch):
+    H, W = img.shape[:2]
     h, w = patch.shape
     ax0, ay0 = max(x0, 0), max(y0, 0)
     ax1, ay1 = min(x0 + w, W), min(y0 + h, H)
@@ -418,6 +554,7 @@ def render_view(frame, ci):
     """Render one image; returns (path, truth rows, stats)."""
     objs, cams, scenes, out = G["objs"], G["cams"], G["scenes"], G["out"]
     c = cams[ci]
+    W, H = c["W"], c["H"]
     rng = np.random.default_rng([c["seed"], frame])
     wt = world_targets(objs, scenes[frame])
     geo = geometry(objs, wt, c)
@@ -532,15 +669,35 @@ def main(argv):
     ap.add_argument("--objects", default=os.path.normpath(os.path.join(here, "..", "..", "calib")),
                     help="folder with cube.json and artefact.json")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--rig", choices=("ring", "mixed"), default="ring",
+                    help="ring: identical 2448 x 2048 cameras (default); "
+                         "mixed: five sensor sizes and lenses, see the module docstring")
+    ap.add_argument("--max-tilt-deg", type=float, default=None,
+                    help="objects at Rz(yaw) * a tilt of at most this many degrees "
+                         "(default: uniform random rotations)")
+    ap.add_argument("--min-cameras", type=int, default=None,
+                    help="each object in view of at least this many cameras "
+                         "(default: every camera)")
     a = ap.parse_args(argv[1:])
     if a.cameras < 1 or a.scenes < 1:
         ap.error("--scenes and --cameras must be positive")
+    if a.max_tilt_deg is not None and not 0.0 <= a.max_tilt_deg <= 180.0:
+        ap.error("--max-tilt-deg must be in [0, 180]")
+    if a.min_cameras is not None and not 1 <= a.min_cameras <= a.cameras:
+        ap.error("--min-cameras must be in [1, --cameras]")
     t0 = time.time()
     files = [os.path.join(a.objects, "cube.json"), os.path.join(a.objects, "artefact.json")]
     objs = Objects(files)
     rng = np.random.default_rng(a.seed)
-    cams = [make_camera(rng, i, a.cameras) for i in range(a.cameras)]
-    scenes = [sample_scene(rng, objs, cams) for _ in range(a.scenes)]
+    maker = make_mixed_camera if a.rig == "mixed" else make_camera
+    cams = [maker(rng, i, a.cameras) for i in range(a.cameras)]
+    scene_opts = {}
+    if a.max_tilt_deg is not None:
+        scene_opts["rotation"] = lambda r: tilted_rotation(r, a.max_tilt_deg)
+    min_cams = a.min_cameras
+    if min_cams is not None:
+        scene_opts["min_cams"] = min_cams
+    scenes = [sample_scene(rng, objs, cams, **scene_opts) for _ in range(a.scenes)]
     os.makedirs(a.out, exist_ok=True)
     for c in cams:
         os.makedirs(os.path.join(a.out, c["id"]), exist_ok=True)
@@ -589,6 +746,13 @@ def main(argv):
         "image_point_columns": COLUMNS,
         "image_points": rows,
     }
+    # Keys only for the opt-in models, so the default truth stays as it was.
+    if a.rig != "ring":
+        truth["render"]["rig"] = a.rig
+    if a.max_tilt_deg is not None:
+        truth["render"]["max_tilt_deg"] = a.max_tilt_deg
+    if min_cams is not None:
+        truth["render"]["min_cameras"] = min_cams
     if art is not None:
         truth["tcp"] = {"tool": art["name"], "xyz": art["features"]["tcp"]["xyz"]}
     json.dump(truth, open(os.path.join(a.out, "truth.json"), "w"))
