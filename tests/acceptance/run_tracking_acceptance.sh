@@ -1,0 +1,189 @@
+#!/bin/bash
+# Acceptance test of tracking (issue 12) on images rendered independently of
+# retrotrack's own simulator: render_views.py draws the cube and the artefact
+# at random poses tilted up to 45 degrees, with glints, for five cameras of
+# mixed sizes and lenses (--rig mixed --cameras 5 --max-tilt-deg 45; written
+# from docs/FORMATS.md and the object files only) and writes the true network.
+# `retrotrack track` then tracks both objects from the images, and
+# score_poses.py scores the pose log against truth.json. When retrotrack can
+# (`detect` with --network and --object, `track` with --detections), the same
+# is done from a detections log made by `retrotrack detect`.
+#
+# usage: run_tracking_acceptance.sh RETROTRACK RENDERER SCORER OUT_DIR [--scenes N] [--seed S]
+#
+# OUT_DIR/dataset is the rendered dataset. It is rendered again only when it
+# is missing or when what made it changed: the render options, or the content
+# of the renderer or of the object files (recorded in OUT_DIR/render.stamp).
+# Outputs: OUT_DIR/poses.csv and score_poses.json, and from detections
+# OUT_DIR/det.csv, poses_det.csv and score_poses_det.json.
+#
+# Fails (exit 1) when a pose log is not written or when, for any object or
+# overall, the fraction of rows that are missing or not `ok` exceeds
+# $TRACK_MAX_NOT_OK (default 0.01), the translation error RMS exceeds
+# $TRACK_MAX_T_RMS_MM (default 0.008 mm), the rotation error RMS exceeds
+# $TRACK_MAX_R_RMS_DEG (default 0.007 deg), or the ratio of the RMS error to
+# the RMS reported sigma (sigma_t_mm, sigma_r_deg) is outside
+# [$TRACK_RATIO_LO, $TRACK_RATIO_HI] (default 0.6, 1.6); exit 2 on a usage
+# error. The run from detections is skipped, with a note, when retrotrack
+# cannot do it.
+# The Python interpreter is $RETROTRACK_PYTHON (default /usr/bin/python3),
+# which needs numpy and cv2 for the renderer (Debian: python3-numpy
+# python3-opencv); the scorer needs only the standard library.
+set -u
+
+me=run_tracking_acceptance.sh
+usage() {
+  echo "usage: $0 RETROTRACK RENDERER SCORER OUT_DIR [--scenes N] [--seed S]" >&2
+  exit 2
+}
+[ $# -ge 4 ] || usage
+retrotrack=$1
+renderer=$2
+scorer=$3
+out=$4
+shift 4
+scenes=20
+seed=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenes) [ $# -ge 2 ] || usage; scenes=$2; shift 2 ;;
+    --seed) [ $# -ge 2 ] || usage; seed=$2; shift 2 ;;
+    *) usage ;;
+  esac
+done
+case "$scenes" in ''|*[!0-9]*|0|00*) echo "$me: --scenes $scenes is not a positive integer" >&2; exit 2 ;; esac
+case "$seed" in ''|*[!0-9]*) echo "$me: --seed $seed is not a non-negative integer" >&2; exit 2 ;; esac
+python=${RETROTRACK_PYTHON:-/usr/bin/python3}
+max_not_ok=${TRACK_MAX_NOT_OK:-0.01}
+max_t_rms=${TRACK_MAX_T_RMS_MM:-0.008}
+max_r_rms=${TRACK_MAX_R_RMS_DEG:-0.007}
+ratio_lo=${TRACK_RATIO_LO:-0.6}
+ratio_hi=${TRACK_RATIO_HI:-1.6}
+calib="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../calib" && pwd)"
+cube=$calib/cube.json
+artefact=$calib/artefact.json
+
+for f in "$renderer" "$scorer" "$cube" "$artefact"; do
+  if [ ! -f "$f" ]; then
+    echo "$me: $f not found" >&2
+    exit 2
+  fi
+done
+if [ ! -x "$retrotrack" ]; then
+  echo "$me: retrotrack binary $retrotrack is not executable" >&2
+  exit 2
+fi
+if [ ! -x "$python" ]; then
+  echo "$me: Python interpreter $python not found" >&2
+  exit 2
+fi
+if [ -e "$out" ] && [ ! -d "$out" ]; then
+  echo "$me: $out exists and is not a folder" >&2
+  exit 2
+fi
+mkdir -p "$out" || exit 2
+ds=$out/dataset
+
+# ---------------------------------------------------------------- render
+render_args=(--scenes "$scenes" --seed "$seed" --rig mixed --cameras 5 --max-tilt-deg 45)
+stamp_file=$out/render.stamp
+stamp="render_views.py ${render_args[*]}
+$(sha256sum "$renderer" "$cube" "$artefact" | awk '{print $1}' | tr '\n' ' ')"
+if [ -f "$ds/dataset.json" ] && [ -f "$ds/truth.json" ] && [ -f "$ds/network.json" ] \
+   && [ -f "$stamp_file" ] && [ "$(cat "$stamp_file")" = "$stamp" ]; then
+  echo "== dataset $ds is up to date (render.stamp), not rendering again"
+else
+  # Only ever delete something that looks like a dataset (or an empty folder).
+  if [ -e "$ds" ]; then
+    if [ -f "$ds/dataset.json" ] || [ -z "$(ls -A "$ds" 2>/dev/null)" ]; then
+      rm -rf -- "$ds"
+    else
+      echo "$me: $ds exists and is not a dataset; not overwriting it" >&2
+      exit 2
+    fi
+  fi
+  rm -f -- "$stamp_file"
+  echo "== render_views.py $ds ${render_args[*]}"
+  start=$(date +%s)
+  "$python" "$renderer" "$ds" "${render_args[@]}" --objects "$calib" || {
+    echo "$me: rendering failed" >&2
+    exit 1
+  }
+  echo "   render took $(( $(date +%s) - start )) s"
+  printf '%s\n' "$stamp" > "$stamp_file"
+fi
+
+status=0
+# score LABEL POSES REPORT
+score() {
+  local label=$1 poses=$2 report=$3
+  echo "== score_poses.py ($label)"
+  "$python" "$scorer" "$ds" "$poses" --max-not-ok "$max_not_ok" --max-t-rms "$max_t_rms" \
+    --max-r-rms "$max_r_rms" --ratio-range "$ratio_lo" "$ratio_hi" > "$report"
+  local rc=$?
+  if [ $rc -eq 0 ]; then
+    echo "   ok ($label)"
+  else
+    echo "$me: FAIL ($label): score_poses.py exit $rc (report $report)" >&2
+    status=1
+  fi
+}
+
+# track LABEL POSES [track options...]
+track() {
+  local label=$1 poses=$2
+  shift 2
+  echo "== retrotrack track ($label)"
+  local t0
+  t0=$(date +%s)
+  if ! "$retrotrack" track "$ds" "$@" --network "$ds/network.json" \
+       --object "$cube" --object "$artefact" --out "$poses"; then
+    echo "$me: FAIL ($label): retrotrack track failed" >&2
+    status=1
+    return 1
+  fi
+  echo "   track took $(( $(date +%s) - t0 )) s"
+  if [ ! -f "$poses" ]; then
+    echo "$me: FAIL ($label): retrotrack track wrote no $poses" >&2
+    status=1
+    return 1
+  fi
+}
+
+# No stale outputs from an earlier run are scored.
+rm -f -- "$out/poses.csv" "$out/score_poses.json" "$out/det.csv" \
+         "$out/poses_det.csv" "$out/score_poses_det.json"
+
+# ------------------------------------------------------ track from images
+if ! "$retrotrack" track --help > /dev/null 2>&1; then
+  echo "$me: FAIL: $retrotrack has no working 'track' subcommand ('track --help' failed)" >&2
+  exit 1
+fi
+if track "from images" "$out/poses.csv"; then
+  score "from images" "$out/poses.csv" "$out/score_poses.json"
+fi
+
+# -------------------------------------------------- track from detections
+detect_help=$("$retrotrack" detect --help 2>&1)
+track_help=$("$retrotrack" track --help 2>&1)
+missing=""
+grep -q -- "--network" <<< "$detect_help" || missing="$missing detect --network;"
+grep -q -- "--object" <<< "$detect_help" || missing="$missing detect --object;"
+grep -q -- "--detections" <<< "$track_help" || missing="$missing track --detections;"
+if [ -n "$missing" ]; then
+  echo "== SKIP tracking from detections: retrotrack lacks${missing%;}"
+else
+  echo "== retrotrack detect (for tracking from detections)"
+  t0=$(date +%s)
+  if ! "$retrotrack" detect "$ds" --network "$ds/network.json" --object "$cube" \
+       --object "$artefact" --out "$out/det.csv" --quiet; then
+    echo "$me: FAIL (from detections): retrotrack detect failed" >&2
+    status=1
+  else
+    echo "   detect took $(( $(date +%s) - t0 )) s"
+    if track "from detections" "$out/poses_det.csv" --detections "$out/det.csv"; then
+      score "from detections" "$out/poses_det.csv" "$out/score_poses_det.json"
+    fi
+  fi
+fi
+exit $status
