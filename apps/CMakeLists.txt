@@ -12,6 +12,7 @@ retrotrack_add_library(retrotrack_commands
     simulate_command.cc
     targets_command.cc
     tcp_command.cc
+    track_command.cc
   DEPS
     retrotrack_cli
     retrotrack_bench
@@ -20,6 +21,7 @@ retrotrack_add_library(retrotrack_commands
     retrotrack_detect
     retrotrack_sim
     retrotrack_tcp
+    retrotrack_track
     retrotrack_tcp_bench
 )
 

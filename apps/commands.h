@@ -6,5 +6,6 @@ namespace retrotrack {
 int RunSimulate(int argc, char** argv);
 int RunBench(int argc, char** argv);
 int RunDetect(int argc, char** argv);
+int RunTrack(int argc, char** argv);
 
 }  // namespace retrotrack

@@ -29,8 +29,10 @@ struct DetectTally {
 // The rows of one frame: accepted (and deblended) blobs to the log, rejected
 // ones to `rejected` if given; unreadable images reported on stderr.
 void WriteFrame(const Dataset& dataset, const FrameResult& result,
-                DetectionsWriter* writer, CsvWriter* rejected, DetectTally* tally) {
+                DetectionsWriter* writer, CsvWriter* rejected, DetectTally* tally,
+                std::vector<CameraDetections>* rows) {
   const int frame = result.frame->frame;
+  ToDetections(result, dataset.cameras, rows);
   for (size_t c = 0; c < result.images.size(); ++c) {
     const CameraImage& r = result.images[c];
     const std::string& camera = dataset.cameras[c];
@@ -46,30 +48,16 @@ void WriteFrame(const Dataset& dataset, const FrameResult& result,
       continue;
     }
     ++tally->images;
-    for (size_t i = 0; i < r.blobs.size(); ++i) {
-      const Blob& b = r.blobs[i];
-      if (b.reject != RejectReason::kNone) {
-        if (rejected == nullptr) continue;
+    if (rejected != nullptr) {
+      for (const Blob& b : r.blobs) {
+        if (b.reject == RejectReason::kNone) continue;
         rejected->WriteRow({camera, std::to_string(frame), FormatFixed(b.u, 4),
                             FormatFixed(b.v, 4), RejectReasonName(b.reject),
                             std::to_string(b.area_px), FormatFixed(b.major_px, 2),
                             FormatFixed(b.minor_px, 2), FormatFixed(b.peak, 0)});
-        continue;
       }
-      Detection d;
-      d.camera = camera;
-      d.frame = frame;
-      d.u = b.u;
-      d.v = b.v;
-      d.name = r.names.empty() ? "" : r.names[i];
-      d.diameter_px = b.diameter_px;
-      d.peak = b.peak;
-      d.quality = b.quality;
-      d.sigma_px = b.sigma_px;
-      d.major_px = b.major_px;
-      d.minor_px = b.minor_px;
-      d.angle_deg = b.angle_deg;
-      d.deblended = b.deblended;
+    }
+    for (const Detection& d : (*rows)[c].blobs) {
       writer->Write(d);
       ++tally->blobs;
       if (!d.name.empty()) ++tally->named;
@@ -153,9 +141,10 @@ int RunDetect(int argc, char** argv) {
           .count();
     };
     DetectTally tally;
+    std::vector<CameraDetections> rows;
     frames.Run(
         [&](const FrameResult& frame) {
-          WriteFrame(dataset, frame, &writer, rejected.get(), &tally);
+          WriteFrame(dataset, frame, &writer, rejected.get(), &tally, &rows);
         },
         [&](int done, int total) { progress.Update(done, total, elapsed_s()); });
     writer.Close();

@@ -13,6 +13,7 @@ retrotrack_add_library(retrotrack_core
     tcp_report.cc
     thread_pool.cc
     truth.cc
+    tum.cc
   DEPS
     Eigen3::Eigen
     nlohmann_json::nlohmann_json

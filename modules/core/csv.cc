@@ -114,10 +114,8 @@ bool CsvReader::Next(std::vector<std::string>* fields) {
   if (file_ == nullptr) return false;
   do {
     if (!ReadLine(file_, &buffer_)) {
-      const bool error = std::ferror(file_) != 0;
-      std::fclose(file_);
-      file_ = nullptr;
-      if (error) {
+      // Kept open at its end, so that Seek can go back.
+      if (std::ferror(file_) != 0) {
         throw IoError(path_ + ": read error after line " + std::to_string(line_));
       }
       return false;
@@ -132,6 +130,18 @@ bool CsvReader::Next(std::vector<std::string>* fields) {
                       std::to_string(fields->size()));
   }
   return true;
+}
+
+long long CsvReader::Tell() const {
+  return file_ == nullptr ? -1 : static_cast<long long>(std::ftell(file_));
+}
+
+void CsvReader::Seek(long long offset, int line) {
+  if (file_ == nullptr || std::fseek(file_, static_cast<long>(offset), SEEK_SET) != 0) {
+    throw IoError(path_ + ": cannot seek to line " + std::to_string(line + 1));
+  }
+  std::clearerr(file_);
+  line_ = line;
 }
 
 double CsvReader::ParseDouble(const std::string& field,

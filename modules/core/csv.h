@@ -31,6 +31,10 @@ class CsvReader {
   // line.
   bool Next(std::vector<std::string>* fields);
   int line() const { return line_; }  // 1-based line number of the last row
+  // The file offset of the next line, and a return to one: Seek(offset,
+  // line) where line() was `line` when Tell() gave offset.
+  long long Tell() const;
+  void Seek(long long offset, int line);
   const std::string& path() const { return path_; }
 
   // Field parsers that throw FormatError naming file, line and column.

@@ -64,6 +64,21 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
   ObjectModel object;
   object.name = r.Name(r.Member(j, "", "name"), "name");
 
+  // The object's default for its targets' sigma_mm (spec section 2).
+  const auto read_sigma = [&](const nlohmann::json& node, const std::string& path,
+                              double fallback) {
+    if (!r.Has(node, "sigma_mm")) return fallback;
+    const double sigma = r.Number(node.at("sigma_mm"), JsonPath(path, "sigma_mm"));
+    if (!(sigma >= 0)) {
+      std::ostringstream what;
+      what << "sigma_mm must be zero or positive, got " << sigma;
+      r.Fail(JsonPath(path, "sigma_mm"), what.str());
+    }
+    return sigma;
+  };
+  const double object_sigma_mm = read_sigma(j, "", 0.0);
+  if (r.Has(j, "sigma_mm")) object.sigma_mm = object_sigma_mm;
+
   std::unordered_map<std::string, size_t> target_index;
   const nlohmann::json& targets = r.Array(r.Member(j, "", "targets"), "targets");
   for (size_t i = 0; i < targets.size(); ++i) {
@@ -107,6 +122,7 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
       }
       target.normal = n.normalized();
     }
+    target.sigma_mm = read_sigma(t, path, object_sigma_mm);
     object.targets.push_back(std::move(target));
   }
 
@@ -183,6 +199,7 @@ nlohmann::json ObjectToJson(const ObjectModel& object) {
                         {"diameter", target.diameter_mm},
                         {"shape", ShapeName(target.shape)}};
     if (target.shape == TargetShape::kDisc) t["normal"] = Vector3ToJson(target.normal);
+    if (target.sigma_mm != object.sigma_mm.value_or(0.0)) t["sigma_mm"] = target.sigma_mm;
     targets.push_back(std::move(t));
   }
   nlohmann::json tiles = nlohmann::json::array();
@@ -200,6 +217,7 @@ nlohmann::json ObjectToJson(const ObjectModel& object) {
                       {"targets", std::move(targets)},
                       {"tiles", std::move(tiles)},
                       {"features", std::move(features)}};
+  if (object.sigma_mm) j["sigma_mm"] = *object.sigma_mm;
   if (object.body) {
     j["body"] = {{"box_min", Vector3ToJson(object.body->box_min)},
                  {"box_max", Vector3ToJson(object.body->box_max)}};

@@ -20,6 +20,9 @@ struct Target {
   double diameter_mm = 0.0;
   TargetShape shape = TargetShape::kDisc;
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // discs: unit, facing side
+  // Standard deviation of each coordinate of xyz (mm): the target's own
+  // `sigma_mm`, else the object's, else 0 (taken as exact).
+  double sigma_mm = 0.0;
 };
 
 struct Tile {
@@ -52,6 +55,7 @@ struct BodyBox {
 struct ObjectModel {
   std::string name;
   std::optional<BodyBox> body;
+  std::optional<double> sigma_mm;  // the file's default for its targets
   std::vector<Target> targets;
   std::vector<Tile> tiles;
   std::map<std::string, Feature> features;

@@ -12,7 +12,8 @@ namespace {
 
 const std::vector<std::string> kPoseLogColumns = {
     "frame", "time", "object", "status", "x",  "y",       "z",       "rx",     "ry",
-    "rz",    "qw",   "qx",     "qy",     "qz", "targets", "cameras", "rms_px", "tags"};
+    "rz",    "qw",   "qx",     "qy",     "qz", "targets", "cameras", "rms_px", "tags",
+    "sigma_t_mm", "sigma_r_deg"};
 
 // |q| may differ from 1 by the rounding of its printed digits: other tools
 // write four decimals, as the spec's own example does (|q| = 0.99994 there).
@@ -63,6 +64,10 @@ void PoseLogWriter::Write(const PoseRecord& r) {
   f[15] = std::to_string(r.cameras);
   f[16] = FormatFixed(r.rms_px, 4);
   f[17] = TagsToString(r.tags);
+  f[18] = r.ok() ? FormatSignificant(r.sigma_t_mm, 4) : "";
+  f[19] = r.ok() ? FormatSignificant(r.sigma_r_deg, 4) : "";
+  if (!std::isfinite(r.sigma_t_mm)) f[18].clear();
+  if (!std::isfinite(r.sigma_r_deg)) f[19].clear();
   csv_.WriteRow(f);
 }
 
@@ -99,6 +104,16 @@ std::vector<PoseRecord> ReadPoseLog(const std::string& path) {
   const int cameras_col = csv.Column("cameras");
   const int rms_col = csv.Column("rms_px");
   const int tags_col = csv.Column("tags");
+  const int sigma_t_col = csv.Column("sigma_t_mm");
+  const int sigma_r_col = csv.Column("sigma_r_deg");
+  const auto optional_number = [&](const std::vector<std::string>& fields, int column,
+                                   const char* name, double* value) {
+    if (column < 0 || fields[column].empty() || fields[column] == "nan" ||
+        fields[column] == "NaN") {
+      return;
+    }
+    *value = csv.ParseDouble(fields[column], name);
+  };
 
   const auto count = [&](const std::vector<std::string>& fields, int column,
                          const char* name) {
@@ -163,10 +178,9 @@ std::vector<PoseRecord> ReadPoseLog(const std::string& path) {
 
     r.targets = count(fields, targets_col, "targets");
     r.cameras = count(fields, cameras_col, "cameras");
-    if (rms_col >= 0 && !fields[rms_col].empty() && fields[rms_col] != "nan" &&
-        fields[rms_col] != "NaN") {
-      r.rms_px = csv.ParseDouble(fields[rms_col], "rms_px");
-    }
+    optional_number(fields, rms_col, "rms_px", &r.rms_px);
+    optional_number(fields, sigma_t_col, "sigma_t_mm", &r.sigma_t_mm);
+    optional_number(fields, sigma_r_col, "sigma_r_deg", &r.sigma_r_deg);
     if (tags_col >= 0) {
       try {
         r.tags = TagsFromString(fields[tags_col]);

@@ -21,6 +21,9 @@ struct PoseRecord {
   int cameras = 0;            // cameras used (0 when unknown)
   double rms_px = std::numeric_limits<double>::quiet_NaN();  // NaN: unknown
   Tags tags;
+  // Spec section 7's uncertainty of an ok pose (NaN: not given).
+  double sigma_t_mm = std::numeric_limits<double>::quiet_NaN();
+  double sigma_r_deg = std::numeric_limits<double>::quiet_NaN();
 
   bool ok() const { return status == "ok"; }
 };

@@ -148,4 +148,46 @@ void FramePipeline::Run(const std::function<void(const FrameResult&)>& sink,
   }
 }
 
+void ToDetections(const FrameResult& frame, const std::vector<std::string>& cameras,
+                  std::vector<CameraDetections>* out) {
+  THROW_CHECK_EQ(frame.images.size(), cameras.size());
+  out->resize(cameras.size());
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const CameraImage& image = frame.images[c];
+    CameraDetections& detections = (*out)[c];
+    detections.blobs.clear();
+    switch (image.status) {
+      case CameraImage::Status::kMissing:
+        detections.status = CameraDetections::Status::kMissing;
+        continue;
+      case CameraImage::Status::kFailed:
+        detections.status = CameraDetections::Status::kFailed;
+        continue;
+      case CameraImage::Status::kOk:
+        detections.status = CameraDetections::Status::kOk;
+        break;
+    }
+    for (size_t i = 0; i < image.blobs.size(); ++i) {
+      const Blob& b = image.blobs[i];
+      if (b.reject != RejectReason::kNone) continue;
+      Detection d;
+      d.camera = cameras[c];
+      d.frame = frame.frame->frame;
+      d.u = b.u;
+      d.v = b.v;
+      d.name = image.names.empty() ? "" : image.names[i];
+      d.diameter_px = b.diameter_px;
+      d.peak = b.peak;
+      d.quality = b.quality;
+      d.sigma_px = b.sigma_px;
+      d.major_px = b.major_px;
+      d.minor_px = b.minor_px;
+      d.angle_deg = b.angle_deg;
+      d.deblended = b.deblended;
+      RoundAsLogged(&d);
+      detections.blobs.push_back(std::move(d));
+    }
+  }
+}
+
 }  // namespace retrotrack

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "modules/core/dataset.h"
+#include "modules/core/detections.h"
 #include "modules/core/network.h"
 #include "modules/core/object.h"
 #include "modules/detect/detect.h"
@@ -56,6 +57,13 @@ struct FrameResult {
   const FrameInfo* frame = nullptr;  // the dataset's
   std::vector<CameraImage> images;   // in the dataset's camera order
 };
+
+// A frame's accepted (and deblended) blobs with their names as the rows of a
+// detections log (spec section 6, RoundAsLogged), per camera, in the dataset's
+// camera order: what `detect` writes and what tracking reads, from images or
+// from a node's log alike.
+void ToDetections(const FrameResult& frame, const std::vector<std::string>& cameras,
+                  std::vector<CameraDetections>* out);
 
 class FramePipeline {
  public:

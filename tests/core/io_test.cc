@@ -616,6 +616,8 @@ TEST_F(IoTest, PoseLogRoundTrip) {
     r.targets = 18;
     r.cameras = 4;
     r.rms_px = 0.031;
+    r.sigma_t_mm = 0.004873;
+    r.sigma_r_deg = 0.0031;
     r.tags = {{"position", TagValue::Integer(1)},
               {"repeat", TagValue::Integer(1)},
               {"direction", TagValue::Integer(1)}};
@@ -633,6 +635,7 @@ TEST_F(IoTest, PoseLogRoundTrip) {
     next.frame = 1;
     next.time = 0.333;
     next.tags.clear();
+    next.sigma_t_mm = std::numeric_limits<double>::quiet_NaN();  // not given
     // w < 0 is written as the canonical -q.
     next.T_world_object.rotation = Eigen::Quaterniond(-0.5, 0.5, -0.5, 0.5);
     writer.Write(next);
@@ -640,16 +643,21 @@ TEST_F(IoTest, PoseLogRoundTrip) {
     writer.Close();
   }
   const std::string text = ReadText(path);
-  EXPECT_EQ(text.substr(0, text.find('\n') + 1), kPoseLogHeader);
+  // The spec's columns, then the uncertainty (spec section 7).
+  EXPECT_EQ(text.substr(0, text.find('\n') + 1),
+            std::string(kPoseLogHeader, sizeof(kPoseLogHeader) - 2) +
+                ",sigma_t_mm,sigma_r_deg\n");
   EXPECT_NE(text.find("\n0,0.000000,artefact,lost,,,,,,,,,,,0,0,,"
-                      "position=1;repeat=1;direction=1\n"),
+                      "position=1;repeat=1;direction=1,,\n"),
+            std::string::npos);
+  EXPECT_NE(text.find("position=1;repeat=1;direction=1,0.004873,0.0031\n"),
             std::string::npos);
   EXPECT_NE(
       text.find("0,0.000000,cube,ok,812.1130,-40.2210,901.5500,0.512000,-1.003000,"
                 "44.870000,"),
       std::string::npos);
   EXPECT_NE(
-      text.find(",0.500000000,-0.500000000,0.500000000,-0.500000000,18,4,0.0310,\n"),
+      text.find(",0.500000000,-0.500000000,0.500000000,-0.500000000,18,4,0.0310,,,0.0031\n"),
       std::string::npos);
 
   const std::vector<PoseRecord> read = ReadPoseLog(path);
@@ -668,6 +676,14 @@ TEST_F(IoTest, PoseLogRoundTrip) {
       EXPECT_NEAR(read[i].rms_px, written[i].rms_px, 0.5e-4);
     }
     if (!read[i].ok()) continue;
+    for (const auto& [r, w] : {std::make_pair(read[i].sigma_t_mm, written[i].sigma_t_mm),
+                               std::make_pair(read[i].sigma_r_deg, written[i].sigma_r_deg)}) {
+      if (std::isnan(w)) {
+        EXPECT_TRUE(std::isnan(r));
+      } else {
+        EXPECT_NEAR(r, w, 1e-4 * w);  // four significant digits
+      }
+    }
     EXPECT_LT(RotationAngleDeg(read[i].T_world_object.rotation,
                                written[i].T_world_object.rotation),
               1e-6);

@@ -1,0 +1,98 @@
+// Tracking a whole dataset: frames streamed in order, from the images (the
+// frame pipeline: read, detect, name) or from detections logs made at the
+// nodes, each frame tracked (frame_tracker.h), and the pose log's rows (spec
+// section 7) handed to a sink in frame order: one row per frame and object,
+// then the relative rows asked for. `retrotrack track` and `retrotrack run`
+// run on it.
+//
+// Memory holds a batch of frames. From logs, frames are tracked in parallel
+// on the global thread pool (one tracker per slot); from images, detection
+// runs in parallel and tracking on the calling thread. A frame's rows do not
+// depend on the other frames, so a range (first_frame, last_frame) gives the
+// rows of the whole run for those frames.
+//
+// Usage:
+//   TrackSequenceOptions options;
+//   TrackSequence sequence(dataset, objects, object_files, network, options);
+//   TrackTally tally = sequence.RunImages(sink, progress);
+//   // or sequence.RunDetections({"det.csv"}, sink, progress)
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "modules/core/dataset.h"
+#include "modules/core/network.h"
+#include "modules/core/object.h"
+#include "modules/core/pose_log.h"
+#include "modules/pipeline/frame_pipeline.h"
+#include "modules/track/frame_tracker.h"
+
+namespace retrotrack {
+
+struct TrackSequenceOptions {
+  PipelineOptions pipeline;  // the image path
+  TrackOptions track;
+  // Frames tracked: the dataset's frames with first_frame <= frame <= last_frame.
+  int first_frame = 0;
+  int last_frame = std::numeric_limits<int>::max();
+  // Relative rows TOOL@REFERENCE (T_REFERENCE_TOOL), by object name.
+  std::vector<std::pair<std::string, std::string>> relative;
+  // Frames per batch of the log path.
+  int batch_frames = 64;
+
+  void Check() const;
+};
+
+// What a run saw, for its summary and exit code.
+struct TrackTally {
+  int frames = 0;
+  long long images = 0, missing = 0, failed = 0;
+  long long names_added = 0, names_dropped = 0;
+  long long unknown_camera_rows = 0;       // log path: rows of cameras not in the dataset
+  std::vector<std::string> unknown_cameras;
+  std::vector<int> log_frames_not_in_dataset;  // log path, at most 10 listed
+  std::map<std::string, std::map<std::string, int>> status;  // object -> word -> rows
+  // Unreadable or wrongly sized images: "frame F, camera C: why" (the first
+  // 20; `failed` counts them all).
+  std::vector<std::string> failures;
+};
+
+class TrackSequence {
+ public:
+  // Objects named in options.relative must be among objects (InputError).
+  TrackSequence(const Dataset& dataset, const std::vector<ObjectModel>& objects,
+                const std::vector<std::string>& object_sources, const Network& network,
+                const TrackSequenceOptions& options);
+
+  using Sink = std::function<void(const FrameInfo& frame, const std::vector<PoseRecord>& rows)>;
+  using Progress = std::function<void(int done, int total)>;
+  // Called for each image that could not be used, as it is found.
+  using Warn = std::function<void(const std::string& message)>;
+
+  TrackTally RunImages(const Sink& sink, const Progress& progress = nullptr,
+                       const Warn& warn = nullptr);
+  TrackTally RunDetections(const std::vector<std::string>& logs, const Sink& sink,
+                           const Progress& progress = nullptr, const Warn& warn = nullptr);
+
+ private:
+  // The rows of one tracked frame.
+  void Rows(const FrameInfo& frame, const FrameTrack& track,
+            std::vector<PoseRecord>* rows) const;
+  void Count(const std::vector<CameraDetections>& images, const FrameTrack& track,
+             const std::vector<PoseRecord>& rows, TrackTally* tally) const;
+
+  const Dataset& dataset_;
+  std::vector<ObjectModel> objects_;
+  std::vector<std::string> object_sources_;
+  const Network& network_;
+  TrackSequenceOptions options_;
+  std::vector<const FrameInfo*> frames_;        // in range, in order
+  std::vector<std::pair<int, int>> relative_;  // (tool, reference) object indices
+};
+
+}  // namespace retrotrack
