@@ -85,6 +85,7 @@ int RunTrack(int argc, char** argv) {
   int threads = 0;
   bool quiet = false;
   DetectOptions detect;
+  TrackOptions track;
   app.add_option("DATASET", dataset_path, "dataset folder (or its dataset.json)")
       ->required();
   app.add_option("--network", network_path, "camera network (spec section 3)")
@@ -111,12 +112,20 @@ int RunTrack(int argc, char** argv) {
   app.add_option("--gain", detect.gain_e_per_dn,
                  "conversion gain e-/DN for the centre's sigma (0: read noise only)")
       ->capture_default_str();
+  app.add_option("--sigma-floor", track.sigma_floor_px,
+                 "floor of a centre's 1-sigma (px), in quadrature with the detector's: "
+                 "the centre model's own error")
+      ->capture_default_str();
+  app.add_flag("!--sigmas-as-given", track.scale_covariance_by_residuals,
+               "take the centres' sigmas as true: do not scale the covariance by the "
+               "fit's robust residual scale");
   app.add_flag("--quiet", quiet, "no progress on stderr (warnings still go there)");
 
   return RunCommand(app, argc, argv, [&]() {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
     TrackSequenceOptions options;
     options.pipeline.detect = detect;
+    options.track = track;
     if (!frames_text.empty()) {
       ParseFrameRange(frames_text, &options.first_frame, &options.last_frame);
     }

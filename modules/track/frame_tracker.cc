@@ -199,6 +199,21 @@ void FrameTracker::BuildViews(int object, const std::vector<CameraDetections>& i
   }
 }
 
+void FrameTracker::NormalisedResiduals(const Rigid3d& T, size_t n,
+                                       std::vector<double>* r) const {
+  r->assign(n, 0.0);
+  for (size_t v = 0; v < views_.size(); ++v) {
+    const PoseView& view = views_[v];
+    for (int k = 0; k < view.size(); ++k) {
+      const Eigen::Vector3d X = view.T_camera_world * (T * view.xyz_object[k]);
+      Eigen::Vector2d uv;
+      (*r)[view_obs_[v][k]] = view.camera->Project(X, &uv)
+                                  ? (uv - view.uv_px[k]).norm() / view.sigma_px[k]
+                                  : std::numeric_limits<double>::infinity();
+    }
+  }
+}
+
 bool FrameTracker::FitRobust(int object, const std::vector<CameraDetections>& images,
                              std::vector<Observation>* obs, Rigid3d* T,
                              std::vector<Observation>* rejected) {
@@ -209,18 +224,7 @@ bool FrameTracker::FitRobust(int object, const std::vector<CameraDetections>& im
     Rigid3d trial = *T;
     if (!RefinePose(views_, options_.refine, &trial)) return false;
     *T = trial;
-    r.assign(obs->size(), 0.0);
-    for (size_t v = 0; v < views_.size(); ++v) {
-      const PoseView& view = views_[v];
-      for (int k = 0; k < view.size(); ++k) {
-        const Eigen::Vector3d X = view.T_camera_world * (*T * view.xyz_object[k]);
-        Eigen::Vector2d uv;
-        const double s = view.camera->Project(X, &uv)
-                             ? (uv - view.uv_px[k]).norm() / view.sigma_px[k]
-                             : std::numeric_limits<double>::infinity();
-        r[view_obs_[v][k]] = s;
-      }
-    }
+    NormalisedResiduals(*T, obs->size(), &r);
     std::vector<double> sorted = r;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     const double scale = std::max(1.0, sorted[sorted.size() / 2] / kMedianRayleigh);
@@ -403,8 +407,16 @@ void FrameTracker::FinalFit(int object, const std::vector<CameraDetections>& ima
   out->chi2_dof = dof > 0 ? 2.0 * summary.final_cost / dof
                           : std::numeric_limits<double>::quiet_NaN();
   out->covariance = summary.covariance;
-  if (options_.scale_covariance_by_residuals && dof > 0 && out->chi2_dof > 1.0) {
-    out->covariance *= out->chi2_dof;
+  out->sigma_scale = 1.0;
+  const int n = summary.observations;
+  if (options_.scale_covariance_by_residuals && n >= options_.min_scale_observations &&
+      dof > 0) {
+    std::vector<double> r;
+    NormalisedResiduals(fitted, obs->size(), &r);
+    std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+    const double scale = r[r.size() / 2] / kMedianRayleigh;
+    out->sigma_scale = scale * std::sqrt(2.0 * n / dof);
+    out->covariance *= out->sigma_scale * out->sigma_scale;
   }
   PoseSigmas(fitted, out->covariance, &out->sigma_t_mm, &out->sigma_r_deg);
   std::vector<char> target_used(objects_[object].targets.size(), 0);

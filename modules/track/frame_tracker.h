@@ -71,7 +71,7 @@ struct TrackOptions {
   double max_rms_px = 1.5;
   // The centre's sigma in quadrature with this floor: the centre model's own
   // error (perspective, blur), which the detector's noise sigma leaves out.
-  double sigma_floor_px = 0.02;
+  double sigma_floor_px = 0.01;
   // Used for a detection without a sigma (a log that lacks the column).
   double default_sigma_px = 0.05;
   // Stage 4.
@@ -84,8 +84,16 @@ struct TrackOptions {
   // factor either way (plus 1.5 px of slack).
   double max_size_ratio = 1.8;
   PredictOptions predict;
-  // Scale the covariance by the reduced chi-square when above 1.
+  // The covariance from the sigmas alone is scaled by the square of the
+  // fit's robust residual scale (the median normalised residual against a
+  // Gaussian's, with the degrees of freedom corrected) when the fit has at
+  // least min_scale_observations: the centres' true errors differ from
+  // their noise sigmas by a factor that depends on the optics and the film
+  // (on the project's simulator they are 1.1 times the sigmas with a 0.005 px
+  // floor, on independent renders 2.2 times), while a mean chi-square
+  // would be ruled by the few centres off by ten sigmas.
   bool scale_covariance_by_residuals = true;
+  int min_scale_observations = 12;
 
   static PoseRefineOptions RobustRefineOptions();
   void Check() const;  // OptionError naming the field
@@ -110,6 +118,7 @@ struct TrackedObject {
   double rms_px = std::numeric_limits<double>::quiet_NaN();
   double max_px = std::numeric_limits<double>::quiet_NaN();
   double chi2_dof = std::numeric_limits<double>::quiet_NaN();  // reduced chi-square
+  double sigma_scale = 1.0;  // the covariance's scale (its square applied)
   int names_dropped = 0;  // names the joint pose rejected
   int names_added = 0;    // images named by the prediction of stage 4
   int cameras_added = 0;  // cameras contributing only through stage 4
@@ -171,6 +180,8 @@ class FrameTracker {
                std::vector<std::pair<int, Observation>>* claims);
   void FinalFit(int object, const std::vector<CameraDetections>& images,
                 std::vector<Observation>* obs, Rigid3d* T, TrackedObject* out);
+  // Normalised residual (|r| / sigma) of each observation at *T, from views_.
+  void NormalisedResiduals(const Rigid3d& T, size_t n, std::vector<double>* r) const;
   void BuildViews(int object, const std::vector<CameraDetections>& images,
                   const std::vector<Observation>& obs, const Rigid3d& T);
 
