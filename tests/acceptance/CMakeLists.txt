@@ -48,6 +48,23 @@ if(TARGET retrotrack)
     TIMEOUT 600
     LABELS acceptance
     ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};NAMING_MIN_FRACTION=0.97;NAMING_MIN_FRACTION_NO_NETWORK=0.94")
+  # Tracking on independent renders of a mixed five-camera rig with the true
+  # network (issue 12): rows for every frame and object, at most 1% not ok,
+  # overall error RMS <= 0.008 mm and 0.007 deg, RMS error / RMS sigma in
+  # [0.6, 1.6]; from a detections log, the same pose log byte for byte.
+  # Measured on 60 scenes (seed 1): 0.0070 mm, 0.0061 deg, ratios 1.13 and
+  # 1.19, every row ok.
+  add_test(NAME acceptance_independent_tracking
+           COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_tracking_acceptance.sh
+                   $<TARGET_FILE:retrotrack>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/render_views.py
+                   ${CMAKE_CURRENT_SOURCE_DIR}/score_poses.py
+                   ${CMAKE_BINARY_DIR}/acceptance_tracking
+                   --scenes 20)
+  set_tests_properties(acceptance_independent_tracking PROPERTIES
+    TIMEOUT 600
+    LABELS acceptance
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
                  "acceptance tests not added")

@@ -5,9 +5,9 @@
 # mixed sizes and lenses (--rig mixed --cameras 5 --max-tilt-deg 45; written
 # from docs/FORMATS.md and the object files only) and writes the true network.
 # `retrotrack track` then tracks both objects from the images, and
-# score_poses.py scores the pose log against truth.json. When retrotrack can
-# (`detect` with --network and --object, `track` with --detections), the same
-# is done from a detections log made by `retrotrack detect`.
+# score_poses.py scores the pose log against truth.json (the RMS limits on
+# the overall figures, the others per object); the same is done from a
+# detections log made by `retrotrack detect`.
 #
 # usage: run_tracking_acceptance.sh RETROTRACK RENDERER SCORER OUT_DIR [--scenes N] [--seed S]
 #
@@ -24,8 +24,8 @@
 # $TRACK_MAX_R_RMS_DEG (default 0.007 deg), or the ratio of the RMS error to
 # the RMS reported sigma (sigma_t_mm, sigma_r_deg) is outside
 # [$TRACK_RATIO_LO, $TRACK_RATIO_HI] (default 0.6, 1.6); exit 2 on a usage
-# error. The run from detections is skipped, with a note, when retrotrack
-# cannot do it.
+# error; also when the pose log from the detections log is not byte-identical
+# to the one from the images.
 # The Python interpreter is $RETROTRACK_PYTHON (default /usr/bin/python3),
 # which needs numpy and cv2 for the renderer (Debian: python3-numpy
 # python3-opencv); the scorer needs only the standard library.
@@ -119,7 +119,8 @@ score() {
   local label=$1 poses=$2 report=$3
   echo "== score_poses.py ($label)"
   "$python" "$scorer" "$ds" "$poses" --max-not-ok "$max_not_ok" --max-t-rms "$max_t_rms" \
-    --max-r-rms "$max_r_rms" --ratio-range "$ratio_lo" "$ratio_hi" > "$report"
+    --max-r-rms "$max_r_rms" --ratio-range "$ratio_lo" "$ratio_hi" --rms-overall-only \
+    > "$report"
   local rc=$?
   if [ $rc -eq 0 ]; then
     echo "   ok ($label)"
@@ -137,7 +138,8 @@ track() {
   local t0
   t0=$(date +%s)
   if ! "$retrotrack" track "$ds" "$@" --network "$ds/network.json" \
-       --object "$cube" --object "$artefact" --out "$poses"; then
+       --object "$cube" --object "$artefact" --relative artefact:cube --quiet \
+       --out "$poses"; then
     echo "$me: FAIL ($label): retrotrack track failed" >&2
     status=1
     return 1
@@ -164,25 +166,22 @@ if track "from images" "$out/poses.csv"; then
 fi
 
 # -------------------------------------------------- track from detections
-detect_help=$("$retrotrack" detect --help 2>&1)
-track_help=$("$retrotrack" track --help 2>&1)
-missing=""
-grep -q -- "--network" <<< "$detect_help" || missing="$missing detect --network;"
-grep -q -- "--object" <<< "$detect_help" || missing="$missing detect --object;"
-grep -q -- "--detections" <<< "$track_help" || missing="$missing track --detections;"
-if [ -n "$missing" ]; then
-  echo "== SKIP tracking from detections: retrotrack lacks${missing%;}"
+echo "== retrotrack detect (for tracking from detections)"
+t0=$(date +%s)
+if ! "$retrotrack" detect "$ds" --network "$ds/network.json" --object "$cube" \
+     --object "$artefact" --out "$out/det.csv" --quiet; then
+  echo "$me: FAIL (from detections): retrotrack detect failed" >&2
+  status=1
 else
-  echo "== retrotrack detect (for tracking from detections)"
-  t0=$(date +%s)
-  if ! "$retrotrack" detect "$ds" --network "$ds/network.json" --object "$cube" \
-       --object "$artefact" --out "$out/det.csv" --quiet; then
-    echo "$me: FAIL (from detections): retrotrack detect failed" >&2
-    status=1
-  else
-    echo "   detect took $(( $(date +%s) - t0 )) s"
-    if track "from detections" "$out/poses_det.csv" --detections "$out/det.csv"; then
-      score "from detections" "$out/poses_det.csv" "$out/score_poses_det.json"
+  echo "   detect took $(( $(date +%s) - t0 )) s"
+  if track "from detections" "$out/poses_det.csv" --detections "$out/det.csv"; then
+    score "from detections" "$out/poses_det.csv" "$out/score_poses_det.json"
+    # The nodes' logs carry what tracking needs: the same poses, to the digit.
+    if cmp -s "$out/poses.csv" "$out/poses_det.csv"; then
+      echo "   the pose log from detections equals the one from images"
+    else
+      echo "$me: FAIL: the pose log from detections differs from the one from images" >&2
+      status=1
     fi
   fi
 fi

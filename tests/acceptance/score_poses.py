@@ -39,7 +39,8 @@ Output: one JSON object on stdout, a short summary on stderr.
 Thresholds (each given one is checked for every scored object and overall;
 for relative pairs too with --check-relative): --max-not-ok F,
 --max-t-rms MM, --max-r-rms DEG, --ratio-range LO HI (ratio_t and ratio_r
-both within; a log without sigmas fails it). Exit 0 when all pass, 1 when one
+both within; a log without sigmas fails it); --rms-overall-only checks the
+two RMS limits on the overall figures only. Exit 0 when all pass, 1 when one
 fails (each failure named on stderr and in "failed") or a file cannot be
 used, 2 on a usage error.
 
@@ -422,10 +423,11 @@ def apply_thresholds(report, a):
         if a.max_not_ok is not None:
             v = r["not_ok_fraction"]
             check(label, "not_ok_fraction", v, v is not None and v <= a.max_not_ok, a.max_not_ok)
-        if a.max_t_rms is not None:
+        rms_here = not a.rms_overall_only or label == "overall"
+        if a.max_t_rms is not None and rms_here:
             v = r["t_rms_mm"]
             check(label, "t_rms_mm", v, v is not None and v <= a.max_t_rms, a.max_t_rms)
-        if a.max_r_rms is not None:
+        if a.max_r_rms is not None and rms_here:
             v = r["r_rms_deg"]
             check(label, "r_rms_deg", v, v is not None and v <= a.max_r_rms, a.max_r_rms)
         if a.ratio_range is not None:
@@ -724,6 +726,9 @@ def main(argv):
     ap.add_argument("--max-t-rms", type=float, metavar="MM")
     ap.add_argument("--max-r-rms", type=float, metavar="DEG")
     ap.add_argument("--ratio-range", type=float, nargs=2, metavar=("LO", "HI"))
+    ap.add_argument("--rms-overall-only", action="store_true",
+                    help="check --max-t-rms and --max-r-rms on the overall figures only "
+                         "(objects of different sizes are tracked to different accuracies)")
     ap.add_argument("--check-relative", action="store_true",
                     help="apply the thresholds to relative (A@B) rows too")
     ap.add_argument("--self-test", action="store_true",
