@@ -30,7 +30,8 @@ namespace {
 void ParseFrameRange(const std::string& text, int* first, int* last) {
   const size_t colon = text.find(':');
   if (colon == std::string::npos) {
-    throw UsageError("--frames " + text + ": expected FIRST:LAST (either may be empty)");
+    throw UsageError("--frames " + text +
+                     ": expected FIRST:LAST (either may be empty)");
   }
   const auto number = [&](const std::string& part, int fallback) {
     if (part.empty()) return fallback;
@@ -102,8 +103,9 @@ int RunTrack(int argc, char** argv) {
   app.add_option("--relative", relative,
                  "also write TOOL@REFERENCE rows: the tool's pose in the reference "
                  "object's frame (repeatable)");
-  app.add_option("--tum", tum_dir,
-                 "also write one TUM trajectory per object (and relative pair) into DIR");
+  app.add_option(
+      "--tum", tum_dir,
+      "also write one TUM trajectory per object (and relative pair) into DIR");
   app.add_option("--threads", threads, "worker threads (0: all cores)")
       ->capture_default_str();
   app.add_option("--threshold-sigma", detect.threshold_sigma,
@@ -141,7 +143,8 @@ int RunTrack(int argc, char** argv) {
     const Network network = ReadNetworkFile(network_path);
     for (const std::string& id : dataset.cameras) {
       if (network.FindCamera(id) < 0) {
-        throw InputError(network_path + ": camera '" + id + "' of the dataset is missing");
+        throw InputError(network_path + ": camera '" + id +
+                         "' of the dataset is missing");
       }
     }
     std::vector<ObjectModel> objects;
@@ -163,7 +166,8 @@ int RunTrack(int argc, char** argv) {
         auto& file = tum[r.object];
         if (!file) {
           file = std::make_unique<TumWriter>(
-              (std::filesystem::path(tum_dir) / (r.object + ".tum")).string(), r.object);
+              (std::filesystem::path(tum_dir) / (r.object + ".tum")).string(),
+              r.object);
         }
         if (r.ok()) file->Write(r.time, r.T_world_object);
       }
@@ -192,7 +196,8 @@ int RunTrack(int argc, char** argv) {
         list += (list.empty() ? "" : ", ") + std::to_string(f);
       }
       warn("the detections logs hold frames the dataset does not have (" + list +
-           (tally.log_frames_not_in_dataset.size() >= 10 ? ", ..." : "") + "): skipped");
+           (tally.log_frames_not_in_dataset.size() >= 10 ? ", ..." : "") +
+           "): skipped");
     }
     const double seconds = elapsed_s();
     std::printf(

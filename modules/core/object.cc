@@ -199,7 +199,8 @@ nlohmann::json ObjectToJson(const ObjectModel& object) {
                         {"diameter", target.diameter_mm},
                         {"shape", ShapeName(target.shape)}};
     if (target.shape == TargetShape::kDisc) t["normal"] = Vector3ToJson(target.normal);
-    if (target.sigma_mm != object.sigma_mm.value_or(0.0)) t["sigma_mm"] = target.sigma_mm;
+    if (target.sigma_mm != object.sigma_mm.value_or(0.0))
+      t["sigma_mm"] = target.sigma_mm;
     targets.push_back(std::move(t));
   }
   nlohmann::json tiles = nlohmann::json::array();

@@ -11,9 +11,9 @@ namespace retrotrack {
 namespace {
 
 const std::vector<std::string> kPoseLogColumns = {
-    "frame", "time", "object", "status", "x",  "y",       "z",       "rx",     "ry",
-    "rz",    "qw",   "qx",     "qy",     "qz", "targets", "cameras", "rms_px", "tags",
-    "sigma_t_mm", "sigma_r_deg"};
+    "frame",   "time",    "object", "status", "x",          "y",          "z",
+    "rx",      "ry",      "rz",     "qw",     "qx",         "qy",         "qz",
+    "targets", "cameras", "rms_px", "tags",   "sigma_t_mm", "sigma_r_deg"};
 
 // |q| may differ from 1 by the rounding of its printed digits: other tools
 // write four decimals, as the spec's own example does (|q| = 0.99994 there).

@@ -12,7 +12,8 @@ namespace retrotrack {
 TumWriter::TumWriter(const std::string& path, const std::string& object) : path_(path) {
   file_ = std::fopen(path.c_str(), "wb");
   if (file_ == nullptr) throw IoError(path + ": cannot write: " + std::strerror(errno));
-  std::fprintf(file_, "# retrotrack trajectory of %s: time tx ty tz qx qy qz qw (s, m)\n",
+  std::fprintf(file_,
+               "# retrotrack trajectory of %s: time tx ty tz qx qy qz qw (s, m)\n",
                object.c_str());
 }
 

@@ -75,7 +75,8 @@ void PoseSigmas(const Rigid3d& T_world_object, const Matrix6d& cov, double* sigm
   J.rightCols<3>() = Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d position = J * cov * J.transpose();
   *sigma_t_mm = std::sqrt(std::max(0.0, position.trace()));
-  *sigma_r_deg = std::sqrt(std::max(0.0, cov.topLeftCorner<3, 3>().trace())) * 180.0 / kPi;
+  *sigma_r_deg =
+      std::sqrt(std::max(0.0, cov.topLeftCorner<3, 3>().trace())) * 180.0 / kPi;
 }
 
 void RelativePose(const Rigid3d& T_world_tool, const Matrix6d& cov_tool,
@@ -118,7 +119,8 @@ FrameTracker::FrameTracker(const std::vector<ObjectModel>& objects,
   for (size_t o = 0; o < objects_.size(); ++o) {
     for (size_t t = 0; t < objects_[o].targets.size(); ++t) {
       const std::string& name = objects_[o].targets[t].name;
-      names_[objects_[o].name + "/" + name] = {static_cast<int>(o), static_cast<int>(t)};
+      names_[objects_[o].name + "/" + name] = {static_cast<int>(o),
+                                               static_cast<int>(t)};
       ++bare_count[name];
     }
   }
@@ -145,7 +147,8 @@ void FrameTracker::ResolveNames(const std::vector<CameraDetections>& images) {
       const double s = std::isfinite(d.sigma_px) && d.sigma_px > 0
                            ? d.sigma_px
                            : options_.default_sigma_px;
-      blobs[i].sigma = std::sqrt(s * s + options_.sigma_floor_px * options_.sigma_floor_px);
+      blobs[i].sigma =
+          std::sqrt(s * s + options_.sigma_floor_px * options_.sigma_floor_px);
       if (d.name.empty()) continue;
       const auto it = names_.find(d.name);
       if (it == names_.end()) continue;  // a target of an object not tracked
@@ -191,7 +194,8 @@ void FrameTracker::BuildViews(int object, const std::vector<CameraDetections>& i
       // The target's position error, carried to the image at its depth.
       const Eigen::Vector3d X = views_[v].T_camera_world * (T * target.xyz);
       const Camera& cam = *views_[v].camera;
-      const double s = std::max(cam.fx, cam.fy) * target.sigma_mm / std::max(X.z(), 1.0);
+      const double s =
+          std::max(cam.fx, cam.fy) * target.sigma_mm / std::max(X.z(), 1.0);
       sigma = std::sqrt(sigma * sigma + s * s);
     }
     views_[v].AddObservation(target.xyz, Eigen::Vector2d(d.u, d.v), sigma);
@@ -431,8 +435,10 @@ void FrameTracker::FinalFit(int object, const std::vector<CameraDetections>& ima
       camera_named[ob.camera] = 1;
     }
   }
-  out->targets = static_cast<int>(std::count(target_used.begin(), target_used.end(), 1));
-  out->cameras = static_cast<int>(std::count(camera_used.begin(), camera_used.end(), 1));
+  out->targets =
+      static_cast<int>(std::count(target_used.begin(), target_used.end(), 1));
+  out->cameras =
+      static_cast<int>(std::count(camera_used.begin(), camera_used.end(), 1));
   out->cameras_added = 0;
   for (size_t c = 0; c < cameras_.size(); ++c) {
     if (camera_used[c] && !camera_named[c]) ++out->cameras_added;
@@ -467,11 +473,13 @@ void FrameTracker::Track(const std::vector<CameraDetections>& images, FrameTrack
     for (size_t c = 0; c < blobs_.size(); ++c) {
       for (size_t i = 0; i < blobs_[c].size(); ++i) {
         if (blobs_[c][i].object != o) continue;
-        w.obs.push_back({static_cast<int>(c), static_cast<int>(i), blobs_[c][i].target});
+        w.obs.push_back(
+            {static_cast<int>(c), static_cast<int>(i), blobs_[c][i].target});
         target_named[blobs_[c][i].target] = 1;
       }
     }
-    const int named = static_cast<int>(std::count(target_named.begin(), target_named.end(), 1));
+    const int named =
+        static_cast<int>(std::count(target_named.begin(), target_named.end(), 1));
     if (named < options_.min_targets) {
       result.status = TrackedObject::Status::kTooFewTargets;
       result.targets = named;

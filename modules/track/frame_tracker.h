@@ -119,9 +119,9 @@ struct TrackedObject {
   double max_px = std::numeric_limits<double>::quiet_NaN();
   double chi2_dof = std::numeric_limits<double>::quiet_NaN();  // reduced chi-square
   double sigma_scale = 1.0;  // the covariance's scale (its square applied)
-  int names_dropped = 0;  // names the joint pose rejected
-  int names_added = 0;    // images named by the prediction of stage 4
-  int cameras_added = 0;  // cameras contributing only through stage 4
+  int names_dropped = 0;     // names the joint pose rejected
+  int names_added = 0;       // images named by the prediction of stage 4
+  int cameras_added = 0;     // cameras contributing only through stage 4
   // Spec section 7: sqrt of the trace of the origin's position covariance
   // (mm) and of the rotation's (degrees).
   double sigma_t_mm = std::numeric_limits<double>::quiet_NaN();
@@ -162,20 +162,22 @@ class FrameTracker {
   struct Blob {
     // From its name; -1: unnamed, -3: a name the joint pose rejected.
     int object = -1, target = -1;
-    double sigma = 0;              // effective, before the target's sigma_mm
+    double sigma = 0;  // effective, before the target's sigma_mm
   };
 
   void ResolveNames(const std::vector<CameraDetections>& images);
   // The seeded robust fit: false when no seed gives a pose. Observations it
   // rejects move to *rejected.
   bool Seed(int object, const std::vector<CameraDetections>& images,
-            std::vector<Observation>* obs, Rigid3d* T, std::vector<Observation>* rejected);
+            std::vector<Observation>* obs, Rigid3d* T,
+            std::vector<Observation>* rejected);
   // Robust fit from *T, rejecting the worst observation while it lies beyond
   // reject_sigmas; false when too few remain or the fit fails.
   bool FitRobust(int object, const std::vector<CameraDetections>& images,
                  std::vector<Observation>* obs, Rigid3d* T,
                  std::vector<Observation>* rejected);
-  void Predict(int object, const Rigid3d& T, const std::vector<CameraDetections>& images,
+  void Predict(int object, const Rigid3d& T,
+               const std::vector<CameraDetections>& images,
                const std::vector<Observation>& obs,
                std::vector<std::pair<int, Observation>>* claims);
   void FinalFit(int object, const std::vector<CameraDetections>& images,
@@ -205,7 +207,8 @@ void PoseSigmas(const Rigid3d& T_world_object, const Eigen::Matrix<double, 6, 6>
 // T_reference_tool = T_world_reference^-1 T_world_tool with its covariance in
 // the same convention (left update in the reference frame), the two poses
 // taken as independent.
-void RelativePose(const Rigid3d& T_world_tool, const Eigen::Matrix<double, 6, 6>& cov_tool,
+void RelativePose(const Rigid3d& T_world_tool,
+                  const Eigen::Matrix<double, 6, 6>& cov_tool,
                   const Rigid3d& T_world_reference,
                   const Eigen::Matrix<double, 6, 6>& cov_reference,
                   Rigid3d* T_reference_tool, Eigen::Matrix<double, 6, 6>* cov);

@@ -45,7 +45,8 @@ void TrackSequenceOptions::Check() const {
 TrackSequence::TrackSequence(const Dataset& dataset,
                              const std::vector<ObjectModel>& objects,
                              const std::vector<std::string>& object_sources,
-                             const Network& network, const TrackSequenceOptions& options)
+                             const Network& network,
+                             const TrackSequenceOptions& options)
     : dataset_(dataset),
       objects_(objects),
       object_sources_(object_sources),
@@ -129,7 +130,8 @@ TrackTally TrackSequence::RunImages(const Sink& sink, const Progress& progress,
   Dataset range = dataset_;
   range.frames.clear();
   for (const FrameInfo* f : frames_) range.frames.push_back(*f);
-  FramePipeline pipeline(range, objects_, object_sources_, &network_, options_.pipeline);
+  FramePipeline pipeline(range, objects_, object_sources_, &network_,
+                         options_.pipeline);
   FrameTracker tracker(objects_, network_, dataset_.cameras, options_.track);
   TrackTally tally;
   std::vector<CameraDetections> images;
@@ -143,7 +145,8 @@ TrackTally TrackSequence::RunImages(const Sink& sink, const Progress& progress,
           const std::string message = "frame " + std::to_string(frame.frame->frame) +
                                       ", camera " + dataset_.cameras[c] + ": " +
                                       image.error;
-          if (tally.failures.size() < kMaxListedFailures) tally.failures.push_back(message);
+          if (tally.failures.size() < kMaxListedFailures)
+            tally.failures.push_back(message);
           if (warn) warn(message);
         }
         ToDetections(frame, dataset_.cameras, &images);
@@ -177,8 +180,8 @@ TrackTally TrackSequence::RunDetections(const std::vector<std::string>& logs,
   ThreadPool& pool = GlobalThreadPool();
   std::vector<std::unique_ptr<FrameTracker>> trackers;
   for (int s = 0; s < pool.num_threads(); ++s) {
-    trackers.push_back(std::make_unique<FrameTracker>(objects_, network_,
-                                                      dataset_.cameras, options_.track));
+    trackers.push_back(std::make_unique<FrameTracker>(
+        objects_, network_, dataset_.cameras, options_.track));
   }
   const int batch = options_.batch_frames;
   std::vector<std::vector<CameraDetections>> images(batch);
@@ -202,7 +205,8 @@ TrackTally TrackSequence::RunDetections(const std::vector<std::string>& logs,
   tally.unknown_cameras = reader.unknown_cameras();
   if (warn && !tally.unknown_cameras.empty()) {
     std::string list;
-    for (const std::string& c : tally.unknown_cameras) list += (list.empty() ? "" : ", ") + c;
+    for (const std::string& c : tally.unknown_cameras)
+      list += (list.empty() ? "" : ", ") + c;
     warn(std::to_string(tally.unknown_camera_rows) +
          " detections of cameras not in the dataset skipped (" + list + ")");
   }

@@ -53,7 +53,7 @@ struct TrackTally {
   int frames = 0;
   long long images = 0, missing = 0, failed = 0;
   long long names_added = 0, names_dropped = 0;
-  long long unknown_camera_rows = 0;       // log path: rows of cameras not in the dataset
+  long long unknown_camera_rows = 0;  // log path: rows of cameras not in the dataset
   std::vector<std::string> unknown_cameras;
   std::vector<int> log_frames_not_in_dataset;  // log path, at most 10 listed
   std::map<std::string, std::map<std::string, int>> status;  // object -> word -> rows
@@ -69,7 +69,8 @@ class TrackSequence {
                 const std::vector<std::string>& object_sources, const Network& network,
                 const TrackSequenceOptions& options);
 
-  using Sink = std::function<void(const FrameInfo& frame, const std::vector<PoseRecord>& rows)>;
+  using Sink =
+      std::function<void(const FrameInfo& frame, const std::vector<PoseRecord>& rows)>;
   using Progress = std::function<void(int done, int total)>;
   // Called for each image that could not be used, as it is found.
   using Warn = std::function<void(const std::string& message)>;
@@ -77,7 +78,8 @@ class TrackSequence {
   TrackTally RunImages(const Sink& sink, const Progress& progress = nullptr,
                        const Warn& warn = nullptr);
   TrackTally RunDetections(const std::vector<std::string>& logs, const Sink& sink,
-                           const Progress& progress = nullptr, const Warn& warn = nullptr);
+                           const Progress& progress = nullptr,
+                           const Warn& warn = nullptr);
 
  private:
   // The rows of one tracked frame.
@@ -91,7 +93,7 @@ class TrackSequence {
   std::vector<std::string> object_sources_;
   const Network& network_;
   TrackSequenceOptions options_;
-  std::vector<const FrameInfo*> frames_;        // in range, in order
+  std::vector<const FrameInfo*> frames_;       // in range, in order
   std::vector<std::pair<int, int>> relative_;  // (tool, reference) object indices
 };
 

@@ -657,7 +657,8 @@ TEST_F(IoTest, PoseLogRoundTrip) {
                 "44.870000,"),
       std::string::npos);
   EXPECT_NE(
-      text.find(",0.500000000,-0.500000000,0.500000000,-0.500000000,18,4,0.0310,,,0.0031\n"),
+      text.find(
+          ",0.500000000,-0.500000000,0.500000000,-0.500000000,18,4,0.0310,,,0.0031\n"),
       std::string::npos);
 
   const std::vector<PoseRecord> read = ReadPoseLog(path);
@@ -676,8 +677,9 @@ TEST_F(IoTest, PoseLogRoundTrip) {
       EXPECT_NEAR(read[i].rms_px, written[i].rms_px, 0.5e-4);
     }
     if (!read[i].ok()) continue;
-    for (const auto& [r, w] : {std::make_pair(read[i].sigma_t_mm, written[i].sigma_t_mm),
-                               std::make_pair(read[i].sigma_r_deg, written[i].sigma_r_deg)}) {
+    for (const auto& [r, w] :
+         {std::make_pair(read[i].sigma_t_mm, written[i].sigma_t_mm),
+          std::make_pair(read[i].sigma_r_deg, written[i].sigma_r_deg)}) {
       if (std::isnan(w)) {
         EXPECT_TRUE(std::isnan(r));
       } else {
