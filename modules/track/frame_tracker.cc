@@ -48,7 +48,6 @@ void TrackOptions::Check() const {
   CHECK_OPTION("TrackOptions", sigma_floor_px, sigma_floor_px >= 0);
   CHECK_OPTION("TrackOptions", default_sigma_px, default_sigma_px > 0);
   CHECK_OPTION("TrackOptions", gate_px, gate_px > 0);
-  CHECK_OPTION("TrackOptions", max_gate_px, max_gate_px >= gate_px);
   CHECK_OPTION("TrackOptions", separation_factor, separation_factor >= 1);
   CHECK_OPTION("TrackOptions", max_size_ratio, max_size_ratio >= 1);
 }
@@ -222,7 +221,10 @@ bool FrameTracker::FitRobust(int object, const std::vector<CameraDetections>& im
                              std::vector<Observation>* obs, Rigid3d* T,
                              std::vector<Observation>* rejected) {
   std::vector<double> r;  // normalised residual per observation
-  for (int round = 0; round < 8; ++round) {
+  // At most a fifth of the observations (and at least 8) may go; a fit that
+  // still has observations beyond the limit then fails.
+  const int max_rejections = std::max(8, static_cast<int>(obs->size()) / 5);
+  for (int round = 0; round <= max_rejections; ++round) {
     if (static_cast<int>(obs->size()) < options_.min_targets) return false;
     BuildViews(object, images, *obs, *T);
     Rigid3d trial = *T;
@@ -237,11 +239,12 @@ bool FrameTracker::FitRobust(int object, const std::vector<CameraDetections>& im
     // others' residuals.
     const auto worst = std::max_element(r.begin(), r.end());
     if (*worst <= limit) return true;
+    if (round == max_rejections) break;
     const int k = static_cast<int>(worst - r.begin());
     rejected->push_back((*obs)[k]);
     obs->erase(obs->begin() + k);
   }
-  return static_cast<int>(obs->size()) >= options_.min_targets;
+  return false;
 }
 
 bool FrameTracker::Seed(int object, const std::vector<CameraDetections>& images,
@@ -324,8 +327,6 @@ void FrameTracker::Predict(int object, const Rigid3d& T,
                            const std::vector<Observation>& obs,
                            std::vector<std::pair<int, Observation>>* claims) {
   const ObjectModel& model = objects_[object];
-  // The pose's own uncertainty is far below a pixel once several cameras
-  // agree; the gate is mostly for the centres and the network.
   std::vector<char> seen;
   struct Candidate {
     int target, blob;

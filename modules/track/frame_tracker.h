@@ -23,8 +23,9 @@
 //      of a compatible size, takes that name; a blob that two objects claim
 //      goes to neither. The fit is repeated with them.
 //   5. The final fit is plain least squares on what remains, with the
-//      covariance of the pose (the sigmas taken as true, scaled by the
-//      reduced chi-square when the residuals are larger than they say).
+//      covariance of the pose from the sigmas, scaled by the square of the
+//      fit's robust residual scale (up or down: see
+//      TrackOptions::scale_covariance_by_residuals).
 // Nothing depends on other frames, so a frame's poses are the same however a
 // sequence is split.
 //
@@ -76,8 +77,9 @@ struct TrackOptions {
   double default_sigma_px = 0.05;
   // Stage 4.
   bool predict_in_all_cameras = true;
-  double gate_px = 1.0;  // plus 4 sigmas of the prediction, at most max_gate_px
-  double max_gate_px = 2.5;
+  // The joint pose of several cameras places a target to a few hundredths
+  // of a pixel; the gate is for the centres and the network's error.
+  double gate_px = 1.0;
   // The nearest unnamed blob must be the only one within this times the gate.
   double separation_factor = 2.0;
   // A blob's diameter against the predicted image's major axis: within this

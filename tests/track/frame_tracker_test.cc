@@ -231,7 +231,7 @@ TEST(FrameTracker, BlobsNearButNotAtAPredictionAreNotTaken) {
   }
   ASSERT_GE(cube.size(), 8u);
   // In camera c, which reads no tile of the cube:
-  //   cube[0] moved 3 px off (beyond the widest gate, max_gate_px 2.5),
+  //   cube[0] moved 3 px off (far beyond the gate),
   //   cube[1] moved 1.5 px off (beyond gate_px 1; the pose predicts to
   //           hundredths of a pixel),
   //   cube[2] at its place but three times the predicted size,
@@ -239,7 +239,6 @@ TEST(FrameTracker, BlobsNearButNotAtAPredictionAreNotTaken) {
   //   the others as they are: named by prediction.
   TrackOptions options;
   ASSERT_EQ(options.gate_px, 1.0);
-  ASSERT_EQ(options.max_gate_px, 2.5);
   std::vector<CameraDetections> images = named;
   std::vector<Detection>& blobs = images[c].blobs;
   for (Detection& d : blobs) {

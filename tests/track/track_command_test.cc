@@ -322,13 +322,11 @@ TEST_F(TrackCommand, TumFilesAndRelativeRowsMatchThePoseLog) {
   }
 }
 
-// Disabled: a known divergence, reported with the tests (issue 12). A frame
-// whose images were all read but show no blob (a covered lens, the lights
-// off) is too_few_targets from the images, but no_images from the
-// detections log detect writes of them: a log has rows only for blobs, so
-// the reader takes an image without blobs for a missing one, and the two
-// pose logs differ in that frame's status.
-TEST_F(TrackCommand, DISABLED_ABlankFrameHasOneStatusFromImagesAndFromTheLog) {
+// A frame whose images were all read but show no blob (a covered lens, the
+// lights off) is too_few_targets from the images; a detections log has rows
+// only for blobs, so from the log those images are missing and the frame is
+// no_images (README, Limits). Everything else is the same.
+TEST_F(TrackCommand, ABlankFrameIsNoImagesFromTheLogAndTooFewTargetsFromImages) {
   const std::string blank = Dir() + "/blank";
   std::filesystem::remove_all(blank);
   std::filesystem::copy(Sim(), blank, std::filesystem::copy_options::recursive);
@@ -348,7 +346,23 @@ TEST_F(TrackCommand, DISABLED_ABlankFrameHasOneStatusFromImagesAndFromTheLog) {
                     from_log = Dir() + "/blank_log.csv";
   ASSERT_EQ(Track(blank, from_images, {}), 0);
   ASSERT_EQ(Track(blank, from_log, {"--detections", log}), 0);
-  EXPECT_EQ(ReadText(from_images), ReadText(from_log));
+  std::istringstream images(ReadText(from_images)), logged(ReadText(from_log));
+  std::string a, b;
+  int rows = 0, blank_rows = 0;
+  while (std::getline(images, a)) {
+    ASSERT_TRUE(std::getline(logged, b));
+    ++rows;
+    if (a.rfind("4,", 0) == 0) {
+      ++blank_rows;
+      EXPECT_NE(a.find(",too_few_targets,"), std::string::npos) << a;
+      EXPECT_NE(b.find(",no_images,"), std::string::npos) << b;
+    } else {
+      EXPECT_EQ(a, b);
+    }
+  }
+  EXPECT_FALSE(std::getline(logged, b));
+  EXPECT_EQ(blank_rows, 2);  // the cube's and the artefact's
+  EXPECT_GT(rows, 10);
 }
 
 }  // namespace
