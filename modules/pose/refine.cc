@@ -1,5 +1,7 @@
 #include "modules/pose/refine.h"
 
+#include "modules/pose/ceres_refine.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -251,12 +253,18 @@ static bool Refine(const Views& views, const PoseRefineOptions& options,
 
 bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& options,
                 Rigid3d* T_world_object, PoseSummary* summary) {
+  if (options.solver == PoseSolver::kCeres) {
+    return RefinePoseCeres(views, options, T_world_object, summary);
+  }
   return Refine(Views{views.data(), views.data() + views.size()}, options,
                 T_world_object, summary);
 }
 
 bool RefinePose(const PoseView& view, const PoseRefineOptions& options,
                 Rigid3d* T_world_object, PoseSummary* summary) {
+  if (options.solver == PoseSolver::kCeres) {
+    return RefinePoseCeres({view}, options, T_world_object, summary);
+  }
   return Refine(Views{&view, &view + 1}, options, T_world_object, summary);
 }
 

@@ -56,6 +56,9 @@ enum class PoseSolver {
   // at wide gates; there plain steps name more: refusing those that raise
   // the cost named 0.4% fewer targets (tests/naming, 6000 images).
   kGaussNewton,
+  // Ceres' Levenberg-Marquardt with automatic derivatives (ceres_refine.h):
+  // the same solution; slower per fit (bench track measures both).
+  kCeres,
 };
 
 enum class PoseLoss {
