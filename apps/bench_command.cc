@@ -1,4 +1,5 @@
-// retrotrack bench detect|render|tcp|codes [--json] ...: benchmarks against peers.
+// retrotrack bench detect|render|tcp|codes|track [--json] ...: benchmarks against
+// peers.
 #include <cstdio>
 #include <cstring>
 
@@ -8,6 +9,7 @@
 #include "bench/detect_bench.h"
 #include "bench/render_bench.h"
 #include "bench/tcp_bench.h"
+#include "bench/track_bench.h"
 #include "modules/core/errors.h"
 #include "modules/core/thread_pool.h"
 
@@ -48,6 +50,43 @@ int RunBenchCodes(int argc, char** argv) {
   });
 }
 
+// retrotrack bench track: issue 12's tracking figures (bench/track_bench.h);
+// argv[0] is "track".
+int RunBenchTrack(int argc, char** argv) {
+  CLI::App app(
+      "Tracking on simulated frame sets: its cost against detection and naming, frame "
+      "sets/s from a detections log, peak memory of a long sequence against a short "
+      "one, accuracy against a simple joint fit and OpenCV's best single camera",
+      "retrotrack bench track");
+  TrackBenchOptions o;
+  app.add_option("--frames", o.frames, "rendered frame sets, each seen by every camera")
+      ->capture_default_str();
+  app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
+  app.add_option("--seed", o.seed)->capture_default_str();
+  int threads = 0;
+  app.add_option("--threads", threads,
+                 "worker threads for rendering and TrackSequence (0: all cores); the "
+                 "timed stages run on one")
+      ->capture_default_str();
+  app.add_option("--log-frames", o.log_frames,
+                 "frames of the detections log (the frame sets cycled) and of the long "
+                 "sequence")
+      ->capture_default_str();
+  app.add_option("--short-frames", o.short_frames, "frames of the short sequence")
+      ->capture_default_str();
+  app.add_flag("!--no-memory", o.memory,
+               "skip the peak-memory runs of `retrotrack track` as child processes");
+  app.add_option("--work-dir", o.work_dir,
+                 "keep the logs, datasets and pose logs here (default: a temporary "
+                 "folder, removed)");
+  app.add_flag("--json", o.json, "last line: one JSON object");
+  return RunCommand(app, argc, argv, [&] {
+    if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
+    SetGlobalThreadCount(threads);
+    return RunTrackBench(o);
+  });
+}
+
 }  // namespace
 
 int RunBench(int argc, char** argv) {
@@ -55,14 +94,21 @@ int RunBench(int argc, char** argv) {
       std::strcmp(argv[1], "-h") == 0) {
     std::fprintf(
         argc < 2 ? stderr : stdout,
-        "usage: retrotrack bench <detect|render|tcp|codes> [--json] [options]\n"
+        "usage: retrotrack bench <detect|render|tcp|codes|track> [--json] [options]\n"
         "  detect  detector accuracy (against truth and the Cramér-Rao bound) and "
         "speed,\n"
         "          side by side with OpenCV threshold+connectedComponents and\n"
         "          SimpleBlobDetector and a memory-bandwidth floor\n"
         "  render  images rendered per second per core by the simulator\n"
         "  tcp     Monte Carlo of the TCP methods against noise, cone and frames\n"
-        "  codes   target naming on rendered views: rates, wrong names, time\n");
+        "  codes   target naming on rendered views: rates, wrong names, time\n"
+        "  track   tracking (issue 12) on rendered frame sets of the cube and the\n"
+        "          artefact: FrameTracker's time against detection + naming, frame\n"
+        "          sets/s from a detections log (reading and tracking, one thread),\n"
+        "          peak memory of `retrotrack track --detections` on 2000 frames\n"
+        "          against 100 (child processes), and pose errors against truth side\n"
+        "          by side with a simple joint fit and OpenCV solvePnP on the best\n"
+        "          camera\n");
     return argc < 2 ? kExitUsage : kExitOk;
   }
   const std::string which = argv[1];
@@ -74,6 +120,7 @@ int RunBench(int argc, char** argv) {
     return RunCommand(app, argc - 1, argv + 1, [&] { return RunTcpBench(o); });
   }
   if (which == "codes") return RunBenchCodes(argc - 1, argv + 1);
+  if (which == "track") return RunBenchTrack(argc - 1, argv + 1);
   if (which == "detect") {
     CLI::App app("Detector accuracy and speed against OpenCV",
                  "retrotrack bench detect");

@@ -5,13 +5,17 @@ retrotrack_add_library(retrotrack_bench
     render_bench.cc
     opencv_peers.cc
     codes_bench.cc
+    track_bench.cc
   DEPS
+    retrotrack_track
+    retrotrack_pipeline
     retrotrack_naming
     retrotrack_detect
     retrotrack_sim
     opencv_core
     opencv_imgproc
     opencv_features2d
+    opencv_calib3d
 )
 
 include(${PROJECT_SOURCE_DIR}/bench/tcp_bench.cmake)
