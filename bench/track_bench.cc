@@ -324,12 +324,12 @@ bool SingleCameraPnP(const ObjectModel& object,
   return true;
 }
 
-enum Method { kOurs, kSimple, kOpenCv, kNumMethods };
-const char* const kMethodNames[kNumMethods] = {"retrotrack FrameTracker",
-                                               "simple joint fit (unweighted LS)",
-                                               "OpenCV solvePnP best camera"};
-const char* const kMethodKeys[kNumMethods] = {"retrotrack", "simple_joint_fit",
-                                              "opencv_best_camera"};
+enum Method { kOurs, kCeres, kSimple, kOpenCv, kNumMethods };
+const char* const kMethodNames[kNumMethods] = {
+    "retrotrack FrameTracker", "FrameTracker, fits by Ceres",
+    "simple joint fit (unweighted LS)", "OpenCV solvePnP best camera"};
+const char* const kMethodKeys[kNumMethods] = {"retrotrack", "retrotrack_ceres",
+                                              "simple_joint_fit", "opencv_best_camera"};
 
 struct PoseOutcome {
   bool ok = false;
@@ -522,13 +522,18 @@ int RunTrackBench(const TrackBenchOptions& options) {
   }
   FrameTracker tracker(objects, network, camera_ids, TrackOptions());
   FrameTracker simple(objects, network, camera_ids, SimpleJointFitOptions());
+  // The same tracker with every fit posed to Ceres (PoseSolver::kCeres).
+  TrackOptions ceres_options;
+  ceres_options.refine.solver = PoseSolver::kCeres;
+  FrameTracker by_ceres(objects, network, camera_ids, ceres_options);
 
   std::vector<Image> images(n_cameras);
   std::vector<std::vector<TruthImagePoint>> truth(n_cameras);
   std::vector<FrameSet> sets(options.frames);
   std::vector<PoseOutcome> outcomes[kNumMethods];
   for (auto& o : outcomes) o.resize(static_cast<size_t>(options.frames) * n_objects);
-  double detect_ms = 0, name_ms = 0, track_ms = 0, simple_ms = 0, opencv_ms = 0;
+  double detect_ms = 0, name_ms = 0, track_ms = 0, simple_ms = 0, opencv_ms = 0,
+         ceres_ms = 0;
   long long blobs = 0, named = 0;
   FrameTrack track;
   for (int f = 0; f < options.frames; ++f) {
@@ -589,6 +594,12 @@ int RunTrackBench(const TrackBenchOptions& options) {
       p.sigma_r_deg = t.sigma_r_deg;
     }
     t0 = Clock::now();
+    by_ceres.Track(set.images, &track);
+    ceres_ms += Ms(t0, Clock::now());
+    for (int o = 0; o < n_objects; ++o) {
+      score(kCeres, o, track.objects[o].ok(), track.objects[o].T_world_object);
+    }
+    t0 = Clock::now();
     simple.Track(set.images, &track);
     simple_ms += Ms(t0, Clock::now());
     for (int o = 0; o < n_objects; ++o) {
@@ -622,8 +633,11 @@ int RunTrackBench(const TrackBenchOptions& options) {
   std::printf(
       "  tracking (FrameTracker::Track)   %9.3f ms = %.2f%% of detection + naming\n",
       track_ms / n_sets, 100.0 * Ratio(track_ms / n_sets, detect_name_ms));
-  std::printf("  peers: simple joint fit %.3f ms, OpenCV best camera %.3f ms\n",
-              simple_ms / n_sets, opencv_ms / n_sets);
+  std::printf(
+      "  peers: the same with Ceres' fits %.3f ms (%.2fx), simple joint fit %.3f ms, "
+      "OpenCV best camera %.3f ms\n",
+      ceres_ms / n_sets, Ratio(ceres_ms, track_ms), simple_ms / n_sets,
+      opencv_ms / n_sets);
 
   // 2: a detections log of log_frames frames, one file per node.
   long long log_rows = 0;
@@ -801,6 +815,7 @@ int RunTrackBench(const TrackBenchOptions& options) {
                  {"detect_name_ms", detect_name_ms},
                  {"track_ms", track_ms / n_sets},
                  {"track_over_detect_name", Ratio(track_ms / n_sets, detect_name_ms)},
+                 {"ceres_fits_ms", ceres_ms / n_sets},
                  {"simple_joint_fit_ms", simple_ms / n_sets},
                  {"opencv_best_camera_ms", opencv_ms / n_sets}};
     j["log"] = {{"frames", n_log},

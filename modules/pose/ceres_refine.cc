@@ -111,8 +111,9 @@ bool ImageResiduals(const std::vector<PoseView>& views, const Rigid3d& T, double
 
 }  // namespace
 
-bool RefinePoseCeres(const std::vector<PoseView>& views, const PoseRefineOptions& options,
-                     Rigid3d* T_world_object, PoseSummary* summary) {
+bool RefinePoseCeres(const std::vector<PoseView>& views,
+                     const PoseRefineOptions& options, Rigid3d* T_world_object,
+                     PoseSummary* summary) {
   THROW_CHECK(T_world_object != nullptr);
   int n = 0;
   for (const PoseView& view : views) {
@@ -128,7 +129,11 @@ bool RefinePoseCeres(const std::vector<PoseView>& views, const PoseRefineOptions
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_QR;
   solver.max_num_iterations = options.max_iterations;
+  // To the precision of the hand-written solver (its step tolerance); Ceres'
+  // default cost tolerance of 1e-6 stops 1e-4 mm short on noisy images.
   solver.parameter_tolerance = options.step_tolerance;
+  solver.function_tolerance = 1e-14;
+  solver.gradient_tolerance = 1e-14;
   solver.num_threads = 1;
   solver.logging_type = ceres::SILENT;
   ceres::Solver::Summary result;
@@ -139,8 +144,9 @@ bool RefinePoseCeres(const std::vector<PoseView>& views, const PoseRefineOptions
   }
   const Eigen::Vector3d w(delta[0], delta[1], delta[2]);
   const double angle = w.norm();
-  const Eigen::Matrix3d dR = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
-                                       : Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d dR =
+      angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                : Eigen::Matrix3d::Identity();
   const Rigid3d T = Rigid3d::FromRotationTranslation(
       dR * T_world_object->RotationMatrix(),
       dR * T_world_object->translation + Eigen::Vector3d(delta[3], delta[4], delta[5]));

@@ -12,7 +12,8 @@
 
 namespace retrotrack {
 
-bool RefinePoseCeres(const std::vector<PoseView>& views, const PoseRefineOptions& options,
-                     Rigid3d* T_world_object, PoseSummary* summary = nullptr);
+bool RefinePoseCeres(const std::vector<PoseView>& views,
+                     const PoseRefineOptions& options, Rigid3d* T_world_object,
+                     PoseSummary* summary = nullptr);
 
 }  // namespace retrotrack

@@ -76,8 +76,8 @@ TEST(RefinePose, ThreeDistortedCamerasRecoverThePoseFromAFarStart) {
   const Rigid3d truth = Pose(10, -20, 30, {15, -10, 40});
   std::mt19937_64 rng(1);
   const std::vector<PoseView> views = Views(rig, truth, 0.0, &rng);
-  for (PoseSolver solver :
-       {PoseSolver::kLevenbergMarquardt, PoseSolver::kGaussNewton}) {
+  for (PoseSolver solver : {PoseSolver::kLevenbergMarquardt, PoseSolver::kGaussNewton,
+                            PoseSolver::kCeres}) {
     Rigid3d T = Pose(18, -12, 22, {35, 5, 10});  // 10 degrees, 40 mm off
     PoseRefineOptions options;
     options.solver = solver;
@@ -116,6 +116,45 @@ TEST(RefinePose, CovarianceMatchesTheScatterOfNoisyFits) {
   for (int k = 0; k < 6; ++k) {
     // 300 trials: the variance is known to about 8% (1 sigma); 25% is 3.
     EXPECT_NEAR(scatter(k, k) / predicted(k, k), 1.0, 0.25) << "parameter " << k;
+  }
+}
+
+// Ceres' fit is the same problem: on noisy images with a Huber loss it ends
+// at the same pose and cost as the hand-written solver, and in least squares
+// gives the same covariance (with a robust loss Ceres' covariance carries its
+// curvature correction of the loss, the hand-written one the IRLS weights).
+TEST(RefinePose, CeresGivesTheSamePoseAndCovariance) {
+  const Rig rig;
+  const Rigid3d truth = Pose(10, -20, 30, {15, -10, 40});
+  std::mt19937_64 rng(7);
+  const std::vector<PoseView> views = Views(rig, truth, 0.05, &rng);
+  PoseRefineOptions options;
+  options.loss = PoseLoss::kHuber;
+  options.huber_sigmas = 1.0;  // some observations beyond it
+  options.compute_covariance = true;
+  options.max_iterations = 50;
+  Rigid3d ours = Pose(12, -18, 28, {20, -5, 30}), by_ceres = ours;
+  PoseSummary a, b;
+  ASSERT_TRUE(RefinePose(views, options, &ours, &a));
+  options.solver = PoseSolver::kCeres;
+  ASSERT_TRUE(RefinePose(views, options, &by_ceres, &b));
+  EXPECT_LT(PositionErrorMm(ours, by_ceres), 1e-7);
+  EXPECT_LT(RotationAngleDeg(ours.rotation, by_ceres.rotation), 1e-8);
+  EXPECT_NEAR(a.final_cost, b.final_cost, 1e-9 * a.final_cost);
+  EXPECT_NEAR(a.rms_px, b.rms_px, 1e-9);
+  EXPECT_EQ(a.observations, b.observations);
+  options.loss = PoseLoss::kLeastSquares;
+  options.solver = PoseSolver::kLevenbergMarquardt;
+  ASSERT_TRUE(RefinePose(views, options, &ours, &a));
+  options.solver = PoseSolver::kCeres;
+  ASSERT_TRUE(RefinePose(views, options, &by_ceres, &b));
+  EXPECT_LT(PositionErrorMm(ours, by_ceres), 1e-7);
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_NEAR(a.covariance(i, j), b.covariance(i, j),
+                  1e-6 * std::sqrt(a.covariance(i, i) * a.covariance(j, j)))
+          << i << "," << j;
+    }
   }
 }
 
