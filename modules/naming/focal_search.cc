@@ -13,6 +13,16 @@ namespace {
 constexpr double kInteriorFraction = 0.02;
 constexpr int kMaxBracketMoves = 8;  // steps of the walk (MinimizeFocal)
 constexpr int kEdgeIterations = 8;
+// The golden-section search stops at a bracket this narrow in log f, the
+// focal length to 1e-4 (after 15 iterations from a bracket of 5% either
+// way; 24 narrowed it to 1e-6 and named no target more: 28% fewer cost
+// evaluations).
+constexpr double kLogFocalTolerance = 1e-4;
+// FocalCost's refinement stops at steps this small (PoseRefineOptions::
+// step_tolerance, relative to the distance), which a start from the pose
+// refined at the previous, nearby focal length reaches in fewer than the
+// six steps.
+constexpr double kCostStepTolerance = 1e-8;
 
 CameraSetup WithoutIntrinsics(const NamingModel& model, const Camera& camera,
                               bool established) {
@@ -59,7 +69,9 @@ double GridSearch(const NamingModel& model, const ImageBlobs& blobs,
 }
 
 // The reprojection error of the matches in results at focal length f, each
-// object's pose re-solved from its pose at the camera's focal length.
+// object's pose re-solved from its pose at the previously evaluated focal
+// length (at first, the camera's), its distance scaled to keep the image
+// scale.
 class FocalCost {
  public:
   FocalCost(const NamingModel& model, const ImageBlobs& blobs,
@@ -68,7 +80,10 @@ class FocalCost {
         blobs_(blobs),
         results_(results),
         camera_(camera),
-        xn_(blobs.uv.size()) {}
+        xn_(blobs.uv.size()),
+        start_f_(camera.fx) {
+    for (const PoseResult& r : results) start_.push_back(r.T_camera_object);
+  }
 
   double operator()(double f) {
     Camera c = camera_;
@@ -81,26 +96,45 @@ class FocalCost {
       for (int b : r.blob_of_target) {
         if (b >= 0) xn_[b] = c.ImageToNormalized(blobs_.uv[b]);
       }
-      Rigid3d T = r.T_camera_object;
-      T.translation *= f / camera_.fx;  // keeps the image scale
-      if (!RefineMatches(model_.objects[o], r.blob_of_target, xn_, &T)) return 1e18;
+      Rigid3d T = start_[o];
+      T.translation *= f / start_f_;  // keeps the image scale
+      if (!RefineMatches(model_.objects[o], r.blob_of_target, xn_, &T,
+                         kCostStepTolerance)) {
+        Restart();
+        return 1e18;
+      }
+      next_[o] = T;
       int k = 0;
       const double rms =
           MatchResiduals(model_.objects[o], c, T, r.blob_of_target, blobs_.uv, &k);
       sum += rms * rms * k;
     }
+    start_.swap(next_);
+    start_f_ = f;
     return sum;
   }
 
  private:
+  // After a failed refinement, the next evaluation starts from the named
+  // poses again.
+  void Restart() {
+    start_f_ = camera_.fx;
+    for (size_t o = 0; o < results_.size(); ++o)
+      start_[o] = results_[o].T_camera_object;
+  }
+
   const NamingModel& model_;
   const ImageBlobs& blobs_;
   const std::vector<PoseResult>& results_;
   const Camera& camera_;
   std::vector<Eigen::Vector2d> xn_;
+  std::vector<Rigid3d> start_;  // per object, refined at start_f_
+  std::vector<Rigid3d> next_ = std::vector<Rigid3d>(results_.size());
+  double start_f_;
 };
 
-// Golden-section search of log f in [centre / step, centre * step].
+// Golden-section search of log f in [centre / step, centre * step], to
+// kLogFocalTolerance.
 // *interior: the minimum lies inside the bracket, not at an end.
 double GoldenSection(FocalCost& cost, double centre, double step, bool* interior) {
   const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
@@ -108,7 +142,7 @@ double GoldenSection(FocalCost& cost, double centre, double step, bool* interior
   double a = lo, b = hi;
   double c1 = b - phi * (b - a), c2 = a + phi * (b - a);
   double f1 = cost(std::exp(c1)), f2 = cost(std::exp(c2));
-  for (int it = 0; it < 24; ++it) {
+  for (int it = 0; it < 24 && !(b - a < kLogFocalTolerance); ++it) {
     // Still against an end after kEdgeIterations: the minimum lies there or
     // beyond, and the caller walks on.
     if (it == kEdgeIterations && (a == lo || b == hi)) {
@@ -168,19 +202,19 @@ void FocalHistory::Add(double focal_px) {
   focal_px_.push_back(focal_px);
 }
 
-std::vector<PoseResult> NameWithoutIntrinsics(
-    const NamingModel& model, const ImageBlobs& blobs, const std::vector<Seed>& seeds,
-    Camera* camera, FocalHistory* history,
-    std::vector<std::vector<PoseResult>>* unconfirmed) {
-  const FocalSearchOptions& o = model.options.focal;
-  const bool established = history->Established(o);
-  const double step = established ? 1.0 + o.focal_tolerance : 1.2;
-  const double best_f =
-      established ? history->Median() : GridSearch(model, blobs, seeds, *camera, step);
-  std::vector<PoseResult> results;
-  if (!(best_f > 0)) return results;
+namespace {
+
+// One pass from focal length best_f (> 0): names at it, minimizes the
+// reprojection error of the matches over f near it, names again at the
+// minimum (the camera's focal length then). *confident: the results may
+// feed the focal length history.
+std::vector<PoseResult> NameFrom(const NamingModel& model, const ImageBlobs& blobs,
+                                 const std::vector<Seed>& seeds, double best_f,
+                                 double step, bool established, Camera* camera,
+                                 std::vector<std::vector<PoseResult>>* unconfirmed,
+                                 bool* confident) {
   camera->fx = camera->fy = best_f;
-  results = NameAllObjects(
+  std::vector<PoseResult> results = NameAllObjects(
       ObjectNamer(model, WithoutIntrinsics(model, *camera, established), blobs),
       model.objects.size(), seeds);
   bool any = false;
@@ -199,9 +233,50 @@ std::vector<PoseResult> NameWithoutIntrinsics(
   // renders' first images, bounds at a third of the true focal length made
   // medians that each later image could only leave by focal_tolerance, and
   // one identifier per camera named 6% fewer targets without intrinsics.)
-  bool confident = false;
+  *confident = false;
   for (const PoseResult& r : results) {
-    confident = confident || (r.count > 0 && (!established || r.tiles >= 2));
+    *confident = *confident || (r.count > 0 && (!established || r.tiles >= 2));
+  }
+  return results;
+}
+
+}  // namespace
+
+std::vector<PoseResult> NameWithoutIntrinsics(
+    const NamingModel& model, const ImageBlobs& blobs, const std::vector<Seed>& seeds,
+    Camera* camera, FocalHistory* history,
+    std::vector<std::vector<PoseResult>>* unconfirmed) {
+  const FocalSearchOptions& o = model.options.focal;
+  const bool established = history->Established(o);
+  const double step = established ? 1.0 + o.focal_tolerance : 1.2;
+  bool confident = false;
+  std::vector<PoseResult> results;
+  if (established) {
+    results = NameFrom(model, blobs, seeds, history->Median(), step, true, camera,
+                       unconfirmed, &confident);
+  } else {
+    // The camera's confident estimates so far, not yet established, start
+    // the search (the walk of MinimizeFocal leaves a bracket of 1.2 either
+    // way); the grid search, 18 focal lengths with the poses of every seed
+    // at each, is left to images that start from no estimate or are
+    // confident of nothing from it. (With one identifier per camera, each
+    // camera's first three confident images searched the grid: 26 of the
+    // 400 images of bench codes --scenes 100, in its 8 identifiers, took a
+    // sixth of naming's time without intrinsics; from the estimates, 8
+    // searched it, and more targets were named: 98.22% of 500 scenes
+    // against 98.10%.)
+    if (!history->Empty()) {
+      results = NameFrom(model, blobs, seeds, history->Median(), step, false, camera,
+                         nullptr, &confident);
+    }
+    if (!confident) {
+      const double best_f = GridSearch(model, blobs, seeds, *camera, step);
+      camera->fx = camera->fy = best_f;
+      results.clear();
+      if (best_f > 0)
+        results = NameFrom(model, blobs, seeds, best_f, step, false, camera, nullptr,
+                           &confident);
+    }
   }
   if (confident) history->Add(camera->fx);
   return results;

@@ -24,6 +24,7 @@ class FocalHistory {
   bool Established(const FocalSearchOptions& options) const {
     return static_cast<int>(focal_px_.size()) >= options.min_focal_history;
   }
+  bool Empty() const { return focal_px_.empty(); }
   double Median() const;
   void Add(double focal_px);  // keeps the latest kSize
 
@@ -35,7 +36,10 @@ class FocalHistory {
 // Names with the camera `*model` (its size and principal point set): sets
 // its focal length, feeds *history, and returns the pose stage's results
 // (and, once the focal length is established and some object is named, the
-// unconfirmed poses).
+// unconfirmed poses). Before the focal length is established, an image
+// starts from the median of the camera's confident estimates so far, if it
+// has any, and searches the grid only when that start makes it confident of
+// nothing.
 std::vector<PoseResult> NameWithoutIntrinsics(
     const NamingModel& model, const ImageBlobs& blobs, const std::vector<Seed>& seeds,
     Camera* camera, FocalHistory* history,

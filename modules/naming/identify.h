@@ -31,7 +31,8 @@
 // focal_search.cc) the camera is taken as a pinhole with square pixels, the
 // principal point at the image centre and no distortion; its focal length
 // is found by a search over a geometric grid (the focal length that lets the
-// most targets agree with the seeds' poses), then refined by golden-section
+// most targets agree with the seeds' poses; once the camera has confident
+// estimates, their median instead), then refined by golden-section
 // search on the reprojection error, and gates are wider
 // (match.gate_no_intrinsics_px) for the lens distortion this camera ignores.
 // Objects need two or more tiles, or a tile and confirming uncoded targets,

@@ -116,7 +116,8 @@ void ObjectNamer::PredictWithSigmas(const ObjectModel& object, const Rigid3d& T,
 }
 
 bool RefineMatches(const ObjectModel& object, const std::vector<int>& blob_of_target,
-                   const std::vector<Eigen::Vector2d>& xn, Rigid3d* T) {
+                   const std::vector<Eigen::Vector2d>& xn, Rigid3d* T,
+                   double step_tolerance) {
   PoseView view;
   view.camera = &NormalizedCamera();
   const size_t n = blob_of_target.size() -
@@ -133,6 +134,7 @@ bool RefineMatches(const ObjectModel& object, const std::vector<int>& blob_of_ta
   PoseRefineOptions options;
   options.solver = PoseSolver::kGaussNewton;
   options.max_iterations = 6;
+  if (step_tolerance >= 0) options.step_tolerance = step_tolerance;
   Rigid3d refined = *T;
   if (!RefinePose(view, options, &refined)) return false;
   if (!(refined.translation.z() > 0)) return false;

@@ -158,9 +158,12 @@ class ObjectNamer {
 
 // Gauss-Newton (modules/pose/refine.h) on the undistorted normalized
 // reprojection error of the matches (blob b at xn[b]) from T; false when it
-// fails or puts the object behind the camera. ObjectNamer::Refine.
+// fails or puts the object behind the camera. ObjectNamer::Refine. A
+// step_tolerance >= 0 replaces PoseRefineOptions::step_tolerance (a start
+// near the solution then stops early).
 bool RefineMatches(const ObjectModel& object, const std::vector<int>& blob_of_target,
-                   const std::vector<Eigen::Vector2d>& xn, Rigid3d* T);
+                   const std::vector<Eigen::Vector2d>& xn, Rigid3d* T,
+                   double step_tolerance = -1);
 // Reprojection residuals of the matches (blob b at uv[b]) through the full
 // camera model; ObjectNamer::Residuals.
 double MatchResiduals(const ObjectModel& object, const Camera& camera, const Rigid3d& T,
