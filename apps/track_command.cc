@@ -87,6 +87,7 @@ int RunTrack(int argc, char** argv) {
   bool quiet = false;
   DetectOptions detect;
   TrackOptions track;
+  bool sigmas_as_given = false;
   app.add_option("DATASET", dataset_path, "dataset folder (or its dataset.json)")
       ->required();
   app.add_option("--network", network_path, "camera network (spec section 3)")
@@ -118,7 +119,7 @@ int RunTrack(int argc, char** argv) {
                  "floor of a centre's 1-sigma (px), in quadrature with the detector's: "
                  "the centre model's own error")
       ->capture_default_str();
-  app.add_flag("!--sigmas-as-given", track.scale_covariance_by_residuals,
+  app.add_flag("--sigmas-as-given", sigmas_as_given,
                "take the centres' sigmas as true: do not scale the covariance by the "
                "fit's robust residual scale");
   app.add_flag("--quiet", quiet, "no progress on stderr (warnings still go there)");
@@ -128,6 +129,7 @@ int RunTrack(int argc, char** argv) {
     TrackSequenceOptions options;
     options.pipeline.detect = detect;
     options.track = track;
+    options.track.scale_covariance_by_residuals = !sigmas_as_given;
     if (!frames_text.empty()) {
       ParseFrameRange(frames_text, &options.first_frame, &options.last_frame);
     }
