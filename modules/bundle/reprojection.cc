@@ -1,0 +1,63 @@
+#include "modules/bundle/reprojection.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <Eigen/Geometry>
+
+#include "modules/core/camera.h"
+
+namespace retrotrack {
+
+namespace {
+
+struct ReprojectionCost {
+  ReprojectionCost(const Eigen::Vector3d& xyz, const Eigen::Vector2d& uv, double sigma)
+      : xyz_(xyz), uv_(uv), inverse_sigma_(1.0 / sigma) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* T_camera_world, const T* T_world_object,
+                  T* residual) const {
+    const T p[3] = {T(xyz_.x()), T(xyz_.y()), T(xyz_.z())};
+    T p_world[3];
+    ceres::AngleAxisRotatePoint(T_world_object, p, p_world);
+    for (int i = 0; i < 3; ++i) p_world[i] += T_world_object[3 + i];
+    T p_camera[3];
+    ceres::AngleAxisRotatePoint(T_camera_world, p_world, p_camera);
+    for (int i = 0; i < 3; ++i) p_camera[i] += T_camera_world[3 + i];
+    T uv[2];
+    if (!OpenCVProject(intrinsics, p_camera, uv)) return false;
+    residual[0] = (uv[0] - T(uv_.x())) * T(inverse_sigma_);
+    residual[1] = (uv[1] - T(uv_.y())) * T(inverse_sigma_);
+    return true;
+  }
+
+  const Eigen::Vector3d xyz_;
+  const Eigen::Vector2d uv_;
+  const double inverse_sigma_;
+};
+
+}  // namespace
+
+ceres::CostFunction* MakeReprojectionCost(const Eigen::Vector3d& xyz_object,
+                                          const Eigen::Vector2d& uv_px,
+                                          double sigma_px) {
+  return new ceres::AutoDiffCostFunction<ReprojectionCost, 2, Camera::kNumParams, 6, 6>(
+      new ReprojectionCost(xyz_object, uv_px, sigma_px));
+}
+
+std::array<double, 6> PoseBlock(const Rigid3d& T) {
+  const Eigen::AngleAxisd aa(T.rotation.normalized());
+  const Eigen::Vector3d w = aa.angle() * aa.axis();
+  return {w.x(), w.y(), w.z(), T.translation.x(), T.translation.y(), T.translation.z()};
+}
+
+Rigid3d PoseFromBlock(const double* block) {
+  const Eigen::Vector3d w(block[0], block[1], block[2]);
+  const double angle = w.norm();
+  const Eigen::Quaterniond q =
+      angle > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, w / angle))
+                : Eigen::Quaterniond::Identity();
+  return Rigid3d(q, Eigen::Vector3d(block[3], block[4], block[5]));
+}
+
+}  // namespace retrotrack

@@ -1,0 +1,2 @@
+retrotrack_add_test(bundle_camera_init_test SRCS camera_init_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)
