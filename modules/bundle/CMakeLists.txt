@@ -1,3 +1,11 @@
-#Frames of a known object->network : initialisation, Ceres adjustment, check.
-retrotrack_add_library(retrotrack_bundle SRCS camera_init.cc reprojection.cc DEPS
-                           retrotrack_core retrotrack_pose Ceres::ceres)
+# Frames of a known object -> network: initialisation, Ceres adjustment, check.
+retrotrack_add_library(retrotrack_bundle
+  SRCS
+    camera_graph.cc
+    camera_init.cc
+    reprojection.cc
+  DEPS
+    retrotrack_core
+    retrotrack_pose
+    Ceres::ceres
+)

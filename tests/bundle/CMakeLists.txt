@@ -1,2 +1,4 @@
 retrotrack_add_test(bundle_camera_init_test SRCS camera_init_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_camera_graph_test SRCS camera_graph_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)
