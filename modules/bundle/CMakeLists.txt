@@ -1,6 +1,7 @@
 # Frames of a known object -> network: initialisation, Ceres adjustment, check.
 retrotrack_add_library(retrotrack_bundle
   SRCS
+    adjust.cc
     camera_graph.cc
     camera_init.cc
     reprojection.cc

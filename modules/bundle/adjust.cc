@@ -1,0 +1,195 @@
+#include "modules/bundle/adjust.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include <ceres/ceres.h>
+
+#include "modules/bundle/reprojection.h"
+#include "modules/core/check.h"
+#include "modules/core/errors.h"
+
+namespace retrotrack {
+
+namespace {
+
+// Median of a 2D Gaussian residual's length, in sigmas: sqrt(2 ln 2).
+constexpr double kMedianRayleigh = 1.1774100225154747;
+
+struct Blocks {
+  std::vector<std::array<double, Camera::kNumParams>> intrinsics;
+  std::vector<std::array<double, 6>> cameras, frames;
+};
+
+ceres::Solver::Summary Solve(const AdjustOptions& options,
+                             const NetworkProblem& problem, Blocks* blocks) {
+  ceres::Problem ceres_problem;
+  for (const NetworkProblem::Observation& o : problem.observations) {
+    if (o.rejected) continue;
+    ceres_problem.AddResidualBlock(
+        MakeReprojectionCost(o.xyz_object, o.uv_px, o.sigma_px),
+        new ceres::HuberLoss(options.huber_sigmas), blocks->intrinsics[o.camera].data(),
+        blocks->cameras[o.camera].data(), blocks->frames[o.frame].data());
+  }
+  for (size_t c = 0; c < problem.cameras.size(); ++c) {
+    double* intrinsics = blocks->intrinsics[c].data();
+    double* pose = blocks->cameras[c].data();
+    if (!ceres_problem.HasParameterBlock(pose)) continue;
+    const bool fixed_pose =
+        static_cast<int>(c) == options.world_camera ||
+        std::find(options.fixed_cameras.begin(), options.fixed_cameras.end(),
+                  static_cast<int>(c)) != options.fixed_cameras.end();
+    if (fixed_pose) ceres_problem.SetParameterBlockConstant(pose);
+    if (options.fixed_intrinsics.size() >= Camera::kNumParams) {
+      ceres_problem.SetParameterBlockConstant(intrinsics);
+    } else if (!options.fixed_intrinsics.empty()) {
+      ceres_problem.SetManifold(
+          intrinsics,
+          new ceres::SubsetManifold(Camera::kNumParams, options.fixed_intrinsics));
+    }
+  }
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::SPARSE_SCHUR;
+  auto* ordering = new ceres::ParameterBlockOrdering;
+  for (auto& frame : blocks->frames) {
+    if (ceres_problem.HasParameterBlock(frame.data())) {
+      ordering->AddElementToGroup(frame.data(), 0);
+    }
+  }
+  for (size_t c = 0; c < problem.cameras.size(); ++c) {
+    if (!ceres_problem.HasParameterBlock(blocks->cameras[c].data())) continue;
+    ordering->AddElementToGroup(blocks->cameras[c].data(), 1);
+    ordering->AddElementToGroup(blocks->intrinsics[c].data(), 1);
+  }
+  solver.linear_solver_ordering.reset(ordering);
+  solver.max_num_iterations = options.max_iterations;
+  solver.function_tolerance = 1e-12;
+  solver.parameter_tolerance = 1e-12;
+  solver.gradient_tolerance = 1e-14;
+  solver.num_threads = 2;
+  solver.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &ceres_problem, &summary);
+  return summary;
+}
+
+// |residual| / sigma of every observation (infinity behind its camera).
+std::vector<double> NormalisedResiduals(const NetworkProblem& problem) {
+  std::vector<double> r(problem.observations.size(), 0.0);
+  for (size_t i = 0; i < problem.observations.size(); ++i) {
+    const NetworkProblem::Observation& o = problem.observations[i];
+    const NetworkProblem::CameraState& c = problem.cameras[o.camera];
+    Eigen::Vector2d uv;
+    r[i] = c.camera.Project(c.T_camera_world *
+                                (problem.frames[o.frame].T_world_object * o.xyz_object),
+                            &uv)
+               ? (uv - o.uv_px).norm() / o.sigma_px
+               : std::numeric_limits<double>::infinity();
+  }
+  return r;
+}
+
+}  // namespace
+
+void AdjustOptions::Check() const {
+  CHECK_OPTION("AdjustOptions", world_camera, world_camera >= 0);
+  CHECK_OPTION("AdjustOptions", huber_sigmas, huber_sigmas > 0);
+  CHECK_OPTION("AdjustOptions", reject_sigmas, reject_sigmas > 0);
+  CHECK_OPTION("AdjustOptions", max_rounds, max_rounds >= 1);
+  CHECK_OPTION("AdjustOptions", max_iterations, max_iterations >= 1);
+  for (const int index : fixed_intrinsics) {
+    if (index < 0 || index >= Camera::kNumParams) {
+      throw OptionError("AdjustOptions.fixed_intrinsics: " + std::to_string(index) +
+                        " is not a camera parameter index (0 to 8)");
+    }
+  }
+}
+
+void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
+                   AdjustSummary* summary) {
+  options.Check();
+  const int n_cameras = static_cast<int>(problem->cameras.size());
+  const int n_frames = static_cast<int>(problem->frames.size());
+  if (options.world_camera >= n_cameras) {
+    throw OptionError(
+        "AdjustOptions.world_camera = " + std::to_string(options.world_camera) +
+        ": the problem has " + std::to_string(n_cameras) + " cameras");
+  }
+  for (const NetworkProblem::Observation& o : problem->observations) {
+    THROW_CHECK(o.camera >= 0 && o.camera < n_cameras);
+    THROW_CHECK(o.frame >= 0 && o.frame < n_frames);
+    THROW_CHECK_GT(o.sigma_px, 0.0);
+  }
+  Blocks blocks;
+  for (const NetworkProblem::CameraState& c : problem->cameras) {
+    blocks.intrinsics.push_back(c.camera.Params());
+    blocks.cameras.push_back(PoseBlock(c.T_camera_world));
+  }
+  for (const NetworkProblem::Frame& f : problem->frames) {
+    blocks.frames.push_back(PoseBlock(f.T_world_object));
+  }
+  *summary = AdjustSummary();
+  for (int round = 0; round < options.max_rounds; ++round) {
+    const ceres::Solver::Summary result = Solve(options, *problem, &blocks);
+    if (round == 0) summary->initial_cost = result.initial_cost;
+    summary->final_cost = result.final_cost;
+    summary->converged = result.termination_type == ceres::CONVERGENCE;
+    summary->message = result.message;
+    summary->rounds = round + 1;
+    for (int c = 0; c < n_cameras; ++c) {
+      problem->cameras[c].camera.SetParams(blocks.intrinsics[c].data());
+      problem->cameras[c].T_camera_world = PoseFromBlock(blocks.cameras[c].data());
+    }
+    for (int f = 0; f < n_frames; ++f) {
+      problem->frames[f].T_world_object = PoseFromBlock(blocks.frames[f].data());
+    }
+    // The rejection rule: beyond reject_sigmas robust sigmas of the
+    // residuals still in use.
+    const std::vector<double> r = NormalisedResiduals(*problem);
+    std::vector<double> used;
+    for (size_t i = 0; i < r.size(); ++i) {
+      if (!problem->observations[i].rejected) used.push_back(r[i]);
+    }
+    if (used.empty()) break;
+    std::nth_element(used.begin(), used.begin() + used.size() / 2, used.end());
+    const double limit =
+        options.reject_sigmas * std::max(1.0, used[used.size() / 2] / kMedianRayleigh);
+    int newly = 0;
+    for (size_t i = 0; i < r.size(); ++i) {
+      if (!problem->observations[i].rejected && r[i] > limit) {
+        problem->observations[i].rejected = true;
+        ++newly;
+      }
+    }
+    if (newly == 0) break;
+  }
+  // The residuals of what was used.
+  const std::vector<double> r = NormalisedResiduals(*problem);
+  summary->cameras.assign(n_cameras, AdjustSummary::PerCamera());
+  std::vector<double> sum(n_cameras, 0.0);
+  double total = 0;
+  for (size_t i = 0; i < r.size(); ++i) {
+    const NetworkProblem::Observation& o = problem->observations[i];
+    AdjustSummary::PerCamera& pc = summary->cameras[o.camera];
+    if (o.rejected) {
+      ++pc.rejected;
+      ++summary->rejected;
+      continue;
+    }
+    const double px = r[i] * o.sigma_px;
+    sum[o.camera] += px * px;
+    total += px * px;
+    ++pc.observations;
+    ++summary->observations;
+  }
+  for (int c = 0; c < n_cameras; ++c) {
+    const AdjustSummary::PerCamera& pc = summary->cameras[c];
+    summary->cameras[c].rms_px =
+        pc.observations > 0 ? std::sqrt(sum[c] / pc.observations) : 0;
+  }
+  summary->rms_px =
+      summary->observations > 0 ? std::sqrt(total / summary->observations) : 0.0;
+}
+
+}  // namespace retrotrack
