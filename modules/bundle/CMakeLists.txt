@@ -2,6 +2,7 @@
 retrotrack_add_library(retrotrack_bundle
   SRCS
     adjust.cc
+    calibrate.cc
     camera_graph.cc
     camera_init.cc
     reprojection.cc

@@ -4,3 +4,5 @@ retrotrack_add_test(bundle_camera_graph_test SRCS camera_graph_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
 retrotrack_add_test(bundle_adjust_test SRCS adjust_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_calibrate_test SRCS calibrate_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)

@@ -1,0 +1,136 @@
+#include "modules/bundle/calibrate.h"
+
+#include <algorithm>
+
+#include "modules/core/check.h"
+
+namespace retrotrack {
+
+void CalibrationInput::Add(int camera, int frame, int object,
+                           const Eigen::Vector3d& xyz, const Eigen::Vector2d& uv,
+                           double sigma) {
+  THROW_CHECK(camera >= 0 && camera < static_cast<int>(cameras.size()));
+  images.resize(cameras.size());
+  ObjectImage& image = images[camera][{frame, object}];
+  image.frame = frame;
+  image.Add(xyz, uv, sigma);
+}
+
+namespace {
+
+// Keys of (frame, object) as one integer for the camera graph's sightings.
+long long Key(const std::pair<int, int>& fo, int objects) {
+  return static_cast<long long>(fo.first) * objects + fo.second;
+}
+
+}  // namespace
+
+bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& options,
+                      CalibrationResult* result) {
+  CalibrationInput input = input_in;
+  input.images.resize(input.cameras.size());
+  const int n = static_cast<int>(input.cameras.size());
+  *result = CalibrationResult();
+  int objects = 1;
+  for (const auto& per_camera : input.images) {
+    for (const auto& [fo, image] : per_camera)
+      objects = std::max(objects, fo.second + 1);
+  }
+  // 1. Each camera's start: from the given network, or from its own images.
+  std::vector<NetworkProblem::CameraState> states(n);
+  std::vector<std::map<int, Rigid3d>> sightings(n);  // key -> T_camera_object
+  std::vector<std::vector<std::pair<int, int>>> keys(n);
+  result->inits.resize(n);
+  std::string failed;
+  for (int c = 0; c < n; ++c) {
+    std::vector<ObjectImage> images;
+    for (const auto& [fo, image] : input.images[c]) {
+      images.push_back(image);
+      keys[c].push_back(fo);
+    }
+    CameraInit& init = result->inits[c];
+    init.camera.id = input.cameras[c].id;
+    if (!InitializeCamera(images, input.cameras[c].width, input.cameras[c].height,
+                          options.init, &init)) {
+      failed += (failed.empty() ? "" : "; ") + input.cameras[c].id + ": " + init.error;
+      continue;
+    }
+    init.camera.id = input.cameras[c].id;
+    states[c].camera = init.camera;
+    for (size_t i = 0; i < init.used.size(); ++i) {
+      sightings[c][static_cast<int>(Key(keys[c][init.used[i]], objects))] =
+          init.T_camera_object[i];
+    }
+  }
+  if (!failed.empty()) {
+    result->error = "cannot start camera(s) from their images: " + failed;
+    return false;
+  }
+  // 2. The cameras placed relative to each other.
+  if (!BuildCameraGraph(sightings, options.graph, &result->graph)) {
+    std::string names;
+    for (int c = 0; c < n; ++c) {
+      if (!result->graph.placed[c])
+        names += (names.empty() ? "" : ", ") + input.cameras[c].id;
+    }
+    result->error = "camera(s) " + names + " share no agreeing frames with the others";
+    return false;
+  }
+  for (int c = 0; c < n; ++c)
+    states[c].T_camera_world = result->graph.T_camera_reference[c];
+  // 3. Every (frame, object)'s start from the camera that saw most of it.
+  NetworkProblem problem;
+  problem.cameras = states;
+  std::map<std::pair<int, int>, int> frame_index;
+  std::map<std::pair<int, int>, int> best_count;
+  for (int c = 0; c < n; ++c) {
+    const CameraInit& init = result->inits[c];
+    for (size_t i = 0; i < init.used.size(); ++i) {
+      const std::pair<int, int>& fo = keys[c][init.used[i]];
+      const int count = input.images[c].at(fo).size();
+      auto it = frame_index.find(fo);
+      const Rigid3d T_world_object =
+          states[c].T_camera_world.Inverse() * init.T_camera_object[i];
+      if (it == frame_index.end()) {
+        frame_index[fo] = static_cast<int>(problem.frames.size());
+        problem.frames.push_back({fo.first, T_world_object});
+        best_count[fo] = count;
+      } else if (count > best_count[fo]) {
+        problem.frames[it->second].T_world_object = T_world_object;
+        best_count[fo] = count;
+      }
+    }
+  }
+  // 4. All observations of posed (frame, object)s, adjusted together.
+  for (int c = 0; c < n; ++c) {
+    for (const auto& [fo, image] : input.images[c]) {
+      const auto it = frame_index.find(fo);
+      if (it == frame_index.end()) continue;
+      for (int k = 0; k < image.size(); ++k) {
+        problem.observations.push_back(
+            {c, it->second, image.xyz_object[k], image.uv_px[k],
+             image.sigma_px.empty() ? 1.0 : image.sigma_px[k], false});
+      }
+    }
+  }
+  AdjustOptions adjust = options.adjust;
+  adjust.world_camera = result->graph.reference;
+  AdjustNetwork(adjust, &problem, &result->summary);
+  result->network.world = "frame of camera " +
+                          input.cameras[result->graph.reference].id +
+                          " (retrotrack calibrate)";
+  for (int c = 0; c < n; ++c) {
+    NetworkCamera camera;
+    camera.camera = problem.cameras[c].camera;
+    camera.camera.id = input.cameras[c].id;
+    camera.camera.width = input.cameras[c].width;
+    camera.camera.height = input.cameras[c].height;
+    camera.T_camera_world = problem.cameras[c].T_camera_world;
+    camera.extra["rms_px"] = result->summary.cameras[c].rms_px;
+    camera.extra["observations"] = result->summary.cameras[c].observations;
+    result->network.cameras.push_back(camera);
+  }
+  return true;
+}
+
+}  // namespace retrotrack

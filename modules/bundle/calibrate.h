@@ -1,0 +1,58 @@
+// A camera network from images of known objects alone (issue 13): each
+// camera started on its own (camera_init.h), the cameras placed from the
+// frames they shared (camera_graph.h), every object's pose per frame started
+// from the camera that saw most of it, and all of it adjusted together
+// (adjust.h). The world is the reference camera's frame.
+//
+// Usage:
+//   CalibrationInput input;                  // cameras, and what each saw
+//   input.Add(camera, frame, object, xyz, uv, sigma) for every named target
+//   CalibrationResult result;
+//   if (!CalibrateNetwork(input, CalibrateOptions(), &result)) result.error
+//   result.network, result.summary
+#pragma once
+
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include "modules/bundle/adjust.h"
+#include "modules/bundle/camera_graph.h"
+#include "modules/bundle/camera_init.h"
+#include "modules/core/network.h"
+
+namespace retrotrack {
+
+struct CalibrationInput {
+  struct CameraInfo {
+    std::string id;
+    int width = 0, height = 0;
+  };
+  std::vector<CameraInfo> cameras;
+  // Per camera, per (frame, object): the named targets of that object.
+  std::vector<std::map<std::pair<int, int>, ObjectImage>> images;
+
+  void Add(int camera, int frame, int object, const Eigen::Vector3d& xyz,
+           const Eigen::Vector2d& uv, double sigma);
+};
+
+struct CalibrateOptions {
+  CameraInitOptions init;
+  CameraGraphOptions graph;
+  AdjustOptions adjust;  // world_camera is set to the graph's reference
+};
+
+struct CalibrationResult {
+  Network network;
+  AdjustSummary summary;
+  std::vector<CameraInit> inits;  // per camera (empty without initialisation)
+  CameraGraph graph;
+  std::string error;  // names the camera(s) at fault, when false
+};
+
+bool CalibrateNetwork(const CalibrationInput& input, const CalibrateOptions& options,
+                      CalibrationResult* result);
+
+}  // namespace retrotrack
