@@ -8,6 +8,7 @@ retrotrack_add_library(retrotrack_cli
 retrotrack_add_library(retrotrack_commands
   SRCS
     bench_command.cc
+    calibrate_command.cc
     detect_command.cc
     simulate_command.cc
     targets_command.cc
@@ -22,6 +23,7 @@ retrotrack_add_library(retrotrack_commands
     retrotrack_sim
     retrotrack_tcp
     retrotrack_track
+    retrotrack_bundle
     retrotrack_tcp_bench
 )
 

@@ -7,5 +7,6 @@ int RunSimulate(int argc, char** argv);
 int RunBench(int argc, char** argv);
 int RunDetect(int argc, char** argv);
 int RunTrack(int argc, char** argv);
+int RunCalibrate(int argc, char** argv);
 
 }  // namespace retrotrack

@@ -24,6 +24,8 @@ const std::vector<Subcommand>& Subcommands() {
        "simulate the robot cell: a dataset with images and truth.json"},
       {"detect", &retrotrack::RunDetect,
        "detect and name targets in every image of a dataset: a detections log"},
+      {"calibrate", &retrotrack::RunCalibrate,
+       "calibrate the camera network from images of known objects: a network file"},
       {"track", &retrotrack::RunTrack,
        "the 6-DoF pose of every object in every frame from all cameras: a pose log"},
       {"tcp", &retrotrack::RunTcp, "TCP of a tool from a pose log (spec section 8)"},

@@ -116,6 +116,9 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
   AdjustOptions adjust = options.adjust;
   adjust.world_camera = result->graph.reference;
   AdjustNetwork(adjust, &problem, &result->summary);
+  for (const auto& [fo, index] : frame_index) {
+    result->T_world_object[fo] = problem.frames[index].T_world_object;
+  }
   result->network.world = "frame of camera " +
                           input.cameras[result->graph.reference].id +
                           " (retrotrack calibrate)";

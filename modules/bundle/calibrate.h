@@ -49,6 +49,8 @@ struct CalibrationResult {
   AdjustSummary summary;
   std::vector<CameraInit> inits;  // per camera (empty without initialisation)
   CameraGraph graph;
+  // Each adjusted (frame, object)'s pose in the network's world.
+  std::map<std::pair<int, int>, Rigid3d> T_world_object;
   std::string error;  // names the camera(s) at fault, when false
 };
 

@@ -4,6 +4,8 @@
 // the precision the noise allows, with nothing given but the image sizes.
 #include "modules/bundle/calibrate.h"
 
+#include "modules/bundle/compare.h"
+
 #include <random>
 
 #include <gtest/gtest.h>
@@ -76,62 +78,6 @@ struct Scene {
   }
 };
 
-// Points seen by every camera of the true network, triangulated through
-// `network` (linear, from the undistorted rays), then aligned rigidly to the
-// truth (no scale): the RMS distance, mm. What a network is for.
-double TriangulationRms(const Network& truth, const Network& network, int points,
-                        uint64_t seed, double* scale_ppm) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> uni(-1, 1);
-  std::vector<Eigen::Vector3d> a, b;
-  for (int i = 0; i < points; ++i) {
-    const Eigen::Vector3d X(900 + 500 * uni(rng), 500 * uni(rng), 600 + 300 * uni(rng));
-    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
-    bool all = true;
-    for (size_t c = 0; c < truth.cameras.size(); ++c) {
-      Eigen::Vector2d uv;
-      all = all &&
-            truth.cameras[c].camera.Project(truth.cameras[c].T_camera_world * X, &uv);
-      const Eigen::Vector2d xn = network.cameras[c].camera.ImageToNormalized(uv);
-      const Eigen::Matrix<double, 3, 4> P =
-          network.cameras[c].T_camera_world.ToMatrix().topRows<3>();
-      const Eigen::RowVector4d r0 = xn.x() * P.row(2) - P.row(0);
-      const Eigen::RowVector4d r1 = xn.y() * P.row(2) - P.row(1);
-      A += r0.transpose() * r0 + r1.transpose() * r1;
-    }
-    if (!all) continue;
-    const Eigen::Vector4d h =
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(A).eigenvectors().col(0);
-    a.push_back(h.hnormalized());
-    b.push_back(X);
-  }
-  // Kabsch: b ~ R a + t, then the scale that would fit best.
-  Eigen::Vector3d ma = Eigen::Vector3d::Zero(), mb = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < a.size(); ++i) {
-    ma += a[i];
-    mb += b[i];
-  }
-  ma /= a.size();
-  mb /= b.size();
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  double na = 0, nab = 0;
-  for (size_t i = 0; i < a.size(); ++i) H += (a[i] - ma) * (b[i] - mb).transpose();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(
-      H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
-  const Eigen::Matrix3d R = svd.matrixV() * D * svd.matrixU().transpose();
-  double sum = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    const Eigen::Vector3d ra = R * (a[i] - ma);
-    sum += (ra - (b[i] - mb)).squaredNorm();
-    na += ra.squaredNorm();
-    nab += ra.dot(b[i] - mb);
-  }
-  *scale_ppm = (nab / na - 1.0) * 1e6;
-  return std::sqrt(sum / a.size());
-}
-
 TEST(CalibrateNetwork, ExactImagesOfBothObjectsGiveTheCellBack) {
   const Scene scene;
   CalibrationResult result;
@@ -165,15 +111,15 @@ TEST(CalibrateNetwork, NoisyImagesGiveANetworkThatTriangulates) {
       CalibrateNetwork(scene.Input(60, 1, 0.05, 2), CalibrateOptions(), &result))
       << result.error;
   EXPECT_NEAR(result.summary.rms_px, 0.05 * std::sqrt(2.0), 0.01);
-  double scale_ppm = 0;
-  const double rms = TriangulationRms(scene.truth, result.network, 300, 9, &scale_ppm);
-  EXPECT_LT(rms, 0.02);
-  EXPECT_LT(std::abs(scale_ppm), 20.0);
+  const Eigen::Vector3d centre(900, 0, 600), half(500, 500, 300);
+  const NetworkComparison cmp =
+      CompareNetworks(scene.truth, result.network, centre, half, 300, 9);
+  EXPECT_GT(cmp.points, 200);
+  EXPECT_LT(cmp.rms_mm, 0.02);
+  EXPECT_LT(std::abs(cmp.scale_ppm), 20.0);
   // The exact network triangulates to nothing.
-  double zero_ppm = 0;
-  EXPECT_LT(TriangulationRms(scene.truth, scene.truth, 300, 9, &zero_ppm), 1e-6);
-  std::printf("noisy calibration: triangulation %.4f mm RMS, scale %+.1f ppm\n", rms,
-              scale_ppm);
+  EXPECT_LT(CompareNetworks(scene.truth, scene.truth, centre, half, 300, 9).rms_mm,
+            1e-6);
 }
 
 TEST(CalibrateNetwork, ACameraThatNeverSeesEnoughIsNamed) {

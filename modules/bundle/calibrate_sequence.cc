@@ -1,0 +1,197 @@
+#include "modules/bundle/calibrate_sequence.h"
+
+#include <memory>
+#include <unordered_map>
+
+#include "modules/core/errors.h"
+#include "modules/naming/identify.h"
+
+namespace retrotrack {
+
+namespace {
+
+constexpr size_t kMaxListedFailures = 20;
+
+}  // namespace
+
+// One image's blobs as the detector measured them (no deblended ones: those
+// need the image) and their current names.
+struct CalibrateSequence::Kept {
+  int camera = 0, frame = 0;
+  std::vector<Blob> blobs;
+  std::vector<std::string> names;
+};
+
+CalibrateSequence::CalibrateSequence(const Dataset& dataset,
+                                     const std::vector<ObjectModel>& objects,
+                                     const std::vector<std::string>& object_sources,
+                                     const CalibrateSequenceOptions& options)
+    : dataset_(dataset),
+      objects_(objects),
+      object_sources_(object_sources),
+      options_(options) {
+  options_.pipeline.Check();
+  if (options_.max_renaming_rounds < 0) {
+    throw OptionError("CalibrateSequenceOptions.max_renaming_rounds must be 0 or more");
+  }
+}
+
+CalibrationInput CalibrateSequence::InputFromNames(
+    const std::vector<Kept>& kept) const {
+  std::unordered_map<std::string, std::pair<int, int>> index;
+  for (size_t o = 0; o < objects_.size(); ++o) {
+    for (size_t t = 0; t < objects_[o].targets.size(); ++t) {
+      index[objects_[o].name + "/" + objects_[o].targets[t].name] = {
+          static_cast<int>(o), static_cast<int>(t)};
+    }
+  }
+  CalibrationInput input;
+  for (const std::string& id : dataset_.cameras) input.cameras.push_back({id, 0, 0});
+  input.images.resize(dataset_.cameras.size());
+  for (const Kept& k : kept) {
+    for (size_t i = 0; i < k.blobs.size(); ++i) {
+      if (k.names[i].empty()) continue;
+      const auto it = index.find(k.names[i]);
+      if (it == index.end()) continue;
+      const Blob& b = k.blobs[i];
+      const double sigma =
+          b.sigma_px > 0 ? std::sqrt(b.sigma_px * b.sigma_px + 1e-4) : 0.05;
+      input.Add(k.camera, k.frame, it->second.first,
+                objects_[it->second.first].targets[it->second.second].xyz,
+                Eigen::Vector2d(b.u, b.v), sigma);
+    }
+  }
+  return input;
+}
+
+CalibrationRun CalibrateSequence::Run(const Progress& progress, const Warn& warn) {
+  CalibrationRun run;
+  std::vector<Kept> kept;
+  std::vector<int> width(dataset_.cameras.size(), 0),
+      height(dataset_.cameras.size(), 0);
+  // Pass 1: naming without intrinsics.
+  {
+    FramePipeline pipeline(dataset_, objects_, object_sources_, nullptr,
+                           options_.pipeline);
+    pipeline.Run(
+        [&](const FrameResult& frame) {
+          for (size_t c = 0; c < frame.images.size(); ++c) {
+            const CameraImage& image = frame.images[c];
+            if (image.status == CameraImage::Status::kMissing) {
+              ++run.missing;
+              continue;
+            }
+            if (image.status == CameraImage::Status::kFailed) {
+              ++run.failed;
+              const std::string message =
+                  "frame " + std::to_string(frame.frame->frame) + ", camera " +
+                  dataset_.cameras[c] + ": " + image.error;
+              if (run.failures.size() < kMaxListedFailures)
+                run.failures.push_back(message);
+              if (warn) warn(message);
+              continue;
+            }
+            ++run.images;
+            width[c] = image.width;
+            height[c] = image.height;
+            Kept k;
+            k.camera = static_cast<int>(c);
+            k.frame = frame.frame->frame;
+            for (size_t i = 0; i < image.blobs.size(); ++i) {
+              const Blob& b = image.blobs[i];
+              if (b.reject != RejectReason::kNone || b.deblended) continue;
+              k.blobs.push_back(b);
+              k.names.push_back(image.names.empty() ? "" : image.names[i]);
+            }
+            kept.push_back(std::move(k));
+          }
+        },
+        progress);
+  }
+  const auto count_named = [&]() {
+    long long n = 0;
+    for (const Kept& k : kept) {
+      for (const std::string& name : k.names) n += !name.empty();
+    }
+    return n;
+  };
+  run.named.push_back(count_named());
+  const auto calibrate = [&]() {
+    CalibrationInput input = InputFromNames(kept);
+    for (size_t c = 0; c < input.cameras.size(); ++c) {
+      input.cameras[c].width = width[c];
+      input.cameras[c].height = height[c];
+    }
+    if (!CalibrateNetwork(input, options_.calibrate, &run.result)) {
+      throw InputError("calibrate: " + run.result.error);
+    }
+    ++run.rounds;
+  };
+  calibrate();
+  // Naming again through the network, from the kept blobs, until the names
+  // stop changing.
+  for (int round = 0; round < options_.max_renaming_rounds; ++round) {
+    std::vector<std::unique_ptr<TargetIdentifier>> identifiers;
+    for (size_t c = 0; c < dataset_.cameras.size(); ++c) {
+      identifiers.push_back(std::make_unique<TargetIdentifier>(
+          objects_, options_.pipeline.identify, object_sources_));
+    }
+    long long changed = 0;
+    const Image no_image;
+    for (Kept& k : kept) {
+      const Camera& camera = run.result.network.cameras[k.camera].camera;
+      std::vector<std::string> names =
+          identifiers[k.camera]->Identify(no_image, k.blobs, &camera);
+      for (size_t i = 0; i < names.size(); ++i) changed += names[i] != k.names[i];
+      k.names = std::move(names);
+    }
+    run.changed.push_back(changed);
+    run.named.push_back(count_named());
+    if (changed == 0) break;
+    calibrate();
+  }
+  SetWorld(&run);
+  return run;
+}
+
+void CalibrateSequence::SetWorld(CalibrationRun* run) const {
+  const std::string& world = options_.world;
+  Network& network = run->result.network;
+  if (world.empty()) return;
+  Rigid3d T_world_new;  // the new world's pose in the current one
+  if (world.rfind("camera:", 0) == 0) {
+    const std::string id = world.substr(7);
+    const int c = network.FindCamera(id);
+    if (c < 0) throw InputError("--world " + world + ": no camera '" + id + "'");
+    T_world_new = network.cameras[c].T_camera_world.Inverse();
+    network.world = "frame of camera " + id + " (retrotrack calibrate)";
+  } else if (world.rfind("object:", 0) == 0) {
+    const std::string rest = world.substr(7);
+    const size_t at = rest.find('@');
+    int object = -1;
+    for (size_t o = 0; o < objects_.size(); ++o) {
+      if (objects_[o].name == rest.substr(0, at)) object = static_cast<int>(o);
+    }
+    int frame = -1;
+    try {
+      frame = at == std::string::npos ? -1 : std::stoi(rest.substr(at + 1));
+    } catch (const std::exception&) {
+      frame = -1;
+    }
+    const auto it = run->result.T_world_object.find({frame, object});
+    if (object < 0 || it == run->result.T_world_object.end()) {
+      throw InputError("--world " + world +
+                       ": expected object:NAME@FRAME of an object posed in that frame");
+    }
+    T_world_new = it->second;
+    network.world = "frame of object " + objects_[object].name + " at frame " +
+                    std::to_string(frame) + " (retrotrack calibrate)";
+  } else {
+    throw InputError("--world " + world + ": expected camera:ID or object:NAME@FRAME");
+  }
+  for (NetworkCamera& c : network.cameras)
+    c.T_camera_world = c.T_camera_world * T_world_new;
+  for (auto& [fo, T] : run->result.T_world_object) T = T_world_new.Inverse() * T;
+}
+
+}  // namespace retrotrack
