@@ -1,5 +1,6 @@
 #include "modules/bundle/calibrate_sequence.h"
 
+#include <algorithm>
 #include <memory>
 #include <unordered_map>
 
@@ -33,6 +34,26 @@ CalibrateSequence::CalibrateSequence(const Dataset& dataset,
   options_.pipeline.Check();
   if (options_.max_renaming_rounds < 0) {
     throw OptionError("CalibrateSequenceOptions.max_renaming_rounds must be 0 or more");
+  }
+  // The world's choice names something that exists, before any image is read.
+  const std::string& world = options_.world;
+  if (world.rfind("camera:", 0) == 0) {
+    const std::string id = world.substr(7);
+    if (std::find(dataset.cameras.begin(), dataset.cameras.end(), id) ==
+        dataset.cameras.end()) {
+      throw InputError("--world " + world + ": the dataset has no camera '" + id + "'");
+    }
+  } else if (world.rfind("object:", 0) == 0) {
+    const std::string rest = world.substr(7);
+    const size_t at = rest.find('@');
+    bool known = false;
+    for (const ObjectModel& o : objects_) known |= o.name == rest.substr(0, at);
+    if (!known || at == std::string::npos) {
+      throw InputError("--world " + world +
+                       ": expected object:NAME@FRAME with NAME one of the objects");
+    }
+  } else if (!world.empty()) {
+    throw InputError("--world " + world + ": expected camera:ID or object:NAME@FRAME");
   }
 }
 

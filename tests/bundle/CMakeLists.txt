@@ -6,3 +6,5 @@ retrotrack_add_test(bundle_adjust_test SRCS adjust_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
 retrotrack_add_test(bundle_calibrate_test SRCS calibrate_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_calibrate_command_test SRCS calibrate_command_test.cc
+                    DEPS retrotrack_commands)

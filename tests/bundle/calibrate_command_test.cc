@@ -1,0 +1,112 @@
+// `retrotrack calibrate` end to end on the simulator's calibration scenario
+// (40 frames of the cube moved through the volume, 4 cameras), from the
+// images alone: the network triangulates over the volume like the true one,
+// --world moves the world, and a camera without images is named.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "apps/commands.h"
+#include "modules/bundle/compare.h"
+#include "modules/core/dataset.h"
+#include "modules/core/network.h"
+
+namespace retrotrack {
+namespace {
+
+const std::string kCube = RETROTRACK_SOURCE_DIR "/calib/cube.json";
+
+std::string Dir() {
+  return std::string(RETROTRACK_BINARY_DIR) + "/calibrate_command_test";
+}
+std::string Sim() { return Dir() + "/sim"; }
+
+int RunArgs(int (*command)(int, char**), std::vector<std::string> args,
+            std::string* out = nullptr, std::string* err = nullptr) {
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  const int code = command(static_cast<int>(argv.size()), argv.data());
+  const std::string o = testing::internal::GetCapturedStdout();
+  const std::string e = testing::internal::GetCapturedStderr();
+  if (out != nullptr) *out = o;
+  if (err != nullptr) *err = e;
+  return code;
+}
+
+class CalibrateCommand : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    std::filesystem::remove_all(Dir());
+    std::filesystem::create_directories(Dir());
+    ASSERT_EQ(RunArgs(RunSimulate, {"simulate", Sim(), "--scenario", "calibration",
+                                    "--frames", "40", "--seed", "4", "--quiet"}),
+              0);
+  }
+};
+
+TEST_F(CalibrateCommand, TheNetworkFromImagesAloneTriangulatesLikeTheTrueOne) {
+  const std::string out = Dir() + "/network.json";
+  std::string text;
+  ASSERT_EQ(
+      RunArgs(RunCalibrate,
+              {"calibrate", Sim(), "--object", kCube, "--out", out, "--quiet"}, &text),
+      0)
+      << text;
+  const Network network = ReadNetworkFile(out);
+  const Network truth = ReadNetworkFile(Sim() + "/network_truth.json");
+  ASSERT_EQ(network.cameras.size(), truth.cameras.size());
+  EXPECT_NE(network.world.find("frame of camera"), std::string::npos);
+  const NetworkComparison cmp =
+      CompareNetworks(truth, network, Eigen::Vector3d(900, 0, 600),
+                      Eigen::Vector3d(500, 500, 300), 300, 1);
+  EXPECT_GT(cmp.points, 200);
+  // The figures: 0.015 mm after a rigid alignment, 20 ppm.
+  EXPECT_LT(cmp.rms_mm, 0.015) << text;
+  EXPECT_LT(std::abs(cmp.scale_ppm), 20.0) << text;
+  for (const NetworkCamera& c : network.cameras) {
+    ASSERT_TRUE(c.extra.contains("rms_px"));
+    EXPECT_LT(c.extra["rms_px"].get<double>(), 0.1) << c.camera.id;
+  }
+  // The world at camera node3: that camera at the identity.
+  const std::string moved = Dir() + "/network_node3.json";
+  ASSERT_EQ(RunArgs(RunCalibrate, {"calibrate", Sim(), "--object", kCube, "--out",
+                                   moved, "--world", "camera:node3", "--quiet"}),
+            0);
+  const Network at3 = ReadNetworkFile(moved);
+  const Rigid3d& T3 = at3.cameras[at3.FindCamera("node3")].T_camera_world;
+  EXPECT_LT(T3.translation.norm(), 1e-9);
+  EXPECT_NE(at3.world.find("node3"), std::string::npos);
+  // The same network in another world: the same triangulation.
+  EXPECT_NEAR(CompareNetworks(truth, at3, Eigen::Vector3d(900, 0, 600),
+                              Eigen::Vector3d(500, 500, 300), 300, 1)
+                  .rms_mm,
+              cmp.rms_mm, 1e-6);
+}
+
+TEST_F(CalibrateCommand, ACameraWithoutImagesIsNamedAndABadWorldIsAUsageOfNothing) {
+  const std::string partial = Dir() + "/partial";
+  std::filesystem::remove_all(partial);
+  std::filesystem::copy(Sim(), partial, std::filesystem::copy_options::recursive);
+  std::filesystem::remove_all(partial + "/node2");
+  std::string err;
+  EXPECT_EQ(RunArgs(RunCalibrate,
+                    {"calibrate", partial, "--object", kCube, "--out",
+                     Dir() + "/x.json", "--quiet"},
+                    nullptr, &err),
+            1);
+  EXPECT_NE(err.find("node2"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(Dir() + "/x.json"));
+  EXPECT_EQ(RunArgs(RunCalibrate,
+                    {"calibrate", Sim(), "--object", kCube, "--out", Dir() + "/y.json",
+                     "--world", "camera:node9", "--quiet"},
+                    nullptr, &err),
+            1);
+  EXPECT_NE(err.find("node9"), std::string::npos) << err;
+}
+
+}  // namespace
+}  // namespace retrotrack
