@@ -454,9 +454,13 @@ def fmt(v, spec):
     return "-" if v is None else spec % v
 
 
-def summary(report):
+def summary(report, relative_only=False):
     lines = ["score_poses.py: %s vs %s, %d frames" % (report["poses"], report["truth"], report["frames"])]
     items = list(report["objects"].items()) + [("overall", report["overall"])]
+    if relative_only:
+        # The log's world is not the truth's (a calibrated network): only the
+        # relative poses can be compared.
+        items = []
     items += [("rel " + k, v) for k, v in report["relative"].items()]
     if report["relative_overall"] is not None:
         items.append(("rel overall", report["relative_overall"]))
@@ -729,6 +733,9 @@ def main(argv):
     ap.add_argument("--rms-overall-only", action="store_true",
                     help="check --max-t-rms and --max-r-rms on the overall figures only "
                          "(objects of different sizes are tracked to different accuracies)")
+    ap.add_argument("--relative-only", action="store_true",
+                    help="print the relative (A@B) rows only: for a log in another world "
+                         "than the truth's (a calibrated network's)")
     ap.add_argument("--check-relative", action="store_true",
                     help="apply the thresholds to relative (A@B) rows too")
     ap.add_argument("--self-test", action="store_true",
@@ -761,7 +768,7 @@ def main(argv):
         ap.error(str(e))
     failed = apply_thresholds(report, a)
     print(json.dumps(report))
-    print(summary(report), file=sys.stderr)
+    print(summary(report, a.relative_only), file=sys.stderr)
     for f in failed:
         print("score_poses.py: FAIL: %s" % f, file=sys.stderr)
     if not failed and report["checks"]:
