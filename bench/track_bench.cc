@@ -460,6 +460,598 @@ void Progress(const char* stage, int done, int total) {
   std::fflush(stderr);
 }
 
+namespace fs = std::filesystem;
+
+// The bench's working folder: options.work_dir, or a temporary folder removed
+// with this object.
+class WorkDir {
+ public:
+  explicit WorkDir(const std::string& requested) : path_(requested) {
+    if (path_.empty()) {
+      std::string pattern =
+          (fs::temp_directory_path() / "retrotrack_bench_track_XXXXXX");
+      if (mkdtemp(pattern.data()) == nullptr) {
+        throw IoError(pattern + ": cannot create: " + std::strerror(errno));
+      }
+      path_ = pattern;
+      temporary_ = true;
+    } else {
+      fs::create_directories(path_);
+    }
+  }
+  ~WorkDir() {
+    std::error_code ec;
+    if (temporary_) fs::remove_all(path_, ec);
+  }
+  WorkDir(const WorkDir&) = delete;
+  WorkDir& operator=(const WorkDir&) = delete;
+
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+  bool temporary_ = false;
+};
+
+// The simulated cell: the cube and the artefact, the true network, its cameras.
+struct BenchCell {
+  std::vector<ObjectModel> objects;
+  Network network;
+  std::vector<std::string> camera_ids;
+
+  int n_objects() const { return static_cast<int>(objects.size()); }
+  int n_cameras() const { return static_cast<int>(camera_ids.size()); }
+};
+
+// The cell of options.cameras cameras and options.seed, with both objects.
+BenchCell MakeBenchCell(const TrackBenchOptions& options) {
+  BenchCell cell;
+  cell.objects = {DefaultCube(), DefaultArtefact()};
+  CellOptions cell_options;
+  cell_options.num_cameras = options.cameras;
+  cell_options.seed = options.seed;
+  cell.network = MakeCell(cell_options);
+  for (const NetworkCamera& c : cell.network.cameras) {
+    cell.camera_ids.push_back(c.camera.id);
+  }
+  return cell;
+}
+
+// The same tracker with every fit posed to Ceres (PoseSolver::kCeres).
+TrackOptions CeresFitOptions() {
+  TrackOptions o;
+  o.refine.solver = PoseSolver::kCeres;
+  return o;
+}
+
+// What `retrotrack track` runs on images.
+PipelineOptions BenchPipelineOptions() {
+  PipelineOptions pipeline;
+  pipeline.detect.keep_rejected = true;
+  return pipeline;
+}
+
+// Section 1's figures: totals over the frame sets (ms), the blobs, and every
+// method's pose outcomes, outcomes[method][frame * n_objects + object].
+struct FrameSetResults {
+  std::vector<FrameSet> sets;
+  std::vector<PoseOutcome> outcomes[kNumMethods];
+  double detect_ms = 0, name_ms = 0, track_ms = 0, simple_ms = 0, opencv_ms = 0,
+         ceres_ms = 0;
+  long long blobs = 0, named = 0;
+};
+
+// Sections 1 and 4: renders each frame set, detects and names it as the frame
+// pipeline does and tracks it by every method; the images go with the object.
+class FrameSetBench {
+ public:
+  FrameSetBench(const TrackBenchOptions& options, const BenchCell& cell);
+
+  // Renders, detects, names, tracks and scores every frame set.
+  FrameSetResults Run();
+
+ private:
+  void Render(int f, FrameSet* set);
+  void DetectAndName(int f, FrameSet* set);
+  void TrackAndScore(int f, const FrameSet& set);
+
+  const TrackBenchOptions& options_;
+  const BenchCell& cell_;
+  std::vector<std::unique_ptr<ImageRenderer>> renderers_;  // one per pool slot
+  PipelineOptions pipeline_;
+  DetectWorkspace workspace_;
+  std::vector<std::unique_ptr<TargetIdentifier>> identifiers_;  // one per camera
+  FrameTracker tracker_, simple_, by_ceres_;
+  std::vector<Image> images_;
+  std::vector<std::vector<TruthImagePoint>> truth_;
+  FrameTrack track_;
+  FrameSetResults results_;
+};
+
+FrameSetBench::FrameSetBench(const TrackBenchOptions& options, const BenchCell& cell)
+    : options_(options),
+      cell_(cell),
+      renderers_([] {
+        std::vector<std::unique_ptr<ImageRenderer>> renderers;
+        for (int s = 0; s < GlobalThreadPool().num_threads(); ++s) {
+          renderers.push_back(std::make_unique<ImageRenderer>(RenderOptions()));
+        }
+        return renderers;
+      }()),
+      pipeline_(BenchPipelineOptions()),
+      identifiers_([&] {
+        std::vector<std::unique_ptr<TargetIdentifier>> identifiers;
+        for (int c = 0; c < cell.n_cameras(); ++c) {
+          identifiers.push_back(
+              std::make_unique<TargetIdentifier>(cell.objects, pipeline_.identify));
+        }
+        return identifiers;
+      }()),
+      tracker_(cell.objects, cell.network, cell.camera_ids, TrackOptions()),
+      simple_(cell.objects, cell.network, cell.camera_ids, SimpleJointFitOptions()),
+      by_ceres_(cell.objects, cell.network, cell.camera_ids, CeresFitOptions()),
+      images_(cell.n_cameras()),
+      truth_(cell.n_cameras()) {}
+
+FrameSetResults FrameSetBench::Run() {
+  results_.sets.resize(options_.frames);
+  for (auto& o : results_.outcomes) {
+    o.resize(static_cast<size_t>(options_.frames) * cell_.n_objects());
+  }
+  for (int f = 0; f < options_.frames; ++f) {
+    FrameSet& set = results_.sets[f];
+    Render(f, &set);
+    DetectAndName(f, &set);
+    TrackAndScore(f, set);
+    Progress("rendered, detected, named and tracked frame sets", f + 1,
+             options_.frames);
+  }
+  return std::move(results_);
+}
+
+// Frame set f's poses, drawn from its seed, rendered by every camera on the pool.
+void FrameSetBench::Render(int f, FrameSet* set) {
+  std::mt19937_64 rng(options_.seed * 1000003ULL + static_cast<uint64_t>(f));
+  set->T_world_object = RandomScenePoses(rng);
+  std::vector<uint64_t> seeds(cell_.n_cameras());
+  for (uint64_t& s : seeds) s = rng();
+  std::vector<SceneObject> scene;
+  for (int o = 0; o < cell_.n_objects(); ++o) {
+    scene.push_back({&cell_.objects[o], set->T_world_object[o]});
+  }
+  GlobalThreadPool().ParallelFor(cell_.n_cameras(), [&](int c, int slot) {
+    const NetworkCamera& camera = cell_.network.cameras[c];
+    truth_[c].clear();
+    renderers_[slot]->Render(camera.camera, camera.T_camera_world, scene, f, seeds[c],
+                             &images_[c], &truth_[c]);
+  });
+}
+
+// The time of detection and naming as the frame pipeline calls them, on this
+// thread, and the blobs and names they give.
+void FrameSetBench::DetectAndName(int f, FrameSet* set) {
+  const int n_cameras = cell_.n_cameras();
+  FrameInfo info;
+  info.frame = f;
+  FrameResult result;
+  result.frame = &info;
+  result.images.resize(n_cameras);
+  for (int c = 0; c < n_cameras; ++c) {
+    CameraImage& im = result.images[c];
+    const Clock::time_point t0 = Clock::now();
+    DetectBlobs(images_[c], pipeline_.detect, &workspace_, &im.blobs);
+    const Clock::time_point t1 = Clock::now();
+    im.names = identifiers_[c]->Identify(images_[c], &im.blobs,
+                                         &cell_.network.cameras[c].camera, &im.stats);
+    const Clock::time_point t2 = Clock::now();
+    im.status = CameraImage::Status::kOk;
+    im.width = images_[c].width;
+    im.height = images_[c].height;
+    results_.detect_ms += Ms(t0, t1);
+    results_.name_ms += Ms(t1, t2);
+  }
+  ToDetections(result, cell_.camera_ids, &set->images);
+  for (const CameraDetections& image : set->images) {
+    results_.blobs += static_cast<long long>(image.blobs.size());
+    for (const Detection& d : image.blobs) results_.named += !d.name.empty();
+  }
+}
+
+// The time of each method on the named frame set and its errors against the
+// truth.
+void FrameSetBench::TrackAndScore(int f, const FrameSet& set) {
+  const int n_objects = cell_.n_objects();
+  auto& outcomes = results_.outcomes;
+  const auto score = [&](Method m, int o, bool ok, const Rigid3d& T) {
+    PoseOutcome& p = outcomes[m][static_cast<size_t>(f) * n_objects + o];
+    p.ok = ok;
+    if (!ok) return;
+    p.t_err_mm = (T.translation - set.T_world_object[o].translation).norm();
+    p.r_err_deg = RotationAngleDeg(T.rotation, set.T_world_object[o].rotation);
+  };
+  Clock::time_point t0 = Clock::now();
+  tracker_.Track(set.images, &track_);
+  results_.track_ms += Ms(t0, Clock::now());
+  for (int o = 0; o < n_objects; ++o) {
+    const TrackedObject& t = track_.objects[o];
+    score(kOurs, o, t.ok(), t.T_world_object);
+    PoseOutcome& p = outcomes[kOurs][static_cast<size_t>(f) * n_objects + o];
+    p.sigma_t_mm = t.sigma_t_mm;
+    p.sigma_r_deg = t.sigma_r_deg;
+  }
+  t0 = Clock::now();
+  by_ceres_.Track(set.images, &track_);
+  results_.ceres_ms += Ms(t0, Clock::now());
+  for (int o = 0; o < n_objects; ++o) {
+    score(kCeres, o, track_.objects[o].ok(), track_.objects[o].T_world_object);
+  }
+  t0 = Clock::now();
+  simple_.Track(set.images, &track_);
+  results_.simple_ms += Ms(t0, Clock::now());
+  for (int o = 0; o < n_objects; ++o) {
+    score(kSimple, o, track_.objects[o].ok(), track_.objects[o].T_world_object);
+  }
+  t0 = Clock::now();
+  for (int o = 0; o < n_objects; ++o) {
+    Rigid3d T;
+    const bool ok =
+        SingleCameraPnP(cell_.objects[o], cell_.network.cameras, set.images, &T);
+    score(kOpenCv, o, ok, T);
+  }
+  results_.opencv_ms += Ms(t0, Clock::now());
+}
+
+// Section 1: the cost of tracking per frame set against detection and naming.
+void PrintCost(const TrackBenchOptions& options, const BenchCell& cell,
+               const FrameSetResults& r) {
+  const double n_sets = options.frames;
+  const int n_cameras = cell.n_cameras();
+  const double detect_name_ms = (r.detect_ms + r.name_ms) / n_sets;
+  std::printf(
+      "bench track: %d frame sets x %d cameras (cube + artefact at random poses, "
+      "rendered 5 MP views with glints, the true network), %.1f blobs per image, %.1f "
+      "named\n",
+      options.frames, n_cameras, r.blobs / (n_sets * n_cameras),
+      r.named / (n_sets * n_cameras));
+  std::printf("\n1. cost per frame set, one thread (issue 12: tracking <= 20%%)\n");
+  std::printf("  detection (DetectBlobs)          %9.3f ms\n", r.detect_ms / n_sets);
+  std::printf("  naming (TargetIdentifier)        %9.3f ms\n", r.name_ms / n_sets);
+  std::printf("  detection + naming               %9.3f ms\n", detect_name_ms);
+  std::printf(
+      "  tracking (FrameTracker::Track)   %9.3f ms = %.2f%% of detection + naming\n",
+      r.track_ms / n_sets, 100.0 * Ratio(r.track_ms / n_sets, detect_name_ms));
+  std::printf(
+      "  peers: the same with Ceres' fits %.3f ms (%.2fx), simple joint fit %.3f ms, "
+      "OpenCV best camera %.3f ms\n",
+      r.ceres_ms / n_sets, Ratio(r.ceres_ms, r.track_ms), r.simple_ms / n_sets,
+      r.opencv_ms / n_sets);
+}
+
+// Section 1 in the JSON line.
+nlohmann::json CostJson(const TrackBenchOptions& options, const FrameSetResults& r) {
+  const double n_sets = options.frames;
+  const double detect_name_ms = (r.detect_ms + r.name_ms) / n_sets;
+  nlohmann::json j = {
+      {"detect_ms", r.detect_ms / n_sets},
+      {"name_ms", r.name_ms / n_sets},
+      {"detect_name_ms", detect_name_ms},
+      {"track_ms", r.track_ms / n_sets},
+      {"track_over_detect_name", Ratio(r.track_ms / n_sets, detect_name_ms)},
+      {"ceres_fits_ms", r.ceres_ms / n_sets},
+      {"simple_joint_fit_ms", r.simple_ms / n_sets},
+      {"opencv_best_camera_ms", r.opencv_ms / n_sets}};
+  return j;
+}
+
+// Section 2's figures: the detections log of log_frames frames, read and
+// tracked on one thread, and run through TrackSequence on the pool.
+struct LogResults {
+  std::vector<std::string> logs;          // one per node
+  std::vector<std::string> object_files;  // the objects, for TrackSequence and 3
+  int frames = 0;
+  long long rows = 0;
+  double index_ms = 0, read_ms = 0, track_ms = 0;
+  int objects_ok = 0;  // summed over the frames
+  int sequence_threads = 0;
+  double sequence_ms = 0;
+  long long sequence_rows = 0;
+
+  double loop_ms() const { return index_ms + read_ms + track_ms; }
+};
+
+// Section 2 on one thread: indexing the logs, then reading each frame
+// (DetectionsFrameReader) and tracking it (FrameTracker).
+void TrackLogOneThread(const BenchCell& cell, LogResults* log) {
+  const int n_log = log->frames;
+  std::vector<CameraDetections> frame;
+  FrameTrack track;
+  const Clock::time_point t0 = Clock::now();
+  DetectionsFrameReader reader(log->logs, cell.camera_ids);
+  log->index_ms = Ms(t0, Clock::now());
+  FrameTracker log_tracker(cell.objects, cell.network, cell.camera_ids, TrackOptions());
+  for (int f = 0; f < n_log; ++f) {
+    const Clock::time_point a = Clock::now();
+    reader.Read(f, &frame);
+    const Clock::time_point b = Clock::now();
+    log_tracker.Track(frame, &track);
+    const Clock::time_point c = Clock::now();
+    log->read_ms += Ms(a, b);
+    log->track_ms += Ms(b, c);
+    for (const TrackedObject& t : track.objects) log->objects_ok += t.ok();
+    if ((f + 1) % 200 == 0 || f + 1 == n_log) {
+      Progress("log frames tracked", f + 1, n_log);
+    }
+  }
+}
+
+// Section 2 on the pool: the time of TrackSequence::RunDetections on the logs,
+// rows to a sink that drops them.
+void TrackLogOnPool(const BenchCell& cell, const fs::path& work, LogResults* log) {
+  for (const ObjectModel& o : cell.objects) {
+    log->object_files.push_back((work / (o.name + ".json")).string());
+    WriteObjectFile(log->object_files.back(), o);
+  }
+  const Dataset log_dataset = SequenceDataset(cell.camera_ids, log->frames);
+  TrackSequence sequence(log_dataset, cell.objects, log->object_files, cell.network,
+                         TrackSequenceOptions());
+  log->sequence_threads = GlobalThreadPool().num_threads();
+  const Clock::time_point t0 = Clock::now();
+  sequence.RunDetections(log->logs,
+                         [&](const FrameInfo&, const std::vector<PoseRecord>& rows) {
+                           log->sequence_rows += static_cast<long long>(rows.size());
+                         });
+  log->sequence_ms = Ms(t0, Clock::now());
+}
+
+// Section 2: writes the detections log (one file per node, the frame sets
+// cycled) and measures the frame sets/s from it.
+LogResults RunLogBench(const TrackBenchOptions& options, const BenchCell& cell,
+                       const std::vector<FrameSet>& sets, const fs::path& work) {
+  LogResults log;
+  log.frames = options.log_frames;
+  log.logs = WriteLogs(work, std::to_string(options.log_frames), cell.camera_ids, sets,
+                       options.log_frames, &log.rows);
+  TrackLogOneThread(cell, &log);
+  TrackLogOnPool(cell, work, &log);
+  return log;
+}
+
+// Section 2: frame sets/s from a detections log, split into its stages.
+void PrintLogBench(const BenchCell& cell, const LogResults& log) {
+  const int n_log = log.frames;
+  std::printf(
+      "\n2. from a detections log: %d frames (the frame sets cycled), %d logs (one per "
+      "node), %lld rows (issue 12: >= 500 frame sets/s on one core)\n",
+      n_log, cell.n_cameras(), log.rows);
+  std::printf("  one thread, DetectionsFrameReader + FrameTracker:\n");
+  std::printf("    indexing the logs   %9.1f ms (%.3f ms per frame)\n", log.index_ms,
+              log.index_ms / n_log);
+  std::printf("    reading frames      %9.1f ms (%.3f ms per frame)\n", log.read_ms,
+              log.read_ms / n_log);
+  std::printf("    tracking            %9.1f ms (%.3f ms per frame)\n", log.track_ms,
+              log.track_ms / n_log);
+  std::printf(
+      "    %.0f frame sets/s (reading alone %.0f /s, tracking alone %.0f /s); %.2f of "
+      "%d objects ok per frame\n",
+      1e3 * n_log / log.loop_ms(), 1e3 * n_log / (log.index_ms + log.read_ms),
+      1e3 * n_log / log.track_ms, double(log.objects_ok) / n_log, cell.n_objects());
+  std::printf(
+      "  TrackSequence::RunDetections on %d thread(s), rows to a sink that drops them: "
+      "%.0f frame sets/s (%lld pose rows)\n",
+      log.sequence_threads, 1e3 * n_log / log.sequence_ms, log.sequence_rows);
+}
+
+// Section 2 in the JSON line.
+nlohmann::json LogJson(const LogResults& log) {
+  const int n_log = log.frames;
+  nlohmann::json j = {{"frames", n_log},
+                      {"rows", log.rows},
+                      {"index_ms", log.index_ms},
+                      {"read_ms", log.read_ms},
+                      {"track_ms", log.track_ms},
+                      {"frames_per_s", 1e3 * n_log / log.loop_ms()},
+                      {"read_frames_per_s", 1e3 * n_log / (log.index_ms + log.read_ms)},
+                      {"track_frames_per_s", 1e3 * n_log / log.track_ms},
+                      {"objects_ok_per_frame", double(log.objects_ok) / n_log},
+                      {"sequence_threads", log.sequence_threads},
+                      {"sequence_frames_per_s", 1e3 * n_log / log.sequence_ms}};
+  return j;
+}
+
+// One child `retrotrack track --detections` of section 3.
+struct MemoryRun {
+  int frames = 0;
+  long long rows = 0;  // of its logs
+  ChildRun run;
+  std::string summary;
+};
+
+// Section 3's figures: the short and the long run, the bare executable.
+struct MemoryResults {
+  std::vector<MemoryRun> runs;  // short_frames, then log_frames; empty: not run
+  long bare_kb = 0;
+  long launcher_kb = 0;  // the launcher's resident set at its fork
+  int status = 0;        // 1 when a child failed
+};
+
+// What section 3's children are run from.
+struct MemoryBenchInputs {
+  const TrackBenchOptions& options;
+  const BenchCell& cell;
+  const std::vector<FrameSet>& sets;  // for the short sequence's logs
+  const LogResults& log;              // the long sequence's logs, the objects
+  const fs::path& work;
+  ChildLauncher* launcher;
+};
+
+// The peak memory of `retrotrack track DIR --detections ...` on n frames (the
+// long log, or a log of n frames written here), as a child process.
+MemoryRun RunTrackChild(const MemoryBenchInputs& in, const std::string& network_file,
+                        int n) {
+  const fs::path dir = in.work / ("sequence_" + std::to_string(n));
+  fs::create_directories(dir);
+  WriteDatasetFile((dir / "dataset.json").string(),
+                   SequenceDataset(in.cell.camera_ids, n));
+  MemoryRun m;
+  m.frames = n;
+  m.rows = in.log.rows;
+  const std::vector<std::string> run_logs =
+      n == in.options.log_frames
+          ? in.log.logs
+          : WriteLogs(dir, std::to_string(n), in.cell.camera_ids, in.sets, n, &m.rows);
+  std::vector<std::string> argv = {in.options.executable, "track", dir.string(),
+                                   "--network", network_file};
+  for (const std::string& f : in.log.object_files) {
+    argv.push_back("--object");
+    argv.push_back(f);
+  }
+  argv.push_back("--out");
+  argv.push_back((dir / "poses.csv").string());
+  for (const std::string& l : run_logs) {
+    argv.push_back("--detections");
+    argv.push_back(l);
+  }
+  for (const char* a : {"--threads", "1", "--quiet"}) argv.push_back(a);
+  const std::string output = (dir / "track.out").string();
+  std::fprintf(stderr, "bench track: retrotrack track --detections, %d frames\n", n);
+  m.run = in.launcher->Run(argv, output);
+  m.summary = LastLine(output);
+  if (m.run.exit_code != 0) {
+    std::fprintf(stderr, "bench track: `%s track` on %d frames exited with %d: %s\n",
+                 in.options.executable.c_str(), n, m.run.exit_code, m.summary.c_str());
+  }
+  return m;
+}
+
+// Section 3: the peak memory of the short and the long run and of the bare
+// executable (`--version`: shared libraries and static data, every run's floor).
+MemoryResults RunMemoryBench(const MemoryBenchInputs& in) {
+  MemoryResults memory;
+  const std::string network_file = (in.work / "network.json").string();
+  WriteNetworkFile(network_file, in.cell.network);
+  for (int n : {in.options.short_frames, in.options.log_frames}) {
+    memory.runs.push_back(RunTrackChild(in, network_file, n));
+    if (memory.runs.back().run.exit_code != 0) memory.status = 1;
+  }
+  memory.bare_kb = in.launcher
+                       ->Run({in.options.executable, "--version"},
+                             (in.work / "version.out").string())
+                       .max_rss_kb;
+  memory.launcher_kb = in.launcher->rss_at_fork_kb();
+  return memory;
+}
+
+// Section 3: the peaks, their ratio, and the same above the bare executable.
+void PrintMemory(const TrackBenchOptions& options, const MemoryResults& memory) {
+  const std::vector<MemoryRun>& runs = memory.runs;
+  const long bare_kb = memory.bare_kb;
+  std::printf(
+      "\n3. peak memory of `retrotrack track DATASET --detections LOG... --threads "
+      "1` "
+      "(child's ru_maxrss; issue 12: %d frames within 10%% of %d)\n",
+      options.log_frames, options.short_frames);
+  for (const MemoryRun& m : runs) {
+    std::printf(
+        "  %5d frames (%lld log rows): %8.1f MB peak, %.2f s wall, %.2f s cpu (%.0f "
+        "frames/s with startup)\n",
+        m.frames, m.rows, m.run.max_rss_kb / 1024.0, m.run.wall_s, m.run.cpu_s,
+        m.run.wall_s > 0 ? m.frames / m.run.wall_s : 0.0);
+    std::printf("         %s\n", m.summary.c_str());
+  }
+  std::printf("  ratio %d / %d frames: %.3f\n", options.log_frames,
+              options.short_frames,
+              Ratio(runs[1].run.max_rss_kb, runs[0].run.max_rss_kb));
+  std::printf(
+      "  above the bare executable (`%s --version`: %.1f MB peak, mostly shared "
+      "libraries): %+.1f MB and %+.1f MB, ratio %.3f\n",
+      options.executable.c_str(), bare_kb / 1024.0,
+      (runs[0].run.max_rss_kb - bare_kb) / 1024.0,
+      (runs[1].run.max_rss_kb - bare_kb) / 1024.0,
+      Ratio(runs[1].run.max_rss_kb - bare_kb, runs[0].run.max_rss_kb - bare_kb));
+  std::printf("  (children forked from a launcher of %.1f MB, forked at the start)\n",
+              memory.launcher_kb / 1024.0);
+}
+
+// Section 3 in the JSON line.
+nlohmann::json MemoryJson(const MemoryResults& memory) {
+  const std::vector<MemoryRun>& runs_in = memory.runs;
+  const long bare_kb = memory.bare_kb;
+  nlohmann::json runs = nlohmann::json::array();
+  for (const MemoryRun& m : runs_in) {
+    runs.push_back({{"frames", m.frames},
+                    {"max_rss_kb", m.run.max_rss_kb},
+                    {"wall_s", m.run.wall_s},
+                    {"cpu_s", m.run.cpu_s},
+                    {"exit_code", m.run.exit_code}});
+  }
+  nlohmann::json j = {
+      {"runs", runs},
+      {"ratio", Ratio(runs_in[1].run.max_rss_kb, runs_in[0].run.max_rss_kb)},
+      {"bare_executable_max_rss_kb", bare_kb},
+      {"ratio_above_bare",
+       Ratio(runs_in[1].run.max_rss_kb - bare_kb, runs_in[0].run.max_rss_kb - bare_kb)},
+      {"launcher_rss_kb", memory.launcher_kb}};
+  return j;
+}
+
+// Section 4's figures: both objects, then each.
+struct AccuracyResults {
+  ErrorStats all;
+  std::vector<ErrorStats> per_object;  // in the objects' order
+};
+
+// Section 4: RMS pose errors against the truth over the poses all methods gave.
+AccuracyResults ScoreAccuracy(const BenchCell& cell, const FrameSetResults& r) {
+  const int n_objects = cell.n_objects();
+  AccuracyResults a;
+  a.all = Errors(r.outcomes, [](size_t) { return true; });
+  for (int o = 0; o < n_objects; ++o) {
+    a.per_object.push_back(Errors(
+        r.outcomes, [&](size_t i) { return static_cast<int>(i % n_objects) == o; }));
+  }
+  return a;
+}
+
+// Section 4: the accuracy tables, both objects and then each.
+void PrintAccuracy(const TrackBenchOptions& options, const BenchCell& cell,
+                   const AccuracyResults& a) {
+  std::printf(
+      "\n4. accuracy against the truth (origin translation error, rotation angle; RMS "
+      "over the poses all three methods give)\n");
+  PrintErrors("both objects", a.all, options.frames * cell.n_objects());
+  for (int o = 0; o < cell.n_objects(); ++o) {
+    PrintErrors(cell.objects[o].name.c_str(), a.per_object[o], options.frames);
+  }
+}
+
+// Everything the bench measured, for the JSON line.
+struct TrackBenchResults {
+  const BenchCell& cell;
+  const FrameSetResults& frame_sets;
+  const LogResults& log;
+  const MemoryResults& memory;
+  const AccuracyResults& accuracy;
+  double seconds;
+};
+
+// All four sections as one JSON object on the last line.
+void PrintJson(const TrackBenchOptions& options, const TrackBenchResults& r) {
+  nlohmann::json j;
+  j["frame_sets"] = options.frames;
+  j["cameras"] = r.cell.n_cameras();
+  j["seed"] = options.seed;
+  j["cost"] = CostJson(options, r.frame_sets);
+  j["log"] = LogJson(r.log);
+  if (!r.memory.runs.empty()) j["memory"] = MemoryJson(r.memory);
+  j["accuracy"] = ErrorsJson(r.accuracy.all);
+  for (int o = 0; o < r.cell.n_objects(); ++o) {
+    j["accuracy"]["by_object"][r.cell.objects[o].name] =
+        ErrorsJson(r.accuracy.per_object[o]);
+  }
+  j["seconds"] = r.seconds;
+  std::printf("%s\n", j.dump().c_str());
+}
+
 }  // namespace
 
 void TrackBenchOptions::Check() const {
@@ -475,385 +1067,36 @@ int RunTrackBench(const TrackBenchOptions& options) {
   // Before anything is allocated or a thread started (see ChildLauncher).
   std::unique_ptr<ChildLauncher> launcher;
   if (options.memory) launcher = std::make_unique<ChildLauncher>();
+  const WorkDir work(options.work_dir);
+  const BenchCell cell = MakeBenchCell(options);
 
-  namespace fs = std::filesystem;
-  fs::path work = options.work_dir;
-  const bool temporary = work.empty();
-  if (temporary) {
-    std::string pattern = (fs::temp_directory_path() / "retrotrack_bench_track_XXXXXX");
-    if (mkdtemp(pattern.data()) == nullptr) {
-      throw IoError(pattern + ": cannot create: " + std::strerror(errno));
-    }
-    work = pattern;
-  } else {
-    fs::create_directories(work);
-  }
-  struct RemoveAtExit {
-    fs::path dir;
-    ~RemoveAtExit() {
-      std::error_code ec;
-      if (!dir.empty()) fs::remove_all(dir, ec);
-    }
-  } remove_at_exit{temporary ? work : fs::path()};
-
-  const std::vector<ObjectModel> objects = {DefaultCube(), DefaultArtefact()};
-  const int n_objects = static_cast<int>(objects.size());
-  CellOptions cell;
-  cell.num_cameras = options.cameras;
-  cell.seed = options.seed;
-  const Network network = MakeCell(cell);
-  std::vector<std::string> camera_ids;
-  for (const NetworkCamera& c : network.cameras) camera_ids.push_back(c.camera.id);
-  const int n_cameras = static_cast<int>(camera_ids.size());
-
-  // 1 and 4: render, detect, name and track each frame set.
-  ThreadPool& pool = GlobalThreadPool();
-  std::vector<std::unique_ptr<ImageRenderer>> renderers;
-  for (int s = 0; s < pool.num_threads(); ++s) {
-    renderers.push_back(std::make_unique<ImageRenderer>(RenderOptions()));
-  }
-  PipelineOptions pipeline;  // what `retrotrack track` runs on images
-  pipeline.detect.keep_rejected = true;
-  DetectWorkspace workspace;
-  std::vector<std::unique_ptr<TargetIdentifier>> identifiers;
-  for (int c = 0; c < n_cameras; ++c) {
-    identifiers.push_back(
-        std::make_unique<TargetIdentifier>(objects, pipeline.identify));
-  }
-  FrameTracker tracker(objects, network, camera_ids, TrackOptions());
-  FrameTracker simple(objects, network, camera_ids, SimpleJointFitOptions());
-  // The same tracker with every fit posed to Ceres (PoseSolver::kCeres).
-  TrackOptions ceres_options;
-  ceres_options.refine.solver = PoseSolver::kCeres;
-  FrameTracker by_ceres(objects, network, camera_ids, ceres_options);
-
-  std::vector<Image> images(n_cameras);
-  std::vector<std::vector<TruthImagePoint>> truth(n_cameras);
-  std::vector<FrameSet> sets(options.frames);
-  std::vector<PoseOutcome> outcomes[kNumMethods];
-  for (auto& o : outcomes) o.resize(static_cast<size_t>(options.frames) * n_objects);
-  double detect_ms = 0, name_ms = 0, track_ms = 0, simple_ms = 0, opencv_ms = 0,
-         ceres_ms = 0;
-  long long blobs = 0, named = 0;
-  FrameTrack track;
-  for (int f = 0; f < options.frames; ++f) {
-    std::mt19937_64 rng(options.seed * 1000003ULL + static_cast<uint64_t>(f));
-    FrameSet& set = sets[f];
-    set.T_world_object = RandomScenePoses(rng);
-    std::vector<uint64_t> seeds(n_cameras);
-    for (uint64_t& s : seeds) s = rng();
-    std::vector<SceneObject> scene;
-    for (int o = 0; o < n_objects; ++o)
-      scene.push_back({&objects[o], set.T_world_object[o]});
-    pool.ParallelFor(n_cameras, [&](int c, int slot) {
-      truth[c].clear();
-      renderers[slot]->Render(network.cameras[c].camera,
-                              network.cameras[c].T_camera_world, scene, f, seeds[c],
-                              &images[c], &truth[c]);
-    });
-    // Detection and naming as the frame pipeline calls them, on this thread.
-    FrameInfo info;
-    info.frame = f;
-    FrameResult result;
-    result.frame = &info;
-    result.images.resize(n_cameras);
-    for (int c = 0; c < n_cameras; ++c) {
-      CameraImage& im = result.images[c];
-      const Clock::time_point t0 = Clock::now();
-      DetectBlobs(images[c], pipeline.detect, &workspace, &im.blobs);
-      const Clock::time_point t1 = Clock::now();
-      im.names = identifiers[c]->Identify(images[c], &im.blobs,
-                                          &network.cameras[c].camera, &im.stats);
-      const Clock::time_point t2 = Clock::now();
-      im.status = CameraImage::Status::kOk;
-      im.width = images[c].width;
-      im.height = images[c].height;
-      detect_ms += Ms(t0, t1);
-      name_ms += Ms(t1, t2);
-    }
-    ToDetections(result, camera_ids, &set.images);
-    for (const CameraDetections& image : set.images) {
-      blobs += static_cast<long long>(image.blobs.size());
-      for (const Detection& d : image.blobs) named += !d.name.empty();
-    }
-    const auto score = [&](Method m, int o, bool ok, const Rigid3d& T) {
-      PoseOutcome& p = outcomes[m][static_cast<size_t>(f) * n_objects + o];
-      p.ok = ok;
-      if (!ok) return;
-      p.t_err_mm = (T.translation - set.T_world_object[o].translation).norm();
-      p.r_err_deg = RotationAngleDeg(T.rotation, set.T_world_object[o].rotation);
-    };
-    Clock::time_point t0 = Clock::now();
-    tracker.Track(set.images, &track);
-    track_ms += Ms(t0, Clock::now());
-    for (int o = 0; o < n_objects; ++o) {
-      const TrackedObject& t = track.objects[o];
-      score(kOurs, o, t.ok(), t.T_world_object);
-      PoseOutcome& p = outcomes[kOurs][static_cast<size_t>(f) * n_objects + o];
-      p.sigma_t_mm = t.sigma_t_mm;
-      p.sigma_r_deg = t.sigma_r_deg;
-    }
-    t0 = Clock::now();
-    by_ceres.Track(set.images, &track);
-    ceres_ms += Ms(t0, Clock::now());
-    for (int o = 0; o < n_objects; ++o) {
-      score(kCeres, o, track.objects[o].ok(), track.objects[o].T_world_object);
-    }
-    t0 = Clock::now();
-    simple.Track(set.images, &track);
-    simple_ms += Ms(t0, Clock::now());
-    for (int o = 0; o < n_objects; ++o) {
-      score(kSimple, o, track.objects[o].ok(), track.objects[o].T_world_object);
-    }
-    t0 = Clock::now();
-    for (int o = 0; o < n_objects; ++o) {
-      Rigid3d T;
-      const bool ok = SingleCameraPnP(objects[o], network.cameras, set.images, &T);
-      score(kOpenCv, o, ok, T);
-    }
-    opencv_ms += Ms(t0, Clock::now());
-    Progress("rendered, detected, named and tracked frame sets", f + 1, options.frames);
-  }
-  // The rendered images are no longer needed.
-  images = std::vector<Image>();
-  renderers.clear();
-
-  const double n_sets = options.frames;
-  const double detect_name_ms = (detect_ms + name_ms) / n_sets;
-  std::printf(
-      "bench track: %d frame sets x %d cameras (cube + artefact at random poses, "
-      "rendered 5 MP views with glints, the true network), %.1f blobs per image, %.1f "
-      "named\n",
-      options.frames, n_cameras, blobs / (n_sets * n_cameras),
-      named / (n_sets * n_cameras));
-  std::printf("\n1. cost per frame set, one thread (issue 12: tracking <= 20%%)\n");
-  std::printf("  detection (DetectBlobs)          %9.3f ms\n", detect_ms / n_sets);
-  std::printf("  naming (TargetIdentifier)        %9.3f ms\n", name_ms / n_sets);
-  std::printf("  detection + naming               %9.3f ms\n", detect_name_ms);
-  std::printf(
-      "  tracking (FrameTracker::Track)   %9.3f ms = %.2f%% of detection + naming\n",
-      track_ms / n_sets, 100.0 * Ratio(track_ms / n_sets, detect_name_ms));
-  std::printf(
-      "  peers: the same with Ceres' fits %.3f ms (%.2fx), simple joint fit %.3f ms, "
-      "OpenCV best camera %.3f ms\n",
-      ceres_ms / n_sets, Ratio(ceres_ms, track_ms), simple_ms / n_sets,
-      opencv_ms / n_sets);
+  // 1 and 4: render, detect, name and track each frame set; the rendered
+  // images go with the FrameSetBench.
+  const FrameSetResults frame_sets = FrameSetBench(options, cell).Run();
+  PrintCost(options, cell, frame_sets);
 
   // 2: a detections log of log_frames frames, one file per node.
-  long long log_rows = 0;
-  const std::vector<std::string> logs =
-      WriteLogs(work, std::to_string(options.log_frames), camera_ids, sets,
-                options.log_frames, &log_rows);
-  const int n_log = options.log_frames;
-  double index_ms = 0, read_ms = 0, log_track_ms = 0;
-  int log_ok = 0;
-  {
-    std::vector<CameraDetections> frame;
-    const Clock::time_point t0 = Clock::now();
-    DetectionsFrameReader reader(logs, camera_ids);
-    index_ms = Ms(t0, Clock::now());
-    FrameTracker log_tracker(objects, network, camera_ids, TrackOptions());
-    for (int f = 0; f < n_log; ++f) {
-      const Clock::time_point a = Clock::now();
-      reader.Read(f, &frame);
-      const Clock::time_point b = Clock::now();
-      log_tracker.Track(frame, &track);
-      const Clock::time_point c = Clock::now();
-      read_ms += Ms(a, b);
-      log_track_ms += Ms(b, c);
-      for (const TrackedObject& t : track.objects) log_ok += t.ok();
-      if ((f + 1) % 200 == 0 || f + 1 == n_log)
-        Progress("log frames tracked", f + 1, n_log);
-    }
-  }
-  const double loop_ms = index_ms + read_ms + log_track_ms;
-  // The same through TrackSequence::RunDetections, on the pool.
-  std::vector<std::string> object_files;
-  for (const ObjectModel& o : objects) {
-    object_files.push_back((work / (o.name + ".json")).string());
-    WriteObjectFile(object_files.back(), o);
-  }
-  const Dataset log_dataset = SequenceDataset(camera_ids, n_log);
-  double sequence_ms = 0;
-  long long sequence_rows = 0;
-  {
-    TrackSequence sequence(log_dataset, objects, object_files, network,
-                           TrackSequenceOptions());
-    const Clock::time_point t0 = Clock::now();
-    sequence.RunDetections(logs,
-                           [&](const FrameInfo&, const std::vector<PoseRecord>& rows) {
-                             sequence_rows += static_cast<long long>(rows.size());
-                           });
-    sequence_ms = Ms(t0, Clock::now());
-  }
-  std::printf(
-      "\n2. from a detections log: %d frames (the frame sets cycled), %d logs (one per "
-      "node), %lld rows (issue 12: >= 500 frame sets/s on one core)\n",
-      n_log, n_cameras, log_rows);
-  std::printf("  one thread, DetectionsFrameReader + FrameTracker:\n");
-  std::printf("    indexing the logs   %9.1f ms (%.3f ms per frame)\n", index_ms,
-              index_ms / n_log);
-  std::printf("    reading frames      %9.1f ms (%.3f ms per frame)\n", read_ms,
-              read_ms / n_log);
-  std::printf("    tracking            %9.1f ms (%.3f ms per frame)\n", log_track_ms,
-              log_track_ms / n_log);
-  std::printf(
-      "    %.0f frame sets/s (reading alone %.0f /s, tracking alone %.0f /s); %.2f of "
-      "%d objects ok per frame\n",
-      1e3 * n_log / loop_ms, 1e3 * n_log / (index_ms + read_ms),
-      1e3 * n_log / log_track_ms, double(log_ok) / n_log, n_objects);
-  std::printf(
-      "  TrackSequence::RunDetections on %d thread(s), rows to a sink that drops them: "
-      "%.0f frame sets/s (%lld pose rows)\n",
-      pool.num_threads(), 1e3 * n_log / sequence_ms, sequence_rows);
+  const LogResults log = RunLogBench(options, cell, frame_sets.sets, work.path());
+  PrintLogBench(cell, log);
 
   // 3: `retrotrack track --detections` as a child, short and long.
-  struct MemoryRun {
-    int frames = 0;
-    long long rows = 0;  // of its logs
-    ChildRun run;
-    std::string summary;
-  };
-  std::vector<MemoryRun> memory;
-  long bare_kb = 0;
-  int status = 0;
+  MemoryResults memory;
   if (options.memory) {
-    const std::string network_file = (work / "network.json").string();
-    WriteNetworkFile(network_file, network);
-    for (int n : {options.short_frames, options.log_frames}) {
-      const fs::path dir = work / ("sequence_" + std::to_string(n));
-      fs::create_directories(dir);
-      WriteDatasetFile((dir / "dataset.json").string(), SequenceDataset(camera_ids, n));
-      MemoryRun m;
-      m.frames = n;
-      m.rows = log_rows;
-      const std::vector<std::string> run_logs =
-          n == options.log_frames
-              ? logs
-              : WriteLogs(dir, std::to_string(n), camera_ids, sets, n, &m.rows);
-      std::vector<std::string> argv = {options.executable, "track", dir.string(),
-                                       "--network", network_file};
-      for (const std::string& f : object_files) {
-        argv.push_back("--object");
-        argv.push_back(f);
-      }
-      argv.push_back("--out");
-      argv.push_back((dir / "poses.csv").string());
-      for (const std::string& l : run_logs) {
-        argv.push_back("--detections");
-        argv.push_back(l);
-      }
-      for (const char* a : {"--threads", "1", "--quiet"}) argv.push_back(a);
-      const std::string output = (dir / "track.out").string();
-      std::fprintf(stderr, "bench track: retrotrack track --detections, %d frames\n",
-                   n);
-      m.run = launcher->Run(argv, output);
-      m.summary = LastLine(output);
-      if (m.run.exit_code != 0) {
-        std::fprintf(stderr,
-                     "bench track: `%s track` on %d frames exited with %d: %s\n",
-                     options.executable.c_str(), n, m.run.exit_code, m.summary.c_str());
-        status = 1;
-      }
-      memory.push_back(m);
-    }
-    // The bare executable: shared libraries and static data, the floor of
-    // every run.
-    bare_kb =
-        launcher
-            ->Run({options.executable, "--version"}, (work / "version.out").string())
-            .max_rss_kb;
-    std::printf(
-        "\n3. peak memory of `retrotrack track DATASET --detections LOG... --threads "
-        "1` "
-        "(child's ru_maxrss; issue 12: %d frames within 10%% of %d)\n",
-        options.log_frames, options.short_frames);
-    for (const MemoryRun& m : memory) {
-      std::printf(
-          "  %5d frames (%lld log rows): %8.1f MB peak, %.2f s wall, %.2f s cpu (%.0f "
-          "frames/s with startup)\n",
-          m.frames, m.rows, m.run.max_rss_kb / 1024.0, m.run.wall_s, m.run.cpu_s,
-          m.run.wall_s > 0 ? m.frames / m.run.wall_s : 0.0);
-      std::printf("         %s\n", m.summary.c_str());
-    }
-    std::printf("  ratio %d / %d frames: %.3f\n", options.log_frames,
-                options.short_frames,
-                Ratio(memory[1].run.max_rss_kb, memory[0].run.max_rss_kb));
-    std::printf(
-        "  above the bare executable (`%s --version`: %.1f MB peak, mostly shared "
-        "libraries): %+.1f MB and %+.1f MB, ratio %.3f\n",
-        options.executable.c_str(), bare_kb / 1024.0,
-        (memory[0].run.max_rss_kb - bare_kb) / 1024.0,
-        (memory[1].run.max_rss_kb - bare_kb) / 1024.0,
-        Ratio(memory[1].run.max_rss_kb - bare_kb, memory[0].run.max_rss_kb - bare_kb));
-    std::printf("  (children forked from a launcher of %.1f MB, forked at the start)\n",
-                launcher->rss_at_fork_kb() / 1024.0);
+    memory = RunMemoryBench(
+        {options, cell, frame_sets.sets, log, work.path(), launcher.get()});
+    PrintMemory(options, memory);
   }
 
   // 4: accuracy against the truth.
-  std::printf(
-      "\n4. accuracy against the truth (origin translation error, rotation angle; RMS "
-      "over the poses all three methods give)\n");
-  const ErrorStats all = Errors(outcomes, [](size_t) { return true; });
-  PrintErrors("both objects", all, options.frames * n_objects);
-  std::vector<ErrorStats> per_object;
-  for (int o = 0; o < n_objects; ++o) {
-    per_object.push_back(Errors(
-        outcomes, [&](size_t i) { return static_cast<int>(i % n_objects) == o; }));
-    PrintErrors(objects[o].name.c_str(), per_object.back(), options.frames);
-  }
+  const AccuracyResults accuracy = ScoreAccuracy(cell, frame_sets);
+  PrintAccuracy(options, cell, accuracy);
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   std::printf("\nbench track: %.1f s\n", seconds);
 
   if (options.json) {
-    nlohmann::json j;
-    j["frame_sets"] = options.frames;
-    j["cameras"] = n_cameras;
-    j["seed"] = options.seed;
-    j["cost"] = {{"detect_ms", detect_ms / n_sets},
-                 {"name_ms", name_ms / n_sets},
-                 {"detect_name_ms", detect_name_ms},
-                 {"track_ms", track_ms / n_sets},
-                 {"track_over_detect_name", Ratio(track_ms / n_sets, detect_name_ms)},
-                 {"ceres_fits_ms", ceres_ms / n_sets},
-                 {"simple_joint_fit_ms", simple_ms / n_sets},
-                 {"opencv_best_camera_ms", opencv_ms / n_sets}};
-    j["log"] = {{"frames", n_log},
-                {"rows", log_rows},
-                {"index_ms", index_ms},
-                {"read_ms", read_ms},
-                {"track_ms", log_track_ms},
-                {"frames_per_s", 1e3 * n_log / loop_ms},
-                {"read_frames_per_s", 1e3 * n_log / (index_ms + read_ms)},
-                {"track_frames_per_s", 1e3 * n_log / log_track_ms},
-                {"objects_ok_per_frame", double(log_ok) / n_log},
-                {"sequence_threads", pool.num_threads()},
-                {"sequence_frames_per_s", 1e3 * n_log / sequence_ms}};
-    if (!memory.empty()) {
-      nlohmann::json runs = nlohmann::json::array();
-      for (const MemoryRun& m : memory) {
-        runs.push_back({{"frames", m.frames},
-                        {"max_rss_kb", m.run.max_rss_kb},
-                        {"wall_s", m.run.wall_s},
-                        {"cpu_s", m.run.cpu_s},
-                        {"exit_code", m.run.exit_code}});
-      }
-      j["memory"] = {
-          {"runs", runs},
-          {"ratio", Ratio(memory[1].run.max_rss_kb, memory[0].run.max_rss_kb)},
-          {"bare_executable_max_rss_kb", bare_kb},
-          {"ratio_above_bare", Ratio(memory[1].run.max_rss_kb - bare_kb,
-                                     memory[0].run.max_rss_kb - bare_kb)},
-          {"launcher_rss_kb", launcher->rss_at_fork_kb()}};
-    }
-    j["accuracy"] = ErrorsJson(all);
-    for (int o = 0; o < n_objects; ++o) {
-      j["accuracy"]["by_object"][objects[o].name] = ErrorsJson(per_object[o]);
-    }
-    j["seconds"] = seconds;
-    std::printf("%s\n", j.dump().c_str());
+    PrintJson(options, {cell, frame_sets, log, memory, accuracy, seconds});
   }
-  return status;
+  return memory.status;
 }
 
 }  // namespace retrotrack
