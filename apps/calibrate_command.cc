@@ -25,7 +25,7 @@ int RunCalibrate(int argc, char** argv) {
       "objects alone",
       "retrotrack calibrate");
   std::string dataset_path, out_path, world, compare_path;
-  std::vector<std::string> object_files;
+  std::vector<std::string> object_files, fix;
   int threads = 0, rounds = 3;
   bool quiet = false;
   app.add_option("DATASET", dataset_path, "dataset folder (or its dataset.json)")
@@ -38,6 +38,10 @@ int RunCalibrate(int argc, char** argv) {
   app.add_option("--world", world,
                  "the world frame: camera:ID, or object:NAME@FRAME (default: the best "
                  "connected camera's frame)");
+  app.add_option(
+      "--fix", fix,
+      "hold parameters of every camera at their start: fx fy cx cy k1 k2 p1 p2 "
+      "k3, focal, principal, distortion, intrinsics (k3: 0)");
   app.add_option("--max-rounds", rounds,
                  "renaming rounds through the network until the names stop changing")
       ->capture_default_str();
@@ -59,6 +63,12 @@ int RunCalibrate(int argc, char** argv) {
     CalibrateSequenceOptions options;
     options.max_renaming_rounds = rounds;
     options.world = world;
+    try {
+      options.calibrate.init.fixed_intrinsics = FixedIntrinsics(fix);
+    } catch (const InputError& e) {
+      throw UsageError(e.what());
+    }
+    options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
     CalibrateSequence calibration(dataset, objects, object_files, options);
     ProgressPrinter progress("calibrate: detect and name", quiet);
     const auto start = std::chrono::steady_clock::now();

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "modules/core/check.h"
+#include "modules/core/errors.h"
 
 namespace retrotrack {
 
@@ -14,6 +15,41 @@ void CalibrationInput::Add(int camera, int frame, int object,
   ObjectImage& image = images[camera][{frame, object}];
   image.frame = frame;
   image.Add(xyz, uv, sigma);
+}
+
+std::vector<int> FixedIntrinsics(const std::vector<std::string>& names) {
+  static const char* const kParams[] = {"fx", "fy", "cx", "cy", "k1",
+                                        "k2", "p1", "p2", "k3"};
+  std::vector<int> fixed;
+  for (const std::string& name : names) {
+    const auto add = [&](int first, int last) {
+      for (int i = first; i <= last; ++i) fixed.push_back(i);
+    };
+    if (name == "intrinsics") {
+      add(0, 8);
+    } else if (name == "focal") {
+      add(0, 1);
+    } else if (name == "principal") {
+      add(2, 3);
+    } else if (name == "distortion") {
+      add(4, 8);
+    } else {
+      int index = -1;
+      for (int i = 0; i < Camera::kNumParams; ++i) {
+        if (name == kParams[i]) index = i;
+      }
+      if (index < 0) {
+        throw InputError(
+            "--fix " + name +
+            ": expected fx, fy, cx, cy, k1, k2, p1, p2, k3, focal, principal, "
+            "distortion or intrinsics");
+      }
+      fixed.push_back(index);
+    }
+  }
+  std::sort(fixed.begin(), fixed.end());
+  fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
+  return fixed;
 }
 
 namespace {

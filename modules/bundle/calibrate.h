@@ -38,6 +38,11 @@ struct CalibrationInput {
            const Eigen::Vector2d& uv, double sigma);
 };
 
+// Camera::Params indices for --fix names: fx, fy, cx, cy, k1, k2, p1, p2, k3,
+// "focal" (fx, fy), "principal" (cx, cy), "distortion" (k1..k3),
+// "intrinsics" (all); InputError for another name.
+std::vector<int> FixedIntrinsics(const std::vector<std::string>& names);
+
 struct CalibrateOptions {
   CameraInitOptions init;
   CameraGraphOptions graph;

@@ -11,6 +11,7 @@
 
 #include "modules/bundle/reprojection.h"
 #include "modules/core/check.h"
+#include "modules/core/errors.h"
 #include "modules/pose/refine.h"
 
 namespace retrotrack {
@@ -65,9 +66,15 @@ double Adjust(const std::vector<ObjectImage>& images, const std::vector<int>& us
     }
   }
   problem.SetParameterBlockConstant(identity.data());
-  if (fix_k3) {
+  std::vector<int> fixed = options.fixed_intrinsics;
+  if (fix_k3) fixed.push_back(8);
+  std::sort(fixed.begin(), fixed.end());
+  fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
+  if (static_cast<int>(fixed.size()) >= Camera::kNumParams) {
+    problem.SetParameterBlockConstant(intrinsics->data());
+  } else if (!fixed.empty()) {
     problem.SetManifold(intrinsics->data(),
-                        new ceres::SubsetManifold(Camera::kNumParams, {8}));
+                        new ceres::SubsetManifold(Camera::kNumParams, fixed));
   }
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;
@@ -97,6 +104,12 @@ void CameraInitOptions::Check() const {
   CHECK_OPTION("CameraInitOptions", min_images, min_images >= 1);
   CHECK_OPTION("CameraInitOptions", huber_sigmas, huber_sigmas > 0);
   CHECK_OPTION("CameraInitOptions", max_iterations, max_iterations >= 1);
+  for (const int index : fixed_intrinsics) {
+    if (index < 0 || index >= Camera::kNumParams) {
+      throw OptionError("CameraInitOptions.fixed_intrinsics: " + std::to_string(index) +
+                        " is not a camera parameter index (0 to 8)");
+    }
+  }
 }
 
 bool DltProjection(const std::vector<Eigen::Vector3d>& xyz,

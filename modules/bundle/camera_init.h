@@ -68,6 +68,9 @@ struct CameraInitOptions {
   int min_images = 3;  // images with a usable DLT the camera needs
   double huber_sigmas = 3.0;
   int max_iterations = 200;
+  // Camera::Params indices held at their start (the DLT's medians for fx..cy,
+  // 0 for the distortion).
+  std::vector<int> fixed_intrinsics;
 
   void Check() const;  // OptionError naming the field
 };

@@ -5,6 +5,7 @@
 #include "modules/bundle/calibrate.h"
 
 #include "modules/bundle/compare.h"
+#include "modules/core/errors.h"
 
 #include <random>
 
@@ -120,6 +121,27 @@ TEST(CalibrateNetwork, NoisyImagesGiveANetworkThatTriangulates) {
   // The exact network triangulates to nothing.
   EXPECT_LT(CompareNetworks(scene.truth, scene.truth, centre, half, 300, 9).rms_mm,
             1e-6);
+}
+
+// --fix: the named parameters of every camera stay at their start (0 for the
+// distortion) through the initialisation and the adjustment.
+TEST(CalibrateNetwork, FixedParametersStayAtTheirStart) {
+  const Scene scene;
+  CalibrateOptions options;
+  options.init.fixed_intrinsics = FixedIntrinsics({"k3", "p1"});
+  options.adjust.fixed_intrinsics = options.init.fixed_intrinsics;
+  ASSERT_EQ(options.init.fixed_intrinsics, (std::vector<int>{6, 8}));
+  CalibrationResult result;
+  ASSERT_TRUE(CalibrateNetwork(scene.Input(30, 1, 0.0, 4), options, &result))
+      << result.error;
+  for (const NetworkCamera& c : result.network.cameras) {
+    EXPECT_EQ(c.camera.distortion[2], 0.0) << c.camera.id;
+    EXPECT_EQ(c.camera.distortion[4], 0.0) << c.camera.id;
+    EXPECT_NE(c.camera.distortion[3], 0.0) << c.camera.id;
+  }
+  EXPECT_EQ(FixedIntrinsics({"distortion", "focal"}),
+            (std::vector<int>{0, 1, 4, 5, 6, 7, 8}));
+  EXPECT_THROW(FixedIntrinsics({"k4"}), InputError);
 }
 
 TEST(CalibrateNetwork, ACameraThatNeverSeesEnoughIsNamed) {
