@@ -10,6 +10,7 @@
 #include "apps/commands.h"
 #include "modules/bundle/calibrate_sequence.h"
 #include "modules/bundle/compare.h"
+#include "modules/bundle/export.h"
 #include "modules/core/dataset.h"
 #include "modules/core/errors.h"
 #include "modules/core/network.h"
@@ -24,7 +25,7 @@ int RunCalibrate(int argc, char** argv) {
       "known "
       "objects alone",
       "retrotrack calibrate");
-  std::string dataset_path, out_path, world, compare_path;
+  std::string dataset_path, out_path, world, compare_path, opencv_path;
   std::vector<std::string> object_files, fix;
   int threads = 0, rounds = 3;
   bool quiet = false;
@@ -45,6 +46,10 @@ int RunCalibrate(int argc, char** argv) {
   app.add_option("--max-rounds", rounds,
                  "renaming rounds through the network until the names stop changing")
       ->capture_default_str();
+  app.add_option(
+      "--opencv", opencv_path,
+      "also write the network as an OpenCV FileStorage file (YAML; per camera "
+      "camera_matrix, distortion_coefficients, image size, R and T)");
   app.add_option(
       "--compare", compare_path,
       "a known network (a simulated dataset's network_truth.json): print how "
@@ -82,6 +87,7 @@ int RunCalibrate(int argc, char** argv) {
           std::fprintf(stderr, "retrotrack calibrate: %s\n", message.c_str());
         });
     WriteNetworkFile(out_path, run.result.network);
+    if (!opencv_path.empty()) WriteOpenCvNetwork(opencv_path, run.result.network);
     const AdjustSummary& s = run.result.summary;
     std::printf(
         "wrote %s: %zu cameras, world: %s; %d adjustment(s), rms %.4f px over %d "

@@ -6,6 +6,7 @@ retrotrack_add_library(retrotrack_bundle
     calibrate_sequence.cc
     camera_graph.cc
     compare.cc
+    export.cc
     camera_init.cc
     reprojection.cc
   DEPS
@@ -14,4 +15,5 @@ retrotrack_add_library(retrotrack_bundle
     retrotrack_naming
     retrotrack_pipeline
     Ceres::ceres
+    opencv_core
 )

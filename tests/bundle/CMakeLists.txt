@@ -7,4 +7,4 @@ retrotrack_add_test(bundle_adjust_test SRCS adjust_test.cc
 retrotrack_add_test(bundle_calibrate_test SRCS calibrate_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
 retrotrack_add_test(bundle_calibrate_command_test SRCS calibrate_command_test.cc
-                    DEPS retrotrack_commands)
+                    DEPS retrotrack_commands opencv_core)

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
 #include "apps/commands.h"
 #include "modules/bundle/compare.h"
@@ -49,12 +50,13 @@ class CalibrateCommand : public ::testing::Test {
 };
 
 TEST_F(CalibrateCommand, TheNetworkFromImagesAloneTriangulatesLikeTheTrueOne) {
-  const std::string out = Dir() + "/network.json";
+  const std::string out = Dir() + "/network.json", yaml = Dir() + "/network.yaml";
   std::string text;
-  ASSERT_EQ(
-      RunArgs(RunCalibrate,
-              {"calibrate", Sim(), "--object", kCube, "--out", out, "--quiet"}, &text),
-      0)
+  ASSERT_EQ(RunArgs(RunCalibrate,
+                    {"calibrate", Sim(), "--object", kCube, "--out", out, "--opencv",
+                     yaml, "--quiet"},
+                    &text),
+            0)
       << text;
   const Network network = ReadNetworkFile(out);
   const Network truth = ReadNetworkFile(Sim() + "/network_truth.json");
@@ -70,6 +72,30 @@ TEST_F(CalibrateCommand, TheNetworkFromImagesAloneTriangulatesLikeTheTrueOne) {
   for (const NetworkCamera& c : network.cameras) {
     ASSERT_TRUE(c.extra.contains("rms_px"));
     EXPECT_LT(c.extra["rms_px"].get<double>(), 0.1) << c.camera.id;
+  }
+  // The OpenCV export, read back by OpenCV: the same cameras.
+  cv::FileStorage fs(yaml, cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  const cv::FileNode cameras = fs["cameras"];
+  ASSERT_EQ(cameras.size(), network.cameras.size());
+  for (size_t c = 0; c < network.cameras.size(); ++c) {
+    const cv::FileNode node = cameras[static_cast<int>(c)];
+    const NetworkCamera& nc = network.cameras[c];
+    EXPECT_EQ(static_cast<std::string>(node["id"]), nc.camera.id);
+    EXPECT_EQ(static_cast<int>(node["image_width"]), nc.camera.width);
+    cv::Mat K, d, R, T;
+    node["camera_matrix"] >> K;
+    node["distortion_coefficients"] >> d;
+    node["R"] >> R;
+    node["T"] >> T;
+    EXPECT_NEAR(K.at<double>(0, 0), nc.camera.fx, 1e-9);
+    EXPECT_NEAR(K.at<double>(1, 2), nc.camera.cy, 1e-9);
+    EXPECT_NEAR(d.at<double>(0, 4), nc.camera.distortion[4], 1e-12);
+    // x_camera = R x_world + T for a world point.
+    const Eigen::Vector3d X(900, 10, 600);
+    const Eigen::Vector3d expected = nc.T_camera_world * X;
+    cv::Mat x = R * (cv::Mat_<double>(3, 1) << X.x(), X.y(), X.z()) + T;
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(x.at<double>(i), expected[i], 1e-9);
   }
   // The world at camera node3: that camera at the identity.
   const std::string moved = Dir() + "/network_node3.json";
