@@ -30,26 +30,6 @@ double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-// Random poses of the two objects in the working volume (that of
-// CalibrationMotionOptions), uniform rotations, origins 260 mm apart at least.
-std::vector<Rigid3d> RandomScenePoses(std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> uni(-1, 1);
-  std::normal_distribution<double> gauss(0, 1);
-  const Eigen::Vector3d centre(900, 0, 600), half(550, 550, 350);
-  std::vector<Rigid3d> poses;
-  while (poses.size() < 2) {
-    const Eigen::Vector3d t =
-        centre +
-        Eigen::Vector3d(half.x() * uni(rng), half.y() * uni(rng), half.z() * uni(rng));
-    bool clear = true;
-    for (const Rigid3d& p : poses) clear = clear && (p.translation - t).norm() >= 260.0;
-    const Eigen::Quaterniond q =
-        Eigen::Quaterniond(gauss(rng), gauss(rng), gauss(rng), gauss(rng)).normalized();
-    if (clear) poses.emplace_back(q, t);
-  }
-  return poses;
-}
-
 constexpr double kImageGatePx = 1.0;
 
 int AngleBin(double deg) { return std::clamp(static_cast<int>(deg / 10.0), 0, 8); }
@@ -501,6 +481,24 @@ int RunCodesBench(const CodesBenchOptions& options) {
     std::printf("%s\n", j.dump().c_str());
   }
   return wrong == 0 ? 0 : 1;
+}
+
+std::vector<Rigid3d> RandomScenePoses(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> uni(-1, 1);
+  std::normal_distribution<double> gauss(0, 1);
+  const Eigen::Vector3d centre(900, 0, 600), half(550, 550, 350);
+  std::vector<Rigid3d> poses;
+  while (poses.size() < 2) {
+    const Eigen::Vector3d t =
+        centre +
+        Eigen::Vector3d(half.x() * uni(rng), half.y() * uni(rng), half.z() * uni(rng));
+    bool clear = true;
+    for (const Rigid3d& p : poses) clear = clear && (p.translation - t).norm() >= 260.0;
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(gauss(rng), gauss(rng), gauss(rng), gauss(rng)).normalized();
+    if (clear) poses.emplace_back(q, t);
+  }
+  return poses;
 }
 
 }  // namespace retrotrack

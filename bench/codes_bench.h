@@ -9,8 +9,11 @@
 #pragma once
 
 #include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
+
+#include "modules/core/rigid.h"
 
 namespace retrotrack {
 
@@ -91,5 +94,10 @@ CodesBenchResult EvaluateRenderedNaming(const CodesBenchOptions& options);
 // Prints the tables (and a JSON last line with options.json); returns the
 // exit code (1 when any name is wrong).
 int RunCodesBench(const CodesBenchOptions& options);
+
+// Random poses of the two objects (cube, artefact) in the working volume (that
+// of CalibrationMotionOptions), uniform rotations, origins 260 mm apart at
+// least: the scenes of bench codes and bench track.
+std::vector<Rigid3d> RandomScenePoses(std::mt19937_64& rng);
 
 }  // namespace retrotrack

@@ -1,5 +1,7 @@
 #include "bench/track_bench.h"
 
+#include "bench/codes_bench.h"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/resource.h>
@@ -53,26 +55,6 @@ double Ms(Clock::time_point a, Clock::time_point b) {
 
 double Ratio(double a, double b) {
   return b > 0 ? a / b : std::numeric_limits<double>::quiet_NaN();
-}
-
-// Random poses of the two objects in the working volume, uniform rotations,
-// origins 260 mm apart at least (as bench/codes_bench.cc).
-std::vector<Rigid3d> RandomScenePoses(std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> uni(-1, 1);
-  std::normal_distribution<double> gauss(0, 1);
-  const Eigen::Vector3d centre(900, 0, 600), half(550, 550, 350);
-  std::vector<Rigid3d> poses;
-  while (poses.size() < 2) {
-    const Eigen::Vector3d t =
-        centre +
-        Eigen::Vector3d(half.x() * uni(rng), half.y() * uni(rng), half.z() * uni(rng));
-    bool clear = true;
-    for (const Rigid3d& p : poses) clear = clear && (p.translation - t).norm() >= 260.0;
-    const Eigen::Quaterniond q =
-        Eigen::Quaterniond(gauss(rng), gauss(rng), gauss(rng), gauss(rng)).normalized();
-    if (clear) poses.emplace_back(q, t);
-  }
-  return poses;
 }
 
 // The resident set of this process now (kB, /proc/self/status VmRSS).

@@ -9,13 +9,13 @@
 #include "modules/bundle/reprojection.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/core/thread_pool.h"
+#include "modules/pose/ceres_options.h"
+#include "modules/pose/refine.h"
 
 namespace retrotrack {
 
 namespace {
-
-// Median of a 2D Gaussian residual's length, in sigmas: sqrt(2 ln 2).
-constexpr double kMedianRayleigh = 1.1774100225154747;
 
 struct Blocks {
   std::vector<std::array<double, Camera::kNumParams>> intrinsics;
@@ -49,8 +49,9 @@ ceres::Solver::Summary Solve(const AdjustOptions& options,
           new ceres::SubsetManifold(Camera::kNumParams, options.fixed_intrinsics));
     }
   }
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::SPARSE_SCHUR;
+  ceres::Solver::Options solver =
+      PreciseSolverOptions(ceres::SPARSE_SCHUR, options.max_iterations, 1e-12,
+                           GlobalThreadPool().num_threads());
   auto* ordering = new ceres::ParameterBlockOrdering;
   for (auto& frame : blocks->frames) {
     if (ceres_problem.HasParameterBlock(frame.data())) {
@@ -63,12 +64,6 @@ ceres::Solver::Summary Solve(const AdjustOptions& options,
     ordering->AddElementToGroup(blocks->intrinsics[c].data(), 1);
   }
   solver.linear_solver_ordering.reset(ordering);
-  solver.max_num_iterations = options.max_iterations;
-  solver.function_tolerance = 1e-12;
-  solver.parameter_tolerance = 1e-12;
-  solver.gradient_tolerance = 1e-14;
-  solver.num_threads = 2;
-  solver.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &ceres_problem, &summary);
   return summary;
@@ -152,9 +147,8 @@ void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
       if (!problem->observations[i].rejected) used.push_back(r[i]);
     }
     if (used.empty()) break;
-    std::nth_element(used.begin(), used.begin() + used.size() / 2, used.end());
     const double limit =
-        options.reject_sigmas * std::max(1.0, used[used.size() / 2] / kMedianRayleigh);
+        options.reject_sigmas * std::max(1.0, RobustResidualScale(&used));
     int newly = 0;
     for (size_t i = 0; i < r.size(); ++i) {
       if (!problem->observations[i].rejected && r[i] > limit) {

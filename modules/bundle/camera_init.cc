@@ -12,6 +12,7 @@
 #include "modules/bundle/reprojection.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/pose/ceres_options.h"
 #include "modules/pose/refine.h"
 
 namespace retrotrack {
@@ -76,19 +77,13 @@ double Adjust(const std::vector<ObjectImage>& images, const std::vector<int>& us
     problem.SetManifold(intrinsics->data(),
                         new ceres::SubsetManifold(Camera::kNumParams, fixed));
   }
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_SCHUR;
+  ceres::Solver::Options solver =
+      PreciseSolverOptions(ceres::DENSE_SCHUR, options.max_iterations, 1e-12, 1);
   auto* ordering = new ceres::ParameterBlockOrdering;
   for (auto& pose : *poses) ordering->AddElementToGroup(pose.data(), 0);
   ordering->AddElementToGroup(intrinsics->data(), 1);
   ordering->AddElementToGroup(identity.data(), 1);
   solver.linear_solver_ordering.reset(ordering);
-  solver.max_num_iterations = options.max_iterations;
-  solver.function_tolerance = 1e-12;
-  solver.parameter_tolerance = 1e-12;
-  solver.gradient_tolerance = 1e-14;
-  solver.num_threads = 1;
-  solver.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
   return summary.final_cost;

@@ -13,6 +13,7 @@
 #include <ceres/rotation.h>
 
 #include "modules/core/check.h"
+#include "modules/pose/ceres_options.h"
 
 namespace retrotrack {
 
@@ -126,16 +127,9 @@ bool RefinePoseCeres(const std::vector<PoseView>& views,
   double delta[6] = {0, 0, 0, 0, 0, 0};
   ceres::Problem problem;
   BuildProblem(views, options, *T_world_object, delta, &problem);
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_QR;
-  solver.max_num_iterations = options.max_iterations;
-  // To the precision of the hand-written solver (its step tolerance); Ceres'
-  // default cost tolerance of 1e-6 stops 1e-4 mm short on noisy images.
-  solver.parameter_tolerance = options.step_tolerance;
-  solver.function_tolerance = 1e-14;
-  solver.gradient_tolerance = 1e-14;
-  solver.num_threads = 1;
-  solver.logging_type = ceres::SILENT;
+  // To the precision of the hand-written solver (its step tolerance).
+  const ceres::Solver::Options solver = PreciseSolverOptions(
+      ceres::DENSE_QR, options.max_iterations, options.step_tolerance);
   ceres::Solver::Summary result;
   ceres::Solve(solver, &problem, &result);
   if (!result.IsSolutionUsable()) return false;

@@ -158,6 +158,14 @@ Eigen::Matrix<double, 2, 6> NormalizedProjectionJacobian(const Eigen::Vector3d& 
   return J;
 }
 
+double RobustResidualScale(std::vector<double>* normalised) {
+  if (normalised->empty()) return 0.0;
+  constexpr double kMedianRayleigh = 1.1774100225154747;  // sqrt(2 ln 2)
+  const auto middle = normalised->begin() + normalised->size() / 2;
+  std::nth_element(normalised->begin(), middle, normalised->end());
+  return *middle / kMedianRayleigh;
+}
+
 Eigen::Matrix2d DistortionJacobian(const Camera& camera, const Eigen::Vector2d& xy) {
   const double k1 = camera.distortion[0], k2 = camera.distortion[1];
   const double p1 = camera.distortion[2], p2 = camera.distortion[3];

@@ -109,6 +109,11 @@ bool RefinePose(const std::vector<PoseView>& views, const PoseRefineOptions& opt
 bool RefinePose(const PoseView& view, const PoseRefineOptions& options,
                 Rigid3d* T_world_object, PoseSummary* summary = nullptr);
 
+// The robust scale of 2D residuals given as their lengths in sigmas: their
+// median over a 2D Gaussian's (sqrt(2 ln 2)), so 1 when the sigmas are true.
+// Reorders *normalised; 0 for none.
+double RobustResidualScale(std::vector<double>* normalised);
+
 // d(x/z, y/z) of a point X (camera frame) for the left update of its pose:
 // columns w (rotation), then dt.
 Eigen::Matrix<double, 2, 6> NormalizedProjectionJacobian(const Eigen::Vector3d& X);

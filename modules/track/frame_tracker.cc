@@ -16,8 +16,6 @@ namespace {
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 constexpr double kPi = 3.14159265358979323846;
-// Median of a 2D Gaussian residual's length, in sigmas: sqrt(2 ln 2).
-constexpr double kMedianRayleigh = 1.1774100225154747;
 
 Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d S;
@@ -232,8 +230,7 @@ bool FrameTracker::FitRobust(int object, const std::vector<CameraDetections>& im
     *T = trial;
     NormalisedResiduals(*T, obs->size(), &r);
     std::vector<double> sorted = r;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double scale = std::max(1.0, sorted[sorted.size() / 2] / kMedianRayleigh);
+    const double scale = std::max(1.0, RobustResidualScale(&sorted));
     const double limit = options_.reject_sigmas * scale;
     // The worst observation only, then refit: one wrong name drags the
     // others' residuals.
@@ -418,8 +415,7 @@ void FrameTracker::FinalFit(int object, const std::vector<CameraDetections>& ima
       dof > 0) {
     std::vector<double> r;
     NormalisedResiduals(fitted, obs->size(), &r);
-    std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
-    const double scale = r[r.size() / 2] / kMedianRayleigh;
+    const double scale = RobustResidualScale(&r);
     out->sigma_scale = scale * std::sqrt(2.0 * n / dof);
     out->covariance *= out->sigma_scale * out->sigma_scale;
   }
