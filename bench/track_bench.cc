@@ -283,7 +283,8 @@ bool SingleCameraPnP(const ObjectModel& object,
   if (best < 0 || best_xyz.size() < 4) return false;
   const Camera& cam = cameras[best].camera;
   const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
-  const std::vector<double> dist(cam.distortion.begin(), cam.distortion.end());
+  const std::vector<double> dist(cam.distortion.begin(),
+                                 cam.distortion.begin() + cam.num_distortion);
   cv::Mat rvec, tvec;
   bool solved = false;
   try {

@@ -28,7 +28,8 @@ ceres::Solver::Summary Solve(const AdjustOptions& options,
   for (const NetworkProblem::Observation& o : problem.observations) {
     if (o.rejected) continue;
     ceres_problem.AddResidualBlock(
-        MakeReprojectionCost(o.xyz_object, o.uv_px, o.sigma_px),
+        MakeReprojectionCost(problem.cameras[o.camera].camera.num_distortion,
+                             o.xyz_object, o.uv_px, o.sigma_px),
         new ceres::HuberLoss(options.huber_sigmas), blocks->intrinsics[o.camera].data(),
         blocks->cameras[o.camera].data(), blocks->frames[o.frame].data());
   }
@@ -41,12 +42,15 @@ ceres::Solver::Summary Solve(const AdjustOptions& options,
         std::find(options.fixed_cameras.begin(), options.fixed_cameras.end(),
                   static_cast<int>(c)) != options.fixed_cameras.end();
     if (fixed_pose) ceres_problem.SetParameterBlockConstant(pose);
-    if (options.fixed_intrinsics.size() >= Camera::kNumParams) {
+    const int size = problem.cameras[c].camera.NumParams();
+    std::vector<int> fixed;
+    for (const int i : options.fixed_intrinsics) {
+      if (i < size) fixed.push_back(i);
+    }
+    if (static_cast<int>(fixed.size()) >= size) {
       ceres_problem.SetParameterBlockConstant(intrinsics);
-    } else if (!options.fixed_intrinsics.empty()) {
-      ceres_problem.SetManifold(
-          intrinsics,
-          new ceres::SubsetManifold(Camera::kNumParams, options.fixed_intrinsics));
+    } else if (!fixed.empty()) {
+      ceres_problem.SetManifold(intrinsics, new ceres::SubsetManifold(size, fixed));
     }
   }
   ceres::Solver::Options solver =
@@ -96,7 +100,7 @@ void AdjustOptions::Check() const {
   for (const int index : fixed_intrinsics) {
     if (index < 0 || index >= Camera::kNumParams) {
       throw OptionError("AdjustOptions.fixed_intrinsics: " + std::to_string(index) +
-                        " is not a camera parameter index (0 to 8)");
+                        " is not a camera parameter index (0 to 17)");
     }
   }
 }

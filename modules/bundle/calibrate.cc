@@ -18,21 +18,22 @@ void CalibrationInput::Add(int camera, int frame, int object,
 }
 
 std::vector<int> FixedIntrinsics(const std::vector<std::string>& names) {
-  static const char* const kParams[] = {"fx", "fy", "cx", "cy", "k1",
-                                        "k2", "p1", "p2", "k3"};
+  static const char* const kParams[Camera::kNumParams] = {
+      "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2",   "k3",
+      "k4", "k5", "k6", "s1", "s2", "s3", "s4", "tauX", "tauY"};
   std::vector<int> fixed;
   for (const std::string& name : names) {
     const auto add = [&](int first, int last) {
       for (int i = first; i <= last; ++i) fixed.push_back(i);
     };
     if (name == "intrinsics") {
-      add(0, 8);
+      add(0, Camera::kNumParams - 1);
     } else if (name == "focal") {
       add(0, 1);
     } else if (name == "principal") {
       add(2, 3);
     } else if (name == "distortion") {
-      add(4, 8);
+      add(4, Camera::kNumParams - 1);
     } else {
       int index = -1;
       for (int i = 0; i < Camera::kNumParams; ++i) {
@@ -41,8 +42,8 @@ std::vector<int> FixedIntrinsics(const std::vector<std::string>& names) {
       if (index < 0) {
         throw InputError(
             "--fix " + name +
-            ": expected fx, fy, cx, cy, k1, k2, p1, p2, k3, focal, principal, "
-            "distortion or intrinsics");
+            ": expected fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6, s1, s2, s3, "
+            "s4, tauX, tauY, focal, principal, distortion or intrinsics");
       }
       fixed.push_back(index);
     }

@@ -62,7 +62,7 @@ double Adjust(const std::vector<ObjectImage>& images, const std::vector<int>& us
       ceres::LossFunction* loss =
           robust ? new ceres::HuberLoss(options.huber_sigmas) : nullptr;
       problem.AddResidualBlock(
-          MakeReprojectionCost(image.xyz_object[i], image.uv_px[i], sigma), loss,
+          MakeReprojectionCost(5, image.xyz_object[i], image.uv_px[i], sigma), loss,
           intrinsics->data(), identity.data(), (*poses)[k].data());
     }
   }
@@ -71,11 +71,15 @@ double Adjust(const std::vector<ObjectImage>& images, const std::vector<int>& us
   if (fix_k3) fixed.push_back(8);
   std::sort(fixed.begin(), fixed.end());
   fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
-  if (static_cast<int>(fixed.size()) >= Camera::kNumParams) {
+  // The start is the 5-coefficient model: longer lists' indices are ignored.
+  constexpr int kSize = 4 + 5;
+  fixed.erase(
+      std::remove_if(fixed.begin(), fixed.end(), [](int i) { return i >= kSize; }),
+      fixed.end());
+  if (static_cast<int>(fixed.size()) >= kSize) {
     problem.SetParameterBlockConstant(intrinsics->data());
   } else if (!fixed.empty()) {
-    problem.SetManifold(intrinsics->data(),
-                        new ceres::SubsetManifold(Camera::kNumParams, fixed));
+    problem.SetManifold(intrinsics->data(), new ceres::SubsetManifold(kSize, fixed));
   }
   ceres::Solver::Options solver =
       PreciseSolverOptions(ceres::DENSE_SCHUR, options.max_iterations, 1e-12, 1);
@@ -102,7 +106,7 @@ void CameraInitOptions::Check() const {
   for (const int index : fixed_intrinsics) {
     if (index < 0 || index >= Camera::kNumParams) {
       throw OptionError("CameraInitOptions.fixed_intrinsics: " + std::to_string(index) +
-                        " is not a camera parameter index (0 to 8)");
+                        " is not a camera parameter index (0 to 17)");
     }
   }
 }
@@ -217,7 +221,8 @@ bool InitializeCamera(const std::vector<ObjectImage>& images, int width, int hei
   camera.fy = init->dlt_median[1];
   camera.cx = init->dlt_median[2];
   camera.cy = init->dlt_median[3];
-  camera.distortion = {0, 0, 0, 0, 0};
+  camera.distortion = {};
+  camera.num_distortion = 5;
   // Each image's pose with the common pinhole, from its DLT pose.
   PoseRefineOptions refine;
   refine.loss = PoseLoss::kHuber;

@@ -19,9 +19,11 @@ void WriteOpenCvNetwork(const std::string& path, const Network& network) {
   for (const NetworkCamera& c : network.cameras) {
     const Camera& cam = c.camera;
     const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
-    const cv::Matx<double, 1, 5> d(cam.distortion[0], cam.distortion[1],
-                                   cam.distortion[2], cam.distortion[3],
-                                   cam.distortion[4]);
+    const cv::Mat d =
+        cv::Mat(std::vector<double>(cam.distortion.begin(),
+                                    cam.distortion.begin() + cam.num_distortion),
+                true)
+            .reshape(1, 1);
     const Eigen::Matrix3d R = c.T_camera_world.RotationMatrix();
     cv::Matx33d Rcv;
     for (int i = 0; i < 3; ++i) {
@@ -32,8 +34,8 @@ void WriteOpenCvNetwork(const std::string& path, const Network& network) {
                         c.T_camera_world.translation.z());
     fs << "{"
        << "id" << cam.id << "image_width" << cam.width << "image_height" << cam.height
-       << "camera_matrix" << cv::Mat(K) << "distortion_coefficients" << cv::Mat(d)
-       << "R" << cv::Mat(Rcv) << "T" << cv::Mat(T) << "}";
+       << "camera_matrix" << cv::Mat(K) << "distortion_coefficients" << d << "R"
+       << cv::Mat(Rcv) << "T" << cv::Mat(T) << "}";
   }
   fs << "]";
   fs.release();

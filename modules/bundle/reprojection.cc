@@ -5,11 +5,13 @@
 #include <Eigen/Geometry>
 
 #include "modules/core/camera.h"
+#include "modules/core/errors.h"
 
 namespace retrotrack {
 
 namespace {
 
+template <int N>
 struct ReprojectionCost {
   ReprojectionCost(const Eigen::Vector3d& xyz, const Eigen::Vector2d& uv, double sigma)
       : xyz_(xyz), uv_(uv), inverse_sigma_(1.0 / sigma) {}
@@ -25,7 +27,7 @@ struct ReprojectionCost {
     ceres::AngleAxisRotatePoint(T_camera_world, p_world, p_camera);
     for (int i = 0; i < 3; ++i) p_camera[i] += T_camera_world[3 + i];
     T uv[2];
-    if (!OpenCVProject(intrinsics, p_camera, uv)) return false;
+    if (!OpenCVProjectN<N>(intrinsics, p_camera, uv)) return false;
     residual[0] = (uv[0] - T(uv_.x())) * T(inverse_sigma_);
     residual[1] = (uv[1] - T(uv_.y())) * T(inverse_sigma_);
     return true;
@@ -36,13 +38,32 @@ struct ReprojectionCost {
   const double inverse_sigma_;
 };
 
+template <int N>
+ceres::CostFunction* MakeCost(const Eigen::Vector3d& xyz_object,
+                              const Eigen::Vector2d& uv_px, double sigma_px) {
+  return new ceres::AutoDiffCostFunction<ReprojectionCost<N>, 2, 4 + N, 6, 6>(
+      new ReprojectionCost<N>(xyz_object, uv_px, sigma_px));
+}
+
 }  // namespace
 
-ceres::CostFunction* MakeReprojectionCost(const Eigen::Vector3d& xyz_object,
+ceres::CostFunction* MakeReprojectionCost(int num_distortion,
+                                          const Eigen::Vector3d& xyz_object,
                                           const Eigen::Vector2d& uv_px,
                                           double sigma_px) {
-  return new ceres::AutoDiffCostFunction<ReprojectionCost, 2, Camera::kNumParams, 6, 6>(
-      new ReprojectionCost(xyz_object, uv_px, sigma_px));
+  switch (num_distortion) {
+    case 5:
+      return MakeCost<5>(xyz_object, uv_px, sigma_px);
+    case 8:
+      return MakeCost<8>(xyz_object, uv_px, sigma_px);
+    case 12:
+      return MakeCost<12>(xyz_object, uv_px, sigma_px);
+    case 14:
+      return MakeCost<14>(xyz_object, uv_px, sigma_px);
+    default:
+      throw InternalError("MakeReprojectionCost: " + std::to_string(num_distortion) +
+                          " distortion coefficients (expected 5, 8, 12 or 14)");
+  }
 }
 
 std::array<double, 6> PoseBlock(const Rigid3d& T) {

@@ -4,14 +4,15 @@
 // (reprojection.cc) instantiates the templates: Ceres' autodiff compiles
 // slowly.
 //
-// Parameter blocks: camera intrinsics [fx, fy, cx, cy, k1, k2, p1, p2, k3]
-// (Camera::Params order), the camera's pose T_camera_world and the object's
-// pose T_world_object, each as a 6-vector [angle-axis (rad), translation
-// (mm)]. Holding T_camera_world constant at the identity makes the object's
-// block T_camera_object (one camera's own start, camera_init.h).
+// Parameter blocks: camera intrinsics [fx, fy, cx, cy, k1, k2, p1, p2, k3,
+// ...] (Camera::Params order, 4 + num_distortion of them), the camera's pose
+// T_camera_world and the object's pose T_world_object, each as a 6-vector [angle-axis
+// (rad), translation (mm)]. Holding T_camera_world constant at the identity makes the
+// object's block T_camera_object (one camera's own start, camera_init.h).
 //
 // Usage:
-//   ceres::CostFunction* cost = MakeReprojectionCost(xyz_object, uv_px, sigma_px);
+//   ceres::CostFunction* cost =
+//       MakeReprojectionCost(camera.num_distortion, xyz_object, uv_px, sigma_px);
 //   problem.AddResidualBlock(cost, loss, intrinsics, T_camera_world, T_world_object);
 #pragma once
 
@@ -29,7 +30,8 @@ namespace retrotrack {
 
 // Two residuals, (u, v) error over sigma_px; an evaluation with the target
 // behind the camera fails (Ceres then rejects the step).
-ceres::CostFunction* MakeReprojectionCost(const Eigen::Vector3d& xyz_object,
+ceres::CostFunction* MakeReprojectionCost(int num_distortion,
+                                          const Eigen::Vector3d& xyz_object,
                                           const Eigen::Vector2d& uv_px,
                                           double sigma_px);
 

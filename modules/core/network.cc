@@ -60,10 +60,14 @@ NetworkCamera CameraFromJson(const JsonReader& r, const nlohmann::json& j,
   camera.cy = r.Number(r.Member(j, path, "cy"), JsonPath(path, "cy"));
   const std::string dist_path = JsonPath(path, "distortion");
   const nlohmann::json& dist = r.Member(j, path, "distortion");
-  if (!dist.is_array() || dist.size() != 5) {
-    r.Fail(dist_path, "expected 5 numbers [k1, k2, p1, p2, k3], got " + dist.dump());
+  if (!dist.is_array() || !IsDistortionCount(static_cast<int>(dist.size()))) {
+    r.Fail(dist_path,
+           "expected 5, 8, 12 or 14 numbers in OpenCV's order [k1, k2, p1, p2, k3, "
+           "k4, k5, k6, s1, s2, s3, s4, tauX, tauY], got " +
+               dist.dump());
   }
-  for (size_t i = 0; i < 5; ++i) {
+  camera.num_distortion = static_cast<int>(dist.size());
+  for (size_t i = 0; i < dist.size(); ++i) {
     camera.distortion[i] = r.Number(dist[i], JsonPath(dist_path, i));
   }
   nc.T_camera_world = r.Transform(r.Member(j, path, "T_camera_world"),
@@ -116,7 +120,8 @@ nlohmann::json NetworkToJson(const Network& network) {
     j["fy"] = c.fy;
     j["cx"] = c.cx;
     j["cy"] = c.cy;
-    j["distortion"] = c.distortion;
+    j["distortion"] = std::vector<double>(c.distortion.begin(),
+                                          c.distortion.begin() + c.num_distortion);
     j["T_camera_world"] = TransformToJson(nc.T_camera_world);
     cameras.push_back(std::move(j));
   }

@@ -154,7 +154,7 @@ double MatchResiduals(const ObjectModel& object, const Camera& camera, const Rig
     if (b < 0) continue;
     const Eigen::Vector3d X = T * object.targets[t].xyz;
     double p[2];
-    if (!OpenCVProject(params.data(), X.data(), p)) {
+    if (!OpenCVProject(params.data(), camera.num_distortion, X.data(), p)) {
       if (max_px != nullptr) *max_px = 1e9;
       return 1e9;
     }

@@ -31,6 +31,7 @@ struct ReprojectionResidual {
         R_cw_(T_camera_world.RotationMatrix()),
         t_cw_(T_camera_world.translation),
         params_(camera.Params()),
+        num_distortion_(camera.num_distortion),
         uv_(uv),
         inverse_sigma_(1.0 / sigma) {}
 
@@ -49,7 +50,7 @@ struct ReprojectionResidual {
     T params[Camera::kNumParams];
     for (int i = 0; i < Camera::kNumParams; ++i) params[i] = T(params_[i]);
     T uv[2];
-    if (!OpenCVProject(params, X, uv)) return false;  // behind the camera
+    if (!OpenCVProject(params, num_distortion_, X, uv)) return false;  // behind
     residual[0] = (uv[0] - T(uv_.x())) * T(inverse_sigma_);
     residual[1] = (uv[1] - T(uv_.y())) * T(inverse_sigma_);
     return true;
@@ -59,6 +60,7 @@ struct ReprojectionResidual {
   const Eigen::Matrix3d R_cw_;
   const Eigen::Vector3d t_cw_;
   const std::array<double, Camera::kNumParams> params_;
+  const int num_distortion_;
   const Eigen::Vector2d uv_;
   const double inverse_sigma_;
 };

@@ -43,7 +43,7 @@ void PredictTargetImages(const ObjectModel& object, const Camera& camera,
       }
     }
     double uv[2];
-    if (!OpenCVProject(params.data(), X.data(), uv)) continue;
+    if (!OpenCVProject(params.data(), camera.num_distortion, X.data(), uv)) continue;
     im.uv_px = Eigen::Vector2d(uv[0], uv[1]);
     if (camera.width > 0 && !camera.IsInImage(im.uv_px, options.image_margin_px))
       continue;

@@ -18,13 +18,6 @@ namespace {
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
-bool IsPinhole(const Camera& camera) {
-  for (double d : camera.distortion) {
-    if (d != 0.0) return false;
-  }
-  return true;
-}
-
 // The robust weight of a residual s (in sigmas) for iteratively reweighted
 // least squares, and its cost rho(s^2) / 2.
 double RobustWeight(const PoseRefineOptions& o, double s, double* cost) {
@@ -73,7 +66,7 @@ bool Linearize(const Views& views, const PoseRefineOptions& options,
   *lin = Linearization();
   for (const PoseView& view : views) {
     const Camera& cam = *view.camera;
-    const bool pinhole = IsPinhole(cam);
+    const bool pinhole = cam.IsPinhole();
     const Eigen::Matrix3d R_cw = view.T_camera_world.RotationMatrix();
     const Eigen::Vector3d& t_cw = view.T_camera_world.translation;
     // A single camera whose frame is the world (naming): no transform.
@@ -103,7 +96,7 @@ bool Linearize(const Views& views, const PoseRefineOptions& options,
         J.row(1) *= cam.fy;
       } else {
         double uv[2] = {0, 0};
-        OpenCVProject(params.data(), X.data(), uv);
+        OpenCVProject(params.data(), cam.num_distortion, X.data(), uv);
         r = Eigen::Vector2d(uv[0], uv[1]) - view.uv_px[k];
         J = DistortionJacobian(cam, X.head<2>() / X.z()) * J;
       }
@@ -167,18 +160,8 @@ double RobustResidualScale(std::vector<double>* normalised) {
 }
 
 Eigen::Matrix2d DistortionJacobian(const Camera& camera, const Eigen::Vector2d& xy) {
-  const double k1 = camera.distortion[0], k2 = camera.distortion[1];
-  const double p1 = camera.distortion[2], p2 = camera.distortion[3];
-  const double k3 = camera.distortion[4];
-  const double x = xy.x(), y = xy.y();
-  const double r2 = x * x + y * y;
-  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
-  Eigen::Matrix2d D;
-  D(0, 0) = radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x;
-  D(0, 1) = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
-  D(1, 0) = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
-  D(1, 1) = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+  Eigen::Vector2d distorted;
+  Eigen::Matrix2d D = camera.DistortNormalized(xy, &distorted);
   D.row(0) *= camera.fx;
   D.row(1) *= camera.fy;
   return D;

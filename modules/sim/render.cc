@@ -140,7 +140,9 @@ bool SeeTarget(const Camera& camera, const double* params,
       return false;
     }
   }
-  if (!OpenCVProject(params, X.data(), view->uv.data())) return false;
+  if (!OpenCVProject(params, camera.num_distortion, X.data(), view->uv.data())) {
+    return false;
+  }
   return camera.IsInImage(view->uv);
 }
 
@@ -154,8 +156,9 @@ struct RimImage {
 // circle: the tangent points of the cone from the camera centre) into *rim,
 // an even number of points at most PSF/2 apart. False when a point does not
 // project.
-bool ProjectRim(const double* params, const Rigid3d& T_camera_object,
-                const Target& target, const TargetView& view, double f_px, double sigma,
+bool ProjectRim(const double* params, int num_distortion,
+                const Rigid3d& T_camera_object, const Target& target,
+                const TargetView& view, double f_px, double sigma,
                 std::vector<Eigen::Vector2d>* rim, RimImage* image) {
   const Eigen::Vector3d& X = view.X;
   const double radius_mm = view.radius_mm, distance = view.distance;
@@ -186,7 +189,7 @@ bool ProjectRim(const double* params, const Rigid3d& T_camera_object,
     const Eigen::Vector3d P =
         rim_centre + rim_radius * (std::cos(psi) * e1 + std::sin(psi) * e2);
     Eigen::Vector2d& q = (*rim)[j];
-    if (!OpenCVProject(params, P.data(), q.data())) return false;
+    if (!OpenCVProject(params, num_distortion, P.data(), q.data())) return false;
     image->umin = std::min(image->umin, q.x());
     image->umax = std::max(image->umax, q.x());
     image->vmin = std::min(image->vmin, q.y());
@@ -283,8 +286,8 @@ void ImageRenderer::Render(const Camera& camera, const Rigid3d& T_camera_world,
         continue;
       }
       RimImage rim;
-      if (!ProjectRim(params.data(), T_camera_object, target, view, f_px, sigma, &rim_,
-                      &rim)) {
+      if (!ProjectRim(params.data(), camera.num_distortion, T_camera_object, target,
+                      view, f_px, sigma, &rim_, &rim)) {
         continue;
       }
       // Radiance in DN per unit of covered image area.

@@ -140,8 +140,9 @@ TEST(CalibrateNetwork, FixedParametersStayAtTheirStart) {
     EXPECT_NE(c.camera.distortion[3], 0.0) << c.camera.id;
   }
   EXPECT_EQ(FixedIntrinsics({"distortion", "focal"}),
-            (std::vector<int>{0, 1, 4, 5, 6, 7, 8}));
-  EXPECT_THROW(FixedIntrinsics({"k4"}), InputError);
+            (std::vector<int>{0, 1, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17}));
+  EXPECT_EQ(FixedIntrinsics({"k3", "s1", "tauY"}), (std::vector<int>{8, 12, 17}));
+  EXPECT_THROW(FixedIntrinsics({"k7"}), InputError);
 }
 
 TEST(CalibrateNetwork, ACameraThatNeverSeesEnoughIsNamed) {

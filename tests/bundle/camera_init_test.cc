@@ -170,7 +170,7 @@ TEST(InitializeCamera, NoisyCentresGiveTheCameraToTheirPrecision) {
   // Least squares leaves the fitted images off the truth by the noise times
   // sqrt(parameters / residuals): each image's pose rests on its own dozen
   // targets. A model biased by wrong intrinsics would be farther off.
-  const double parameters = 6.0 * init.used.size() + Camera::kNumParams;
+  const double parameters = 6.0 * init.used.size() + init.camera.NumParams();
   const double expected = 0.05 * std::sqrt(2.0) * std::sqrt(parameters / (2.0 * n));
   EXPECT_LT(model_rms, 1.25 * expected) << "the model against the noise-free images";
   EXPECT_GT(model_rms, 0.75 * expected);

@@ -981,16 +981,42 @@ TEST_F(IoTest, NetworkUnknownModel) {
                            {"net.json: cameras[0].model:", "fisheye", "opencv"});
 }
 
-TEST_F(IoTest, NetworkDistortionNotFiveNumbers) {
+TEST_F(IoTest, NetworkDistortionNotAnOpenCvList) {
   json j = NetworkJson();
   j["cameras"][0]["distortion"] = {0.1, 0.2, 0.0, 0.0};
   const std::string path = WriteJson("net.json", j);
+  ExpectError<FormatError>(
+      [&] { ReadNetworkFile(path); },
+      {"net.json: cameras[0].distortion:", "5, 8, 12 or 14 numbers"});
+  j["cameras"][0]["distortion"] = std::vector<double>(9, 0.0);
+  WriteJson("net.json", j);
   ExpectError<FormatError>([&] { ReadNetworkFile(path); },
-                           {"net.json: cameras[0].distortion:", "5 numbers"});
+                           {"net.json: cameras[0].distortion:", "got [0.0,0.0"});
   j["cameras"][0]["distortion"] = {0.1, 0.2, 0.0, 0.0, true};
   WriteJson("net.json", j);
   ExpectError<FormatError>([&] { ReadNetworkFile(path); },
                            {"net.json: cameras[0].distortion[4]: expected a number"});
+}
+
+// OpenCV's longer lists (spec section 1) are read and written at their
+// length.
+TEST_F(IoTest, NetworkLongerDistortionListsRoundTrip) {
+  for (const int n : {8, 12, 14}) {
+    json j = NetworkJson();
+    std::vector<double> dist(n);
+    for (int i = 0; i < n; ++i) dist[i] = 0.001 * (i + 1);
+    j["cameras"][0]["distortion"] = dist;
+    const Network network = ReadNetworkFile(WriteJson("net.json", j));
+    const Camera& c = network.cameras[0].camera;
+    EXPECT_EQ(c.num_distortion, n);
+    EXPECT_EQ(c.NumParams(), 4 + n);
+    for (int i = 0; i < n; ++i) EXPECT_EQ(c.distortion[i], dist[i]);
+    for (int i = n; i < Camera::kMaxDistortion; ++i) EXPECT_EQ(c.distortion[i], 0.0);
+    EXPECT_EQ(network.cameras[1].camera.num_distortion, 5);
+    const json out = NetworkToJson(network);
+    EXPECT_EQ(out["cameras"][0]["distortion"].get<std::vector<double>>(), dist);
+    EXPECT_EQ(out["cameras"][1]["distortion"].size(), 5u);
+  }
 }
 
 TEST_F(IoTest, NetworkDuplicateCameraIds) {

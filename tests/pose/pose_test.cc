@@ -187,18 +187,53 @@ TEST(RefinePose, TooFewObservationsAreRefusedAndBadOptionsThrow) {
   EXPECT_THROW(bad.Check(), OptionError);
 }
 
+// OpenCV's longer models: rational, thin prism and tilted-sensor terms.
+Camera LongModelCamera(const std::string& id, double k1, int num_distortion) {
+  Camera c = TestCamera(id, k1);
+  c.distortion = {k1,    0.08, 2e-4,  -1e-4, 0.0,  0.01, -0.006,
+                  0.002, 3e-4, -1e-4, -2e-4, 5e-5, 2e-3, -1.5e-3};
+  c.num_distortion = num_distortion;
+  for (int i = num_distortion; i < Camera::kMaxDistortion; ++i) c.distortion[i] = 0;
+  return c;
+}
+
+TEST(RefinePose, LongerDistortionModelsRecoverThePose) {
+  for (const int model : {8, 12, 14}) {
+    Rig rig;
+    rig.cameras = {LongModelCamera("a", -0.12, model),
+                   LongModelCamera("b", 0.05, model),
+                   LongModelCamera("c", -0.02, model)};
+    const Rigid3d truth = Pose(10, -20, 30, {15, -10, 40});
+    std::mt19937_64 rng(1);
+    const std::vector<PoseView> views = Views(rig, truth, 0.0, &rng);
+    for (PoseSolver solver : {PoseSolver::kLevenbergMarquardt, PoseSolver::kCeres}) {
+      Rigid3d T = Pose(18, -12, 22, {35, 5, 10});
+      PoseRefineOptions options;
+      options.solver = solver;
+      PoseSummary summary;
+      ASSERT_TRUE(RefinePose(views, options, &T, &summary)) << model;
+      EXPECT_LT(PositionErrorMm(T, truth), 5e-6) << model;
+      EXPECT_LT(summary.rms_px, 1e-7) << model;
+    }
+  }
+}
+
 TEST(DistortionJacobian, MatchesCentralDifferences) {
-  const Camera camera = TestCamera("a", -0.12);
-  for (const Eigen::Vector2d& xy :
-       {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(-0.45, 0.35)}) {
-    const Eigen::Matrix2d J = DistortionJacobian(camera, xy);
-    const double h = 1e-6;
-    for (int k = 0; k < 2; ++k) {
-      const Eigen::Vector2d d = Eigen::Vector2d::Unit(k) * h;
-      const Eigen::Vector2d numeric =
-          (camera.NormalizedToImage(xy + d) - camera.NormalizedToImage(xy - d)) /
-          (2 * h);
-      EXPECT_LT((J.col(k) - numeric).norm(), 1e-4) << "column " << k;  // px per unit
+  for (const Camera& camera :
+       {TestCamera("a", -0.12), LongModelCamera("b", -0.12, 8),
+        LongModelCamera("c", -0.12, 12), LongModelCamera("d", -0.12, 14)}) {
+    SCOPED_TRACE(camera.id);
+    for (const Eigen::Vector2d& xy :
+         {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(-0.45, 0.35)}) {
+      const Eigen::Matrix2d J = DistortionJacobian(camera, xy);
+      const double h = 1e-6;
+      for (int k = 0; k < 2; ++k) {
+        const Eigen::Vector2d d = Eigen::Vector2d::Unit(k) * h;
+        const Eigen::Vector2d numeric =
+            (camera.NormalizedToImage(xy + d) - camera.NormalizedToImage(xy - d)) /
+            (2 * h);
+        EXPECT_LT((J.col(k) - numeric).norm(), 1e-4) << "column " << k;  // px per unit
+      }
     }
   }
 }
