@@ -2,9 +2,11 @@
 //
 // Flags in, the calibration sequence (modules/bundle) over the dataset's
 // images, the network file (spec section 3) out, with each camera's
-// reprojection RMS and observations as optional keys.
+// reprojection RMS, observations and distortion model as optional keys, and
+// the scale's source and uncertainty.
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 
 #include "apps/command.h"
 #include "apps/commands.h"
@@ -19,111 +21,210 @@
 
 namespace retrotrack {
 
+namespace {
+
+struct CalibrateFlags {
+  std::string dataset, out, world, compare, opencv, refine_dir;
+  std::vector<std::string> objects, fix, scale_distances;
+  std::string distortion = "auto";
+  double target_sigma_mm = 0.1;
+  int threads = 0, rounds = 3;
+  bool quiet = false;
+};
+
+void AddFlags(CLI::App& app, CalibrateFlags* f) {
+  app.add_option("DATASET", f->dataset, "dataset folder (or its dataset.json)")
+      ->required();
+  app.add_option("--object", f->objects,
+                 "object files of the known objects in view (the calibration cube)")
+      ->required();
+  app.add_option("--out", f->out, "network file to write (spec section 3)")->required();
+  app.add_option("--world", f->world,
+                 "the world frame: camera:ID, or object:NAME@FRAME (default: the best "
+                 "connected camera's frame)");
+  app.add_option("--fix", f->fix,
+                 "hold parameters of every camera at their start: fx fy cx cy k1 k2 p1 "
+                 "p2 k3 k4 k5 k6 s1 s2 s3 s4 tauX tauY, focal, principal, distortion, "
+                 "intrinsics (k3: 0)");
+  app.add_option("--distortion", f->distortion,
+                 "distortion coefficients per camera: auto (5, or OpenCV's 8, 12 or 14 "
+                 "where the residuals show the lens needs them), or 5, 8, 12, 14 for "
+                 "every camera")
+      ->check(CLI::IsMember({"auto", "5", "8", "12", "14"}))
+      ->capture_default_str();
+  app.add_option("--refine-objects", f->refine_dir,
+                 "refine the objects' target coordinates with the network and write "
+                 "the refined object files into this folder");
+  app.add_option("--target-sigma", f->target_sigma_mm,
+                 "with --refine-objects: mm per axis a target may sit off its file "
+                 "when the file states no sigma_mm")
+      ->capture_default_str();
+  app.add_option("--scale-distance", f->scale_distances,
+                 "A,B,MM[,SIGMA]: targets A and B (NAME or OBJECT:NAME) certified MM "
+                 "apart (SIGMA mm, default 0.001); sets the scale instead of the "
+                 "object file");
+  app.add_option("--max-rounds", f->rounds,
+                 "renaming rounds through the network until the names stop changing")
+      ->capture_default_str();
+  app.add_option("--opencv", f->opencv,
+                 "also write the network as an OpenCV FileStorage file (YAML; per "
+                 "camera camera_matrix, distortion_coefficients, image size, R and T)");
+  app.add_option(
+      "--compare", f->compare,
+      "a known network (a simulated dataset's network_truth.json): print how "
+      "points over the volume triangulate through the new one");
+  app.add_option("--threads", f->threads, "worker threads (0: all cores)")
+      ->capture_default_str();
+  app.add_flag("--quiet", f->quiet, "no progress on stderr (warnings still go there)");
+}
+
+// The network's scale: where it comes from and how well it is known.
+nlohmann::json ScaleNote(const CalibrateFlags& f,
+                         const std::vector<ObjectModel>& objects,
+                         const std::vector<ScaleDistance>& distances) {
+  if (!distances.empty()) {
+    const ScaleDistance& d = distances.front();
+    return {{"source", "certified distance " + d.text + " (--scale-distance)"},
+            {"sigma_ppm", 1e6 * d.sigma_mm / d.mm}};
+  }
+  double sigma = 0;
+  for (const ObjectModel& o : objects) sigma = std::max(sigma, FileScaleSigmaPpm(o));
+  nlohmann::json note = {{"source", "object file(s) " + [&]() {
+                            std::string s;
+                            for (const std::string& p : f.objects)
+                              s += (s.empty() ? "" : ", ") + p;
+                            return s;
+                          }()}};
+  if (sigma > 0) {
+    note["sigma_ppm"] = sigma;
+  } else {
+    note["sigma_ppm"] = nullptr;
+    note["note"] =
+        "the object files state no sigma_mm: the scale is as good as they are";
+  }
+  return note;
+}
+
+void WriteRefinedObjects(const std::string& dir, const RefinedObjects& refined,
+                         const std::vector<ObjectModel>& objects) {
+  std::error_code ec;
+  std::filesystem::create_directory(dir, ec);
+  if (!std::filesystem::is_directory(dir)) {
+    throw IoError(dir + ": cannot create the folder for --refine-objects");
+  }
+  for (size_t o = 0; o < refined.objects.size(); ++o) {
+    const std::string path = dir + "/" + objects[o].name + ".json";
+    WriteObjectFile(path, refined.objects[o]);
+    const RefinedObjects::PerObject& p = refined.per_object[o];
+    std::printf(
+        "wrote %s: %d targets refined; beyond a similarity they moved %.4f mm RMS "
+        "(largest %.4f mm) from the file, whose scale changed %+.1f ppm\n",
+        path.c_str(), p.targets, p.moved_rms_mm, p.moved_max_mm, p.scale_ppm);
+  }
+}
+
+void PrintSummary(const CalibrateFlags& f, const CalibrationRun& run, double seconds) {
+  const AdjustSummary& s = run.result.summary;
+  std::printf(
+      "wrote %s: %zu cameras, world: %s; %d adjustment(s), rms %.4f px over %d "
+      "target images (%d rejected); %.1f s\n",
+      f.out.c_str(), run.result.network.cameras.size(),
+      run.result.network.world.c_str(), run.rounds, s.rms_px, s.observations,
+      s.rejected, seconds);
+  for (size_t c = 0; c < run.result.network.cameras.size(); ++c) {
+    const Camera& cam = run.result.network.cameras[c].camera;
+    std::printf(
+        "  %-8s fx %9.2f fy %9.2f cx %8.2f cy %8.2f k1 %+.4f (%2d coefficients)  "
+        "rms %.4f px (%d)\n",
+        cam.id.c_str(), cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion[0],
+        cam.num_distortion, s.cameras[c].rms_px, s.cameras[c].observations);
+  }
+  if (!f.compare.empty()) {
+    const Network truth = ReadNetworkFile(f.compare);
+    // The simulated cell's working volume (modules/sim/cell.h).
+    const NetworkComparison cmp =
+        CompareNetworks(truth, run.result.network, Eigen::Vector3d(900, 0, 600),
+                        Eigen::Vector3d(600, 600, 350));
+    std::printf(
+        "against %s: %d points over the volume triangulate to %.4f mm RMS after a "
+        "rigid alignment, scale %+.1f ppm, distances %.4f mm RMS\n",
+        f.compare.c_str(), cmp.points, cmp.rms_mm, cmp.scale_ppm, cmp.distance_rms_mm);
+  }
+}
+
+int Calibrate(const CalibrateFlags& f) {
+  if (f.threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
+  if (f.rounds < 0) throw UsageError("--max-rounds must be 0 or more");
+  if (!(f.target_sigma_mm > 0)) throw UsageError("--target-sigma must be positive");
+  SetGlobalThreadCount(f.threads);
+  const Dataset dataset = ReadDataset(f.dataset);
+  std::vector<ObjectModel> objects;
+  for (const std::string& file : f.objects) objects.push_back(ReadObjectFile(file));
+  std::vector<ScaleDistance> distances;
+  for (const std::string& text : f.scale_distances) {
+    distances.push_back(ScaleDistance::Parse(text, objects));
+  }
+  if (distances.size() > 1 && f.refine_dir.empty()) {
+    throw UsageError("more than one --scale-distance needs --refine-objects");
+  }
+  CalibrateSequenceOptions options;
+  if (f.refine_dir.empty() && !distances.empty()) {
+    const double ppm = ApplyScaleDistance(distances.front(), &objects);
+    std::printf("--scale-distance %s: %s scaled by %+.1f ppm\n",
+                distances.front().text.c_str(),
+                objects[distances.front().object].name.c_str(), ppm);
+  }
+  options.calibrate.refine.enabled = !f.refine_dir.empty();
+  options.calibrate.refine.default_sigma_mm = f.target_sigma_mm;
+  if (options.calibrate.refine.enabled) options.calibrate.refine.distances = distances;
+  options.max_renaming_rounds = f.rounds;
+  options.calibrate.distortion.fixed_count =
+      f.distortion == "auto" ? 0 : std::stoi(f.distortion);
+  options.world = f.world;
+  try {
+    options.calibrate.init.fixed_intrinsics = FixedIntrinsics(f.fix);
+  } catch (const InputError& e) {
+    throw UsageError(e.what());
+  }
+  options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
+  CalibrateSequence calibration(dataset, objects, f.objects, options);
+  ProgressPrinter progress("calibrate: detect and name", f.quiet);
+  const auto start = std::chrono::steady_clock::now();
+  auto elapsed_s = [&]() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+        .count();
+  };
+  CalibrationRun run = calibration.Run(
+      [&](int done, int total) { progress.Update(done, total, elapsed_s()); },
+      [&](const std::string& message) {
+        std::fprintf(stderr, "retrotrack calibrate: %s\n", message.c_str());
+      });
+  run.result.network.extra["scale"] = ScaleNote(f, objects, distances);
+  WriteNetworkFile(f.out, run.result.network);
+  if (!f.opencv.empty()) WriteOpenCvNetwork(f.opencv, run.result.network);
+  PrintSummary(f, run, elapsed_s());
+  if (!f.refine_dir.empty())
+    WriteRefinedObjects(f.refine_dir, run.result.refined, objects);
+  if (run.failed > 0) {
+    std::fprintf(stderr,
+                 "retrotrack calibrate: %lld image(s) could not be used (unreadable or "
+                 "wrongly sized); see above\n",
+                 run.failed);
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
 int RunCalibrate(int argc, char** argv) {
   CLI::App app(
       "Calibrate the camera network (intrinsics, distortion, poses) from images of "
-      "known "
-      "objects alone",
+      "known objects alone",
       "retrotrack calibrate");
-  std::string dataset_path, out_path, world, compare_path, opencv_path;
-  std::vector<std::string> object_files, fix;
-  int threads = 0, rounds = 3;
-  bool quiet = false;
-  app.add_option("DATASET", dataset_path, "dataset folder (or its dataset.json)")
-      ->required();
-  app.add_option("--object", object_files,
-                 "object files of the known objects in view (the calibration cube)")
-      ->required();
-  app.add_option("--out", out_path, "network file to write (spec section 3)")
-      ->required();
-  app.add_option("--world", world,
-                 "the world frame: camera:ID, or object:NAME@FRAME (default: the best "
-                 "connected camera's frame)");
-  app.add_option(
-      "--fix", fix,
-      "hold parameters of every camera at their start: fx fy cx cy k1 k2 p1 p2 "
-      "k3, focal, principal, distortion, intrinsics (k3: 0)");
-  app.add_option("--max-rounds", rounds,
-                 "renaming rounds through the network until the names stop changing")
-      ->capture_default_str();
-  app.add_option(
-      "--opencv", opencv_path,
-      "also write the network as an OpenCV FileStorage file (YAML; per camera "
-      "camera_matrix, distortion_coefficients, image size, R and T)");
-  app.add_option(
-      "--compare", compare_path,
-      "a known network (a simulated dataset's network_truth.json): print how "
-      "points over the volume triangulate through the new one");
-  app.add_option("--threads", threads, "worker threads (0: all cores)")
-      ->capture_default_str();
-  app.add_flag("--quiet", quiet, "no progress on stderr (warnings still go there)");
-
-  return RunCommand(app, argc, argv, [&]() {
-    if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
-    if (rounds < 0) throw UsageError("--max-rounds must be 0 or more");
-    SetGlobalThreadCount(threads);
-    const Dataset dataset = ReadDataset(dataset_path);
-    std::vector<ObjectModel> objects;
-    for (const std::string& f : object_files) objects.push_back(ReadObjectFile(f));
-    CalibrateSequenceOptions options;
-    options.max_renaming_rounds = rounds;
-    options.world = world;
-    try {
-      options.calibrate.init.fixed_intrinsics = FixedIntrinsics(fix);
-    } catch (const InputError& e) {
-      throw UsageError(e.what());
-    }
-    options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
-    CalibrateSequence calibration(dataset, objects, object_files, options);
-    ProgressPrinter progress("calibrate: detect and name", quiet);
-    const auto start = std::chrono::steady_clock::now();
-    auto elapsed_s = [&]() {
-      return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-          .count();
-    };
-    const CalibrationRun run = calibration.Run(
-        [&](int done, int total) { progress.Update(done, total, elapsed_s()); },
-        [&](const std::string& message) {
-          std::fprintf(stderr, "retrotrack calibrate: %s\n", message.c_str());
-        });
-    WriteNetworkFile(out_path, run.result.network);
-    if (!opencv_path.empty()) WriteOpenCvNetwork(opencv_path, run.result.network);
-    const AdjustSummary& s = run.result.summary;
-    std::printf(
-        "wrote %s: %zu cameras, world: %s; %d adjustment(s), rms %.4f px over %d "
-        "target images (%d rejected); %.1f s\n",
-        out_path.c_str(), run.result.network.cameras.size(),
-        run.result.network.world.c_str(), run.rounds, s.rms_px, s.observations,
-        s.rejected, elapsed_s());
-    for (size_t c = 0; c < run.result.network.cameras.size(); ++c) {
-      const Camera& cam = run.result.network.cameras[c].camera;
-      std::printf(
-          "  %-8s fx %9.2f fy %9.2f cx %8.2f cy %8.2f k1 %+.4f  rms %.4f px (%d)\n",
-          cam.id.c_str(), cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion[0],
-          s.cameras[c].rms_px, s.cameras[c].observations);
-    }
-    if (!compare_path.empty()) {
-      const Network truth = ReadNetworkFile(compare_path);
-      // The simulated cell's working volume (modules/sim/cell.h).
-      const NetworkComparison cmp =
-          CompareNetworks(truth, run.result.network, Eigen::Vector3d(900, 0, 600),
-                          Eigen::Vector3d(600, 600, 350));
-      std::printf(
-          "against %s: %d points over the volume triangulate to %.4f mm RMS after a "
-          "rigid alignment, scale %+.1f ppm, distances %.4f mm RMS\n",
-          compare_path.c_str(), cmp.points, cmp.rms_mm, cmp.scale_ppm,
-          cmp.distance_rms_mm);
-    }
-    if (run.failed > 0) {
-      std::fprintf(
-          stderr,
-          "retrotrack calibrate: %lld image(s) could not be used (unreadable or "
-          "wrongly sized); see above\n",
-          run.failed);
-      return kExitFailure;
-    }
-    return kExitOk;
-  });
+  CalibrateFlags flags;
+  AddFlags(app, &flags);
+  return RunCommand(app, argc, argv, [&]() { return Calibrate(flags); });
 }
 
 }  // namespace retrotrack

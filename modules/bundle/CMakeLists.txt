@@ -6,8 +6,11 @@ retrotrack_add_library(retrotrack_bundle
     calibrate_sequence.cc
     camera_graph.cc
     compare.cc
+    diagnostics.cc
+    distortion_model.cc
     export.cc
     camera_init.cc
+    refine_objects.cc
     reprojection.cc
   DEPS
     retrotrack_core

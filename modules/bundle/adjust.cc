@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
 
 #include "modules/bundle/reprojection.h"
 #include "modules/core/check.h"
@@ -20,6 +21,7 @@ namespace {
 struct Blocks {
   std::vector<std::array<double, Camera::kNumParams>> intrinsics;
   std::vector<std::array<double, 6>> cameras, frames;
+  std::vector<std::array<double, 3>> points;
 };
 
 ceres::Solver::Summary Solve(const AdjustOptions& options,
@@ -27,11 +29,36 @@ ceres::Solver::Summary Solve(const AdjustOptions& options,
   ceres::Problem ceres_problem;
   for (const NetworkProblem::Observation& o : problem.observations) {
     if (o.rejected) continue;
+    const int n = problem.cameras[o.camera].camera.num_distortion;
+    if (o.point >= 0) {
+      ceres_problem.AddResidualBlock(
+          MakePointReprojectionCost(n, o.uv_px, o.sigma_px),
+          new ceres::HuberLoss(options.huber_sigmas),
+          blocks->intrinsics[o.camera].data(), blocks->cameras[o.camera].data(),
+          blocks->frames[o.frame].data(), blocks->points[o.point].data());
+      continue;
+    }
     ceres_problem.AddResidualBlock(
-        MakeReprojectionCost(problem.cameras[o.camera].camera.num_distortion,
-                             o.xyz_object, o.uv_px, o.sigma_px),
+        MakeReprojectionCost(n, o.xyz_object, o.uv_px, o.sigma_px),
         new ceres::HuberLoss(options.huber_sigmas), blocks->intrinsics[o.camera].data(),
         blocks->cameras[o.camera].data(), blocks->frames[o.frame].data());
+  }
+  for (size_t p = 0; p < problem.points.size(); ++p) {
+    if (!ceres_problem.HasParameterBlock(blocks->points[p].data())) continue;
+    const NetworkProblem::Point& point = problem.points[p];
+    ceres_problem.AddResidualBlock(
+        new ceres::NormalPrior(
+            ceres::Matrix(Eigen::Matrix3d::Identity() / point.sigma_mm),
+            ceres::Vector(point.nominal)),
+        nullptr, blocks->points[p].data());
+  }
+  for (const NetworkProblem::Distance& d : problem.distances) {
+    double* a = blocks->points[d.a].data();
+    double* b = blocks->points[d.b].data();
+    if (!ceres_problem.HasParameterBlock(a) || !ceres_problem.HasParameterBlock(b)) {
+      continue;
+    }
+    ceres_problem.AddResidualBlock(MakeDistanceCost(d.mm, d.sigma_mm), nullptr, a, b);
   }
   for (size_t c = 0; c < problem.cameras.size(); ++c) {
     double* intrinsics = blocks->intrinsics[c].data();
@@ -62,10 +89,15 @@ ceres::Solver::Summary Solve(const AdjustOptions& options,
       ordering->AddElementToGroup(frame.data(), 0);
     }
   }
+  for (auto& point : blocks->points) {
+    if (ceres_problem.HasParameterBlock(point.data())) {
+      ordering->AddElementToGroup(point.data(), 1);
+    }
+  }
   for (size_t c = 0; c < problem.cameras.size(); ++c) {
     if (!ceres_problem.HasParameterBlock(blocks->cameras[c].data())) continue;
-    ordering->AddElementToGroup(blocks->cameras[c].data(), 1);
-    ordering->AddElementToGroup(blocks->intrinsics[c].data(), 1);
+    ordering->AddElementToGroup(blocks->cameras[c].data(), 2);
+    ordering->AddElementToGroup(blocks->intrinsics[c].data(), 2);
   }
   solver.linear_solver_ordering.reset(ordering);
   ceres::Solver::Summary summary;
@@ -115,10 +147,18 @@ void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
         "AdjustOptions.world_camera = " + std::to_string(options.world_camera) +
         ": the problem has " + std::to_string(n_cameras) + " cameras");
   }
+  const int n_points = static_cast<int>(problem->points.size());
   for (const NetworkProblem::Observation& o : problem->observations) {
     THROW_CHECK(o.camera >= 0 && o.camera < n_cameras);
     THROW_CHECK(o.frame >= 0 && o.frame < n_frames);
+    THROW_CHECK(o.point >= -1 && o.point < n_points);
     THROW_CHECK_GT(o.sigma_px, 0.0);
+  }
+  for (const NetworkProblem::Point& p : problem->points)
+    THROW_CHECK_GT(p.sigma_mm, 0.0);
+  for (const NetworkProblem::Distance& d : problem->distances) {
+    THROW_CHECK(d.a >= 0 && d.a < n_points && d.b >= 0 && d.b < n_points && d.a != d.b);
+    THROW_CHECK_GT(d.sigma_mm, 0.0);
   }
   Blocks blocks;
   for (const NetworkProblem::CameraState& c : problem->cameras) {
@@ -127,6 +167,9 @@ void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
   }
   for (const NetworkProblem::Frame& f : problem->frames) {
     blocks.frames.push_back(PoseBlock(f.T_world_object));
+  }
+  for (const NetworkProblem::Point& p : problem->points) {
+    blocks.points.push_back({p.xyz.x(), p.xyz.y(), p.xyz.z()});
   }
   *summary = AdjustSummary();
   for (int round = 0; round < options.max_rounds; ++round) {
@@ -142,6 +185,12 @@ void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
     }
     for (int f = 0; f < n_frames; ++f) {
       problem->frames[f].T_world_object = PoseFromBlock(blocks.frames[f].data());
+    }
+    for (size_t p = 0; p < problem->points.size(); ++p) {
+      problem->points[p].xyz = Eigen::Vector3d(blocks.points[p].data());
+    }
+    for (NetworkProblem::Observation& o : problem->observations) {
+      if (o.point >= 0) o.xyz_object = problem->points[o.point].xyz;
     }
     // The rejection rule: beyond reject_sigmas robust sigmas of the
     // residuals still in use.

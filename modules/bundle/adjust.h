@@ -39,10 +39,28 @@ struct NetworkProblem {
     Eigen::Vector2d uv_px = Eigen::Vector2d::Zero();
     double sigma_px = 1.0;
     bool rejected = false;  // set by AdjustNetwork
+    // Object refinement: the index of the target's point in `points`, whose
+    // coordinates are then unknowns (xyz_object follows them); -1: fixed.
+    int point = -1;
+  };
+  // A target refined with the network: a prior at its nominal place (the
+  // object file's) with sigma_mm per axis holds what the images do not fix
+  // (the object frame's position, orientation and scale).
+  struct Point {
+    Eigen::Vector3d xyz = Eigen::Vector3d::Zero();      // estimate
+    Eigen::Vector3d nominal = Eigen::Vector3d::Zero();  // the object file's
+    double sigma_mm = 0.1;
+  };
+  // A certified distance between two refined points.
+  struct Distance {
+    int a = 0, b = 0;  // indices into points
+    double mm = 0, sigma_mm = 0.001;
   };
   std::vector<CameraState> cameras;
   std::vector<Frame> frames;
   std::vector<Observation> observations;
+  std::vector<Point> points;
+  std::vector<Distance> distances;
 };
 
 struct AdjustOptions {

@@ -153,6 +153,15 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
   AdjustOptions adjust = options.adjust;
   adjust.world_camera = result->graph.reference;
   AdjustNetwork(adjust, &problem, &result->summary);
+  SelectDistortionModels(options.distortion, adjust, &problem, &result->summary,
+                         &result->distortion);
+  if (options.refine.enabled) {
+    THROW_CHECK_GE(static_cast<int>(input.objects.size()), objects);
+    std::vector<int> object_of_frame(problem.frames.size());
+    for (const auto& [fo, index] : frame_index) object_of_frame[index] = fo.second;
+    RefineObjects(options.refine, input.objects, object_of_frame, adjust, &problem,
+                  &result->summary, &result->refined);
+  }
   for (const auto& [fo, index] : frame_index) {
     result->T_world_object[fo] = problem.frames[index].T_world_object;
   }
@@ -168,6 +177,12 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
     camera.T_camera_world = problem.cameras[c].T_camera_world;
     camera.extra["rms_px"] = result->summary.cameras[c].rms_px;
     camera.extra["observations"] = result->summary.cameras[c].observations;
+    const DistortionChoice& d = result->distortion[c];
+    camera.extra["distortion_model"] = {
+        {"coefficients", d.num_distortion},
+        {"residual_pattern_px", d.structure.systematic_px},
+        {"residual_pattern_p", d.structure.p_value},
+        {"steps", d.steps}};
     result->network.cameras.push_back(camera);
   }
   return true;

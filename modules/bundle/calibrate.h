@@ -21,6 +21,8 @@
 #include "modules/bundle/adjust.h"
 #include "modules/bundle/camera_graph.h"
 #include "modules/bundle/camera_init.h"
+#include "modules/bundle/distortion_model.h"
+#include "modules/bundle/refine_objects.h"
 #include "modules/core/network.h"
 
 namespace retrotrack {
@@ -33,6 +35,9 @@ struct CalibrationInput {
   std::vector<CameraInfo> cameras;
   // Per camera, per (frame, object): the named targets of that object.
   std::vector<std::map<std::pair<int, int>, ObjectImage>> images;
+  // The objects whose targets the images show (indexed as the images' object
+  // numbers); needed to refine them.
+  std::vector<ObjectModel> objects;
 
   void Add(int camera, int frame, int object, const Eigen::Vector3d& xyz,
            const Eigen::Vector2d& uv, double sigma);
@@ -47,12 +52,16 @@ struct CalibrateOptions {
   CameraInitOptions init;
   CameraGraphOptions graph;
   AdjustOptions adjust;  // world_camera is set to the graph's reference
+  DistortionSelectionOptions distortion;
+  ObjectRefineOptions refine;  // refine.enabled needs CalibrationInput::objects
 };
 
 struct CalibrationResult {
   Network network;
   AdjustSummary summary;
   std::vector<CameraInit> inits;  // per camera (empty without initialisation)
+  std::vector<DistortionChoice> distortion;  // per camera: the model and why
+  RefinedObjects refined;                    // with options.refine.enabled
   CameraGraph graph;
   // Each adjusted (frame, object)'s pose in the network's world.
   std::map<std::pair<int, int>, Rigid3d> T_world_object;

@@ -69,6 +69,7 @@ CalibrationInput CalibrateSequence::InputFromNames(
   CalibrationInput input;
   for (const std::string& id : dataset_.cameras) input.cameras.push_back({id, 0, 0});
   input.images.resize(dataset_.cameras.size());
+  input.objects = objects_;
   for (const Kept& k : kept) {
     for (size_t i = 0; i < k.blobs.size(); ++i) {
       if (k.names[i].empty()) continue;

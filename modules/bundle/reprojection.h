@@ -35,6 +35,16 @@ ceres::CostFunction* MakeReprojectionCost(int num_distortion,
                                           const Eigen::Vector2d& uv_px,
                                           double sigma_px);
 
+// The same with the target's coordinates (object frame, mm) a fourth block
+// of 3, for object refinement.
+ceres::CostFunction* MakePointReprojectionCost(int num_distortion,
+                                               const Eigen::Vector2d& uv_px,
+                                               double sigma_px);
+
+// One residual, (|a - b| - mm) / sigma_mm, over two points' blocks of 3: a
+// certified distance between two targets.
+ceres::CostFunction* MakeDistanceCost(double mm, double sigma_mm);
+
 // A pose as the 6-vector block and back.
 std::array<double, 6> PoseBlock(const Rigid3d& T);
 Rigid3d PoseFromBlock(const double* block);

@@ -8,3 +8,7 @@ retrotrack_add_test(bundle_calibrate_test SRCS calibrate_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
 retrotrack_add_test(bundle_calibrate_command_test SRCS calibrate_command_test.cc
                     DEPS retrotrack_commands opencv_core)
+retrotrack_add_test(bundle_distortion_model_test SRCS distortion_model_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_refine_objects_test SRCS refine_objects_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)

@@ -9,83 +9,10 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
-#include "modules/core/object.h"
-#include "modules/pose/predict.h"
-#include "modules/sim/cell.h"
+#include "tests/bundle/synthetic_network.h"
 
 namespace retrotrack {
 namespace {
-
-Rigid3d Jitter(std::mt19937_64* rng, double deg, double mm) {
-  std::normal_distribution<double> g(0, 1);
-  const Eigen::Vector3d w(g(*rng), g(*rng), g(*rng)), t(g(*rng), g(*rng), g(*rng));
-  return Rigid3d(
-      Eigen::Quaterniond(Eigen::AngleAxisd(deg * M_PI / 180, w.normalized())),
-      mm * t.normalized());
-}
-
-struct Truth {
-  Network network;
-  ObjectModel cube;
-  NetworkProblem problem;  // the truth, exact observations
-
-  explicit Truth(int frames) {
-    CellOptions cell;
-    cell.seed = 6;
-    network = MakeCell(cell);
-    cube = ReadObjectFile(RETROTRACK_SOURCE_DIR "/calib/cube.json");
-    for (const NetworkCamera& c : network.cameras) {
-      problem.cameras.push_back({c.camera, c.T_camera_world});
-    }
-    std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> uni(-1, 1);
-    std::normal_distribution<double> g(0, 1);
-    std::vector<TargetImage> predicted;
-    for (int f = 0; f < frames; ++f) {
-      const Rigid3d T(
-          Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized(),
-          Eigen::Vector3d(900 + 500 * uni(rng), 500 * uni(rng), 600 + 300 * uni(rng)));
-      problem.frames.push_back({f, T});
-      for (size_t c = 0; c < network.cameras.size(); ++c) {
-        const NetworkCamera& node = network.cameras[c];
-        const Rigid3d T_camera_object = node.T_camera_world * T;
-        PredictTargetImages(cube, node.camera, T_camera_object, PredictOptions(),
-                            &predicted);
-        for (size_t t = 0; t < cube.targets.size(); ++t) {
-          Eigen::Vector2d uv;
-          if (predicted[t].state != TargetImage::kSought ||
-              !node.camera.Project(T_camera_object * cube.targets[t].xyz, &uv)) {
-            continue;
-          }
-          problem.observations.push_back(
-              {static_cast<int>(c), f, cube.targets[t].xyz, uv, 0.02, false});
-        }
-      }
-    }
-  }
-
-  // The truth with every camera but the world's moved, every frame's object
-  // moved, and all intrinsics off.
-  NetworkProblem Perturbed(std::mt19937_64* rng) const {
-    NetworkProblem p = problem;
-    for (size_t c = 0; c < p.cameras.size(); ++c) {
-      Camera& cam = p.cameras[c].camera;
-      cam.fx *= 1.01;
-      cam.fy *= 0.99;
-      cam.cx += 12;
-      cam.cy -= 9;
-      cam.distortion[0] += 0.01;
-      cam.distortion[1] -= 0.02;
-      cam.distortion[2] += 2e-4;
-      if (c > 0)
-        p.cameras[c].T_camera_world = Jitter(rng, 0.5, 5) * p.cameras[c].T_camera_world;
-    }
-    for (NetworkProblem::Frame& f : p.frames) {
-      f.T_world_object = Jitter(rng, 0.3, 3) * f.T_world_object;
-    }
-    return p;
-  }
-};
 
 TEST(AdjustNetwork, APerturbedNetworkComesBackFromExactProjections) {
   const Truth truth(30);
