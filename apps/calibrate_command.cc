@@ -135,9 +135,16 @@ void PrintSummary(const CalibrateFlags& f, const CalibrationRun& run, double sec
     const Camera& cam = run.result.network.cameras[c].camera;
     std::printf(
         "  %-8s fx %9.2f fy %9.2f cx %8.2f cy %8.2f k1 %+.4f (%2d coefficients)  "
-        "rms %.4f px (%d)\n",
+        "rms %.4f px (%d), image covered %.0f%%\n",
         cam.id.c_str(), cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion[0],
-        cam.num_distortion, s.cameras[c].rms_px, s.cameras[c].observations);
+        cam.num_distortion, s.cameras[c].rms_px, s.cameras[c].observations,
+        100 * run.result.quality.cameras[c].coverage.fraction);
+  }
+  for (const ObjectQuality& o : run.result.quality.objects) {
+    std::printf(
+        "  object %s: %d frames, turned up to %.1f deg; %d targets triangulated in "
+        "frames lie %.4f mm RMS (largest %.4f mm) from their coordinates\n",
+        o.name.c_str(), o.frames, o.tilt_deg, o.points, o.rms_mm, o.max_mm);
   }
   if (!f.compare.empty()) {
     const Network truth = ReadNetworkFile(f.compare);
@@ -200,6 +207,9 @@ int Calibrate(const CalibrateFlags& f) {
         std::fprintf(stderr, "retrotrack calibrate: %s\n", message.c_str());
       });
   run.result.network.extra["scale"] = ScaleNote(f, objects, distances);
+  for (const std::string& w : run.result.quality.warnings) {
+    std::fprintf(stderr, "retrotrack calibrate: warning: %s\n", w.c_str());
+  }
   WriteNetworkFile(f.out, run.result.network);
   if (!f.opencv.empty()) WriteOpenCvNetwork(f.opencv, run.result.network);
   PrintSummary(f, run, elapsed_s());

@@ -4,6 +4,7 @@ retrotrack_add_library(retrotrack_bundle
     adjust.cc
     calibrate.cc
     calibrate_sequence.cc
+    calibration_quality.cc
     camera_graph.cc
     compare.cc
     diagnostics.cc

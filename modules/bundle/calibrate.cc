@@ -155,13 +155,21 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
   AdjustNetwork(adjust, &problem, &result->summary);
   SelectDistortionModels(options.distortion, adjust, &problem, &result->summary,
                          &result->distortion);
+  std::vector<int>& object_of_frame = result->object_of_frame;
+  object_of_frame.assign(problem.frames.size(), 0);
+  for (const auto& [fo, index] : frame_index) object_of_frame[index] = fo.second;
   if (options.refine.enabled) {
     THROW_CHECK_GE(static_cast<int>(input.objects.size()), objects);
-    std::vector<int> object_of_frame(problem.frames.size());
-    for (const auto& [fo, index] : frame_index) object_of_frame[index] = fo.second;
     RefineObjects(options.refine, input.objects, object_of_frame, adjust, &problem,
                   &result->summary, &result->refined);
   }
+  std::vector<std::string> ids, names;
+  for (const auto& c : input.cameras) ids.push_back(c.id);
+  for (int o = 0; o < objects; ++o) {
+    names.push_back(o < static_cast<int>(input.objects.size()) ? input.objects[o].name
+                                                               : std::to_string(o));
+  }
+  result->quality = AssessCalibration(problem, object_of_frame, ids, names);
   for (const auto& [fo, index] : frame_index) {
     result->T_world_object[fo] = problem.frames[index].T_world_object;
   }
@@ -183,8 +191,15 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
         {"residual_pattern_px", d.structure.systematic_px},
         {"residual_pattern_p", d.structure.p_value},
         {"steps", d.steps}};
+    camera.extra["quality"] = CameraQualityJson(result->quality.cameras[c]);
     result->network.cameras.push_back(camera);
   }
+  nlohmann::json objects_json = nlohmann::json::array();
+  for (const ObjectQuality& o : result->quality.objects)
+    objects_json.push_back(ObjectQualityJson(o));
+  result->network.extra["objects"] = objects_json;
+  result->network.extra["warnings"] = result->quality.warnings;
+  result->problem = std::move(problem);
   return true;
 }
 

@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 #include "modules/bundle/adjust.h"
+#include "modules/bundle/calibration_quality.h"
 #include "modules/bundle/camera_graph.h"
 #include "modules/bundle/camera_init.h"
 #include "modules/bundle/distortion_model.h"
@@ -62,6 +63,9 @@ struct CalibrationResult {
   std::vector<CameraInit> inits;  // per camera (empty without initialisation)
   std::vector<DistortionChoice> distortion;  // per camera: the model and why
   RefinedObjects refined;                    // with options.refine.enabled
+  CalibrationQuality quality;                // coverage, 3D residuals, warnings
+  NetworkProblem problem;            // as adjusted (world: the reference camera)
+  std::vector<int> object_of_frame;  // per problem frame
   CameraGraph graph;
   // Each adjusted (frame, object)'s pose in the network's world.
   std::map<std::pair<int, int>, Rigid3d> T_world_object;

@@ -31,7 +31,7 @@ std::pair<int, int> FindTarget(const std::string& option, const std::string& spe
     throw OptionError(option + ": no target '" + spec + "' in the objects");
   if (found.size() > 1) {
     throw OptionError(option + ": target '" + spec +
-                     "' is in more than one object; write OBJECT:NAME");
+                      "' is in more than one object; write OBJECT:NAME");
   }
   return found.front();
 }
@@ -74,7 +74,7 @@ ScaleDistance ScaleDistance::Parse(const std::string& text,
     }
     if (used != s.size() || !(v > 0) || !std::isfinite(v)) {
       throw OptionError(option + ": " + what + " must be a positive number, got '" + s +
-                       "'");
+                        "'");
     }
     return v;
   };

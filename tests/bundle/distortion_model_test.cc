@@ -44,20 +44,6 @@ std::string Steps(const DistortionChoice& choice) {
   return s;
 }
 
-Network AsNetwork(const NetworkProblem& p, const Network& like) {
-  Network n = like;
-  for (size_t c = 0; c < p.cameras.size(); ++c) {
-    const std::string id = n.cameras[c].camera.id;
-    const int w = n.cameras[c].camera.width, h = n.cameras[c].camera.height;
-    n.cameras[c].camera = p.cameras[c].camera;
-    n.cameras[c].camera.id = id;
-    n.cameras[c].camera.width = w;
-    n.cameras[c].camera.height = h;
-    n.cameras[c].T_camera_world = p.cameras[c].T_camera_world;
-  }
-  return n;
-}
-
 TEST(DistortionModel, AHardLensClimbsAndTheOthersKeepFive) {
   const Truth truth(40, HardLensOnCamera1, 0.02);
   ASSERT_EQ(truth.network.cameras[1].camera.id, "node2");
@@ -81,7 +67,7 @@ TEST(DistortionModel, AHardLensClimbsAndTheOthersKeepFive) {
   }
   // The network measures as the noise allows (0.02 px on the cube).
   const NetworkComparison cmp =
-      CompareNetworks(truth.network, AsNetwork(problem, truth.network),
+      CompareNetworks(truth.network, truth.NetworkOf(problem),
                       Eigen::Vector3d(900, 0, 600), Eigen::Vector3d(500, 500, 300));
   EXPECT_LT(cmp.rms_mm, 0.01);
   EXPECT_NEAR(summary.rms_px, 0.02 * std::sqrt(2.0), 0.004);

@@ -69,6 +69,25 @@ TEST(RefineObjects, TargetsOffTheirFileComeBack) {
   EXPECT_NEAR(refined.per_object[0].moved_rms_mm, file_off, 0.02);
 }
 
+// A file that is right stays right: refining it costs the network nothing.
+TEST(RefineObjects, AnExactFileCostsTheNetworkNothing) {
+  const Truth truth(40, nullptr, 0.02, 0.0);
+  NetworkProblem problem = truth.problem;
+  AdjustSummary summary;
+  AdjustNetwork(AdjustOptions(), &problem, &summary);
+  const Eigen::Vector3d centre(900, 0, 600), half(500, 500, 300);
+  const NetworkComparison before =
+      CompareNetworks(truth.network, truth.NetworkOf(problem), centre, half);
+  ObjectRefineOptions options;
+  options.enabled = true;
+  RefinedObjects refined;
+  RefineObjects(options, {truth.cube}, std::vector<int>(problem.frames.size(), 0),
+                AdjustOptions(), &problem, &summary, &refined);
+  const NetworkComparison after =
+      CompareNetworks(truth.network, truth.NetworkOf(problem), centre, half);
+  EXPECT_LT(after.rms_mm, before.rms_mm * 1.5 + 0.001);
+}
+
 TEST(RefineObjects, ACertifiedDistanceSetsTheScale) {
   const Truth truth(40, nullptr, 0.02, 0.05);
   // The two disc targets farthest apart (a scale bar's ends).

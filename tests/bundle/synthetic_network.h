@@ -83,6 +83,20 @@ struct Truth {
     }
   }
 
+  // An adjusted problem's cameras as a network like the truth's.
+  Network NetworkOf(const NetworkProblem& p) const {
+    Network n = network;
+    for (size_t c = 0; c < p.cameras.size(); ++c) {
+      const Camera& truth_camera = network.cameras[c].camera;
+      n.cameras[c].camera = p.cameras[c].camera;
+      n.cameras[c].camera.id = truth_camera.id;
+      n.cameras[c].camera.width = truth_camera.width;
+      n.cameras[c].camera.height = truth_camera.height;
+      n.cameras[c].T_camera_world = p.cameras[c].T_camera_world;
+    }
+    return n;
+  }
+
   // The truth with every camera but the world's moved, every frame's object
   // moved, and all intrinsics off.
   NetworkProblem Perturbed(std::mt19937_64* rng) const {
