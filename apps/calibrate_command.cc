@@ -1,10 +1,12 @@
 // retrotrack calibrate DATASET --object FILE... --out network.json [--world W]
+//     [--opencv FILE] [--colmap DIR]
 //
 // Flags in, the calibration sequence (modules/bundle) over the dataset's
 // images, the network file (spec section 3) out, with each camera's
 // reprojection RMS and observations as optional keys.
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 
 #include "apps/command.h"
 #include "apps/commands.h"
@@ -19,13 +21,36 @@
 
 namespace retrotrack {
 
+namespace {
+
+// --colmap DIR can be made (one level) before the images are read.
+void CheckColmapFolder(const std::string& dir) {
+  namespace fs = std::filesystem;
+  const fs::path path(dir);
+  std::error_code error;
+  if (fs::exists(path, error)) {
+    if (!fs::is_directory(path, error))
+      throw IoError("--colmap " + dir + ": exists and is not a folder");
+    return;
+  }
+  fs::path normal = path.lexically_normal();
+  if (!normal.has_filename()) normal = normal.parent_path();  // "DIR/"
+  const fs::path parent = normal.parent_path();
+  if (!parent.empty() && !fs::is_directory(parent, error)) {
+    throw IoError("--colmap " + dir + ": its parent folder " + parent.string() +
+                  " does not exist");
+  }
+}
+
+}  // namespace
+
 int RunCalibrate(int argc, char** argv) {
   CLI::App app(
       "Calibrate the camera network (intrinsics, distortion, poses) from images of "
       "known "
       "objects alone",
       "retrotrack calibrate");
-  std::string dataset_path, out_path, world, compare_path, opencv_path;
+  std::string dataset_path, out_path, world, compare_path, opencv_path, colmap_dir;
   std::vector<std::string> object_files, fix;
   int threads = 0, rounds = 3;
   bool quiet = false;
@@ -51,6 +76,12 @@ int RunCalibrate(int argc, char** argv) {
       "also write the network as an OpenCV FileStorage file (YAML; per camera "
       "camera_matrix, distortion_coefficients, image size, R and T)");
   app.add_option(
+      "--colmap", colmap_dir,
+      "also write a COLMAP text model into this folder (created if missing): "
+      "the cameras (FULL_OPENCV), one image per camera at its pose with the kept "
+      "observations as keypoints, the targets two cameras or more saw at each "
+      "adjusted frame as points with their tracks");
+  app.add_option(
       "--compare", compare_path,
       "a known network (a simulated dataset's network_truth.json): print how "
       "points over the volume triangulate through the new one");
@@ -74,6 +105,7 @@ int RunCalibrate(int argc, char** argv) {
       throw UsageError(e.what());
     }
     options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
+    if (!colmap_dir.empty()) CheckColmapFolder(colmap_dir);
     CalibrateSequence calibration(dataset, objects, object_files, options);
     ProgressPrinter progress("calibrate: detect and name", quiet);
     const auto start = std::chrono::steady_clock::now();
@@ -101,6 +133,16 @@ int RunCalibrate(int argc, char** argv) {
           "  %-8s fx %9.2f fy %9.2f cx %8.2f cy %8.2f k1 %+.4f  rms %.4f px (%d)\n",
           cam.id.c_str(), cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion[0],
           s.cameras[c].rms_px, s.cameras[c].observations);
+    }
+    if (!colmap_dir.empty()) {
+      const ColmapExport colmap = WriteColmapModel(colmap_dir, run.result);
+      for (const std::string& w : colmap.warnings)
+        std::fprintf(stderr, "retrotrack calibrate: %s\n", w.c_str());
+      std::printf(
+          "wrote %s: COLMAP text model, %d cameras, %d images, %d keypoints, %d "
+          "points (seen by 2+ cameras) with %d observations\n",
+          colmap_dir.c_str(), colmap.cameras, colmap.images, colmap.keypoints,
+          colmap.points, colmap.observations);
     }
     if (!compare_path.empty()) {
       const Network truth = ReadNetworkFile(compare_path);

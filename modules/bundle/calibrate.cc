@@ -1,6 +1,7 @@
 #include "modules/bundle/calibrate.h"
 
 #include <algorithm>
+#include <utility>
 
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
@@ -153,9 +154,12 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
   AdjustOptions adjust = options.adjust;
   adjust.world_camera = result->graph.reference;
   AdjustNetwork(adjust, &problem, &result->summary);
+  result->frame_objects.resize(problem.frames.size());
   for (const auto& [fo, index] : frame_index) {
     result->T_world_object[fo] = problem.frames[index].T_world_object;
+    result->frame_objects[index] = fo;
   }
+  result->observations = std::move(problem.observations);
   result->network.world = "frame of camera " +
                           input.cameras[result->graph.reference].id +
                           " (retrotrack calibrate)";

@@ -56,6 +56,10 @@ struct CalibrationResult {
   CameraGraph graph;
   // Each adjusted (frame, object)'s pose in the network's world.
   std::map<std::pair<int, int>, Rigid3d> T_world_object;
+  // The adjustment's observations (rejected ones marked); their `frame`
+  // indexes frame_objects, the (frame, object) keys of T_world_object.
+  std::vector<NetworkProblem::Observation> observations;
+  std::vector<std::pair<int, int>> frame_objects;
   std::string error;  // names the camera(s) at fault, when false
 };
 

@@ -8,3 +8,5 @@ retrotrack_add_test(bundle_calibrate_test SRCS calibrate_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
 retrotrack_add_test(bundle_calibrate_command_test SRCS calibrate_command_test.cc
                     DEPS retrotrack_commands opencv_core)
+retrotrack_add_test(bundle_export_test SRCS export_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)

@@ -1,7 +1,8 @@
 // `retrotrack calibrate` end to end on the simulator's calibration scenario
 // (40 frames of the cube moved through the volume, 4 cameras), from the
 // images alone: the network triangulates over the volume like the true one,
-// --world moves the world, and a camera without images is named.
+// --world moves the world, the exports read back (OpenCV, COLMAP), and a
+// camera without images is named.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "modules/bundle/compare.h"
 #include "modules/core/dataset.h"
 #include "modules/core/network.h"
+#include "tests/bundle/colmap_model.h"
 
 namespace retrotrack {
 namespace {
@@ -38,6 +40,7 @@ int RunArgs(int (*command)(int, char**), std::vector<std::string> args,
   return code;
 }
 
+// The simulated dataset and one calibration of it, with its exports.
 class CalibrateCommand : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -46,18 +49,26 @@ class CalibrateCommand : public ::testing::Test {
     ASSERT_EQ(RunArgs(RunSimulate, {"simulate", Sim(), "--scenario", "calibration",
                                     "--frames", "40", "--seed", "4", "--quiet"}),
               0);
+    calibrate_exit_ = RunArgs(RunCalibrate,
+                              {"calibrate", Sim(), "--object", kCube, "--out", Out(),
+                               "--opencv", Yaml(), "--colmap", Colmap(), "--quiet"},
+                              &calibrate_stdout_);
   }
+  static std::string Out() { return Dir() + "/network.json"; }
+  static std::string Yaml() { return Dir() + "/network.yaml"; }
+  static std::string Colmap() { return Dir() + "/colmap"; }
+
+  static int calibrate_exit_;
+  static std::string calibrate_stdout_;
 };
 
+int CalibrateCommand::calibrate_exit_ = -1;
+std::string CalibrateCommand::calibrate_stdout_;
+
 TEST_F(CalibrateCommand, TheNetworkFromImagesAloneTriangulatesLikeTheTrueOne) {
-  const std::string out = Dir() + "/network.json", yaml = Dir() + "/network.yaml";
-  std::string text;
-  ASSERT_EQ(RunArgs(RunCalibrate,
-                    {"calibrate", Sim(), "--object", kCube, "--out", out, "--opencv",
-                     yaml, "--quiet"},
-                    &text),
-            0)
-      << text;
+  const std::string out = Out(), yaml = Yaml();
+  const std::string& text = calibrate_stdout_;
+  ASSERT_EQ(calibrate_exit_, 0) << text;
   const Network network = ReadNetworkFile(out);
   const Network truth = ReadNetworkFile(Sim() + "/network_truth.json");
   ASSERT_EQ(network.cameras.size(), truth.cameras.size());
@@ -111,6 +122,64 @@ TEST_F(CalibrateCommand, TheNetworkFromImagesAloneTriangulatesLikeTheTrueOne) {
                               Eigen::Vector3d(500, 500, 300), 300, 1)
                   .rms_mm,
               cmp.rms_mm, 1e-6);
+}
+
+// --colmap: the network's cameras in cameras.txt to 1e-9, every observation
+// the adjustment kept a keypoint, and COLMAP reads the model with every
+// camera and the keypoints of its points.
+TEST_F(CalibrateCommand, TheColmapModelHoldsTheNetworkAndColmapReadsIt) {
+  ASSERT_EQ(calibrate_exit_, 0) << calibrate_stdout_;
+  const Network network = ReadNetworkFile(Out());
+  const auto cameras = testing_colmap::ReadColmapCameras(Colmap() + "/cameras.txt");
+  ASSERT_EQ(cameras.size(), network.cameras.size());
+  int kept = 0;
+  for (size_t c = 0; c < network.cameras.size(); ++c) {
+    const Camera& cam = network.cameras[c].camera;
+    const std::vector<double>& p = cameras.at(c + 1).params;
+    ASSERT_EQ(p.size(), 12u);
+    EXPECT_NEAR(p[0], cam.fx, 1e-9);
+    EXPECT_NEAR(p[1], cam.fy, 1e-9);
+    EXPECT_NEAR(p[2] - 0.5, cam.cx, 1e-9);
+    EXPECT_NEAR(p[3] - 0.5, cam.cy, 1e-9);
+    for (size_t i = 0; i < cam.distortion.size() && i < 8; ++i)
+      EXPECT_NEAR(p[4 + i], cam.distortion[i], 1e-9) << cam.id << " term " << i;
+    kept += network.cameras[c].extra["observations"].get<int>();
+  }
+  // Every kept observation a keypoint; those of points the observations.
+  int keypoints = 0, linked = 0;
+  for (const auto& [id, image] :
+       testing_colmap::ReadColmapImages(Colmap() + "/images.txt")) {
+    keypoints += static_cast<int>(image.point3d.size());
+    for (long p : image.point3d) linked += p != -1;
+  }
+  EXPECT_EQ(keypoints, kept);
+  EXPECT_GT(linked, kept * 3 / 4);
+  EXPECT_NE(calibrate_stdout_.find(std::to_string(kept) + " keypoints"),
+            std::string::npos)
+      << calibrate_stdout_;
+  if (!testing_colmap::ColmapInstalled()) {
+    GTEST_SKIP() << "colmap is not installed (Debian package colmap; "
+                    "scripts/install-deps installs it): the model was not read by "
+                    "COLMAP";
+  }
+  const testing_colmap::ColmapAnalysis a = testing_colmap::AnalyzeColmapModel(Colmap());
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  EXPECT_EQ(a.cameras, static_cast<long>(network.cameras.size())) << a.output;
+  EXPECT_EQ(a.registered, static_cast<long>(network.cameras.size())) << a.output;
+  EXPECT_EQ(a.observations, linked) << a.output;
+  // Each point seen by two cameras or more: at most half as many points as
+  // observations.
+  EXPECT_GT(a.points, 0) << a.output;
+  EXPECT_LE(a.points, linked / 2) << a.output;
+  EXPECT_LT(a.mean_error_px, 0.1) << a.output;
+  // COLMAP's reprojection error of the model is ours.
+  std::string output;
+  const double ours = testing_colmap::OurInitialCostPx(Colmap(), network);
+  EXPECT_GT(ours, 0.005);
+  EXPECT_NEAR(testing_colmap::ColmapInitialCostPx(Colmap(), Dir() + "/colmap_adjusted",
+                                                  &output),
+              ours, 1e-5)
+      << output;
 }
 
 TEST_F(CalibrateCommand, ACameraWithoutImagesIsNamedAndABadWorldIsAUsageOfNothing) {
