@@ -1,10 +1,11 @@
-// retrotrack bench detect|render|tcp|codes|track [--json] ...: benchmarks against
-// peers.
+// retrotrack bench detect|render|tcp|codes|track|calibrate [--json] ...:
+// benchmarks against peers.
 #include <cstdio>
 #include <cstring>
 
 #include "apps/command.h"
 #include "apps/commands.h"
+#include "bench/calibrate_bench.h"
 #include "bench/codes_bench.h"
 #include "bench/detect_bench.h"
 #include "bench/render_bench.h"
@@ -87,6 +88,44 @@ int RunBenchTrack(int argc, char** argv) {
   });
 }
 
+// retrotrack bench calibrate: issue 13's calibration figures
+// (bench/calibrate_bench.h); argv[0] is "calibrate".
+int RunBenchCalibrate(int argc, char** argv) {
+  CLI::App app(
+      "Network calibration on the simulated cell: the whole calibration of the "
+      "calibration scenario against detection of the same images, and the adjustment "
+      "alone against the number of frames",
+      "retrotrack bench calibrate");
+  CalibrateBenchOptions o;
+  bool adjust_only = false;
+  app.add_option("--frames", o.frames, "frames of the whole calibration")
+      ->capture_default_str();
+  app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
+  app.add_option("--seed", o.seed)->capture_default_str();
+  app.add_option("--adjust-frames", o.adjust_frames,
+                 "frame counts of the adjustment-alone table")
+      ->capture_default_str();
+  app.add_option("--noise", o.noise_px,
+                 "centre noise of the adjustment-alone table, px")
+      ->capture_default_str();
+  int threads = 0;
+  app.add_option("--threads", threads, "worker threads (0: all cores)")
+      ->capture_default_str();
+  app.add_flag("--adjust-only", adjust_only,
+               "skip the whole calibration (no images rendered)");
+  app.add_option("--work-dir", o.work_dir,
+                 "keep the simulated dataset here (default: a temporary folder, "
+                 "removed)");
+  app.add_flag("--json", o.json, "last line: one JSON object");
+  app.add_flag("--quiet", o.quiet, "no progress on stderr");
+  return RunCommand(app, argc, argv, [&] {
+    if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
+    SetGlobalThreadCount(threads);
+    o.whole = !adjust_only;
+    return RunCalibrateBench(o);
+  });
+}
+
 }  // namespace
 
 int RunBench(int argc, char** argv) {
@@ -94,7 +133,8 @@ int RunBench(int argc, char** argv) {
       std::strcmp(argv[1], "-h") == 0) {
     std::fprintf(
         argc < 2 ? stderr : stdout,
-        "usage: retrotrack bench <detect|render|tcp|codes|track> [--json] [options]\n"
+        "usage: retrotrack bench <detect|render|tcp|codes|track|calibrate> [--json] "
+        "[options]\n"
         "  detect  detector accuracy (against truth and the Cramér-Rao bound) and "
         "speed,\n"
         "          side by side with OpenCV threshold+connectedComponents and\n"
@@ -108,7 +148,11 @@ int RunBench(int argc, char** argv) {
         "          peak memory of `retrotrack track --detections` on 2000 frames\n"
         "          against 100 (child processes), and pose errors against truth side\n"
         "          by side with a simple joint fit and OpenCV solvePnP on the best\n"
-        "          camera\n");
+        "          camera\n"
+        "  calibrate  network calibration (issue 13): the whole calibration of the\n"
+        "          simulated calibration scenario against detecting its images, and\n"
+        "          the adjustment alone for 30 to 240 frames (time, iterations,\n"
+        "          accuracy against the true network)\n");
     return argc < 2 ? kExitUsage : kExitOk;
   }
   const std::string which = argv[1];
@@ -121,6 +165,7 @@ int RunBench(int argc, char** argv) {
   }
   if (which == "codes") return RunBenchCodes(argc - 1, argv + 1);
   if (which == "track") return RunBenchTrack(argc - 1, argv + 1);
+  if (which == "calibrate") return RunBenchCalibrate(argc - 1, argv + 1);
   if (which == "detect") {
     CLI::App app("Detector accuracy and speed against OpenCV",
                  "retrotrack bench detect");

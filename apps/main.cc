@@ -31,7 +31,8 @@ const std::vector<Subcommand>& Subcommands() {
       {"tcp", &retrotrack::RunTcp, "TCP of a tool from a pose log (spec section 8)"},
       {"targets", &retrotrack::RunTargets,
        "printable SVG sheets of coded tiles; design new dot4 tiles"},
-      {"bench", &retrotrack::RunBench, "benchmarks against peers: detect, render, codes, track, tcp"},
+      {"bench", &retrotrack::RunBench,
+       "benchmarks against peers: detect, render, codes, track, tcp, calibrate"},
   };
   return commands;
 }

@@ -6,7 +6,10 @@ retrotrack_add_library(retrotrack_bench
     opencv_peers.cc
     codes_bench.cc
     track_bench.cc
+    calibrate_bench.cc
+    work_dir.cc
   DEPS
+    retrotrack_bundle
     retrotrack_track
     retrotrack_pipeline
     retrotrack_naming

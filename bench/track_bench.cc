@@ -1,6 +1,7 @@
 #include "bench/track_bench.h"
 
 #include "bench/codes_bench.h"
+#include "bench/work_dir.h"
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -444,37 +445,6 @@ void Progress(const char* stage, int done, int total) {
 }
 
 namespace fs = std::filesystem;
-
-// The bench's working folder: options.work_dir, or a temporary folder removed
-// with this object.
-class WorkDir {
- public:
-  explicit WorkDir(const std::string& requested) : path_(requested) {
-    if (path_.empty()) {
-      std::string pattern =
-          (fs::temp_directory_path() / "retrotrack_bench_track_XXXXXX");
-      if (mkdtemp(pattern.data()) == nullptr) {
-        throw IoError(pattern + ": cannot create: " + std::strerror(errno));
-      }
-      path_ = pattern;
-      temporary_ = true;
-    } else {
-      fs::create_directories(path_);
-    }
-  }
-  ~WorkDir() {
-    std::error_code ec;
-    if (temporary_) fs::remove_all(path_, ec);
-  }
-  WorkDir(const WorkDir&) = delete;
-  WorkDir& operator=(const WorkDir&) = delete;
-
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-  bool temporary_ = false;
-};
 
 // The simulated cell: the cube and the artefact, the true network, its cameras.
 struct BenchCell {
@@ -1050,7 +1020,7 @@ int RunTrackBench(const TrackBenchOptions& options) {
   // Before anything is allocated or a thread started (see ChildLauncher).
   std::unique_ptr<ChildLauncher> launcher;
   if (options.memory) launcher = std::make_unique<ChildLauncher>();
-  const WorkDir work(options.work_dir);
+  const WorkDir work(options.work_dir, "retrotrack_bench_track");
   const BenchCell cell = MakeBenchCell(options);
 
   // 1 and 4: render, detect, name and track each frame set; the rendered

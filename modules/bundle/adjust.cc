@@ -136,6 +136,7 @@ void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
     summary->converged = result.termination_type == ceres::CONVERGENCE;
     summary->message = result.message;
     summary->rounds = round + 1;
+    summary->iterations += result.num_successful_steps + result.num_unsuccessful_steps;
     for (int c = 0; c < n_cameras; ++c) {
       problem->cameras[c].camera.SetParams(blocks.intrinsics[c].data());
       problem->cameras[c].T_camera_world = PoseFromBlock(blocks.cameras[c].data());

@@ -71,6 +71,7 @@ struct AdjustSummary {
   };
   std::vector<PerCamera> cameras;
   int rounds = 0;
+  int iterations = 0;  // Ceres steps (successful or not) over all rounds
   int observations = 0, rejected = 0;
   double rms_px = 0;  // all used observations
   double initial_cost = 0, final_cost = 0;
