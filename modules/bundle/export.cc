@@ -54,7 +54,7 @@ void WriteOpenCvNetwork(const std::string& path, const Network& network) {
 namespace {
 
 // FULL_OPENCV's distortion: k1 k2 p1 p2 k3 k4 k5 k6 (OpenCV's first 8).
-constexpr size_t kColmapDistortion = 8;
+constexpr int kColmapDistortion = 8;
 // COLMAP's pixel (0, 0) is the corner of the top-left pixel, ours its centre.
 constexpr double kColmapPixelShift = 0.5;
 
@@ -121,11 +121,11 @@ void WriteColmapCameras(const std::filesystem::path& dir, const Network& network
     file.out() << c + 1 << " FULL_OPENCV " << cam.width << " " << cam.height << " "
                << cam.fx << " " << cam.fy << " " << cam.cx + kColmapPixelShift << " "
                << cam.cy + kColmapPixelShift;
-    for (size_t i = 0; i < kColmapDistortion; ++i)
-      file.out() << " " << (i < d.size() ? d[i] : 0.0);
+    for (int i = 0; i < kColmapDistortion; ++i)
+      file.out() << " " << (i < cam.num_distortion ? d[i] : 0.0);
     file.out() << "\n";
     bool dropped = false;
-    for (size_t i = kColmapDistortion; i < d.size(); ++i) dropped |= d[i] != 0;
+    for (int i = kColmapDistortion; i < cam.num_distortion; ++i) dropped |= d[i] != 0;
     if (dropped) {
       summary->warnings.push_back(
           (dir / "cameras.txt").string() + ": camera " + cam.id +

@@ -141,8 +141,10 @@ TEST_F(CalibrateCommand, TheColmapModelHoldsTheNetworkAndColmapReadsIt) {
     EXPECT_NEAR(p[1], cam.fy, 1e-9);
     EXPECT_NEAR(p[2] - 0.5, cam.cx, 1e-9);
     EXPECT_NEAR(p[3] - 0.5, cam.cy, 1e-9);
-    for (size_t i = 0; i < cam.distortion.size() && i < 8; ++i)
-      EXPECT_NEAR(p[4 + i], cam.distortion[i], 1e-9) << cam.id << " term " << i;
+    for (int i = 0; i < 8; ++i) {
+      EXPECT_NEAR(p[4 + i], i < cam.num_distortion ? cam.distortion[i] : 0.0, 1e-9)
+          << cam.id << " term " << i;
+    }
     kept += network.cameras[c].extra["observations"].get<int>();
   }
   // Every kept observation a keypoint; those of points the observations.

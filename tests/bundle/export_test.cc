@@ -32,8 +32,9 @@ std::string Dir(const std::string& name) {
   return dir;
 }
 
-// The cell's network, the cube at random poses, its exact projections;
-// every 37th observation rejected, observation 10 moved by 1 px in u.
+// The cell's network (one camera rational), the cube at random poses, its
+// exact projections; every 37th observation rejected, observation 10 moved
+// by 1 px in u.
 struct Model {
   Network network;
   std::vector<Rigid3d> T_world_frames;
@@ -44,6 +45,12 @@ struct Model {
     CellOptions cell;
     cell.seed = 3;
     network = MakeCell(cell);
+    // Camera 2 (index 1) rational (OpenCV's 8 terms, FULL_OPENCV's k4 k5 k6).
+    Camera& rational = network.cameras[1].camera;
+    rational.num_distortion = 8;
+    rational.distortion[5] = 0.02;
+    rational.distortion[6] = -0.01;
+    rational.distortion[7] = 0.005;
     const ObjectModel cube = ReadObjectFile(RETROTRACK_SOURCE_DIR "/calib/cube.json");
     std::mt19937_64 rng(5);
     std::uniform_real_distribution<double> uni(-1, 1);
@@ -114,8 +121,8 @@ TEST(ColmapExport, TheCamerasReadBackAsTheNetworks) {
     // COLMAP's pixel (0, 0) is the top-left pixel's corner, ours its centre.
     EXPECT_NEAR(k.params[2] - 0.5, cam.cx, 1e-9);
     EXPECT_NEAR(k.params[3] - 0.5, cam.cy, 1e-9);
-    for (size_t i = 0; i < 8; ++i) {
-      const double expected = i < cam.distortion.size() ? cam.distortion[i] : 0.0;
+    for (int i = 0; i < 8; ++i) {
+      const double expected = i < cam.num_distortion ? cam.distortion[i] : 0.0;
       EXPECT_NEAR(k.params[4 + i], expected, 1e-12) << "camera " << c << ", term " << i;
     }
   }
@@ -255,24 +262,24 @@ TEST(ColmapExport, ABadFolderOrCameraIdOrIndexIsNamed) {
 }
 
 TEST(ColmapExport, TermsBeyondFullOpenCvAreLeftOutAndTheCameraNamed) {
-  constexpr size_t kTerms = std::tuple_size<decltype(Camera().distortion)>::value;
-  if constexpr (kTerms <= 8) {
-    GTEST_SKIP() << "the camera model has " << kTerms
-                 << " distortion terms: none beyond FULL_OPENCV's 8";
-  } else {
-    Model model(1);
-    model.network.cameras[2].camera.distortion[8] = 1e-3;  // s1
-    const std::string dir = Dir("prism");
-    const ColmapExport e =
-        WriteColmapModel(dir, model.network, model.T_world_frames, model.observations);
-    ASSERT_EQ(e.warnings.size(), 1u);
-    EXPECT_NE(e.warnings[0].find(model.network.cameras[2].camera.id),
-              std::string::npos);
-    const std::map<int, ColmapCamera> cameras = ReadColmapCameras(dir + "/cameras.txt");
-    ASSERT_EQ(cameras.at(3).params.size(), 12u);
-    EXPECT_NEAR(cameras.at(3).params[4], model.network.cameras[2].camera.distortion[0],
-                1e-12);
-  }
+  Model model(1);
+  Camera& prism = model.network.cameras[2].camera;
+  prism.num_distortion = 12;
+  prism.distortion[8] = 1e-3;  // s1
+  const std::string dir = Dir("prism");
+  const ColmapExport e =
+      WriteColmapModel(dir, model.network, model.T_world_frames, model.observations);
+  ASSERT_EQ(e.warnings.size(), 1u);
+  EXPECT_NE(e.warnings[0].find(prism.id), std::string::npos) << e.warnings[0];
+  const std::map<int, ColmapCamera> cameras = ReadColmapCameras(dir + "/cameras.txt");
+  ASSERT_EQ(cameras.at(3).params.size(), 12u);
+  for (int i = 0; i < 8; ++i)
+    EXPECT_NEAR(cameras.at(3).params[4 + i], prism.distortion[i], 1e-12) << i;
+  // Thin-prism terms all zero: nothing is lost, nothing said.
+  prism.distortion[8] = 0;
+  EXPECT_TRUE(WriteColmapModel(Dir("prism0"), model.network, model.T_world_frames,
+                               model.observations)
+                  .warnings.empty());
 }
 
 }  // namespace
