@@ -23,8 +23,38 @@ namespace retrotrack {
 
 namespace {
 
+// --colmap DIR can be made (one level) before the images are read.
+void CheckColmapFolder(const std::string& dir) {
+  namespace fs = std::filesystem;
+  const fs::path path(dir);
+  std::error_code error;
+  if (fs::exists(path, error)) {
+    if (!fs::is_directory(path, error))
+      throw IoError("--colmap " + dir + ": exists and is not a folder");
+    return;
+  }
+  fs::path normal = path.lexically_normal();
+  if (!normal.has_filename()) normal = normal.parent_path();  // "DIR/"
+  const fs::path parent = normal.parent_path();
+  if (!parent.empty() && !fs::is_directory(parent, error)) {
+    throw IoError("--colmap " + dir + ": its parent folder " + parent.string() +
+                  " does not exist");
+  }
+}
+
+void WriteColmap(const std::string& dir, const CalibrationResult& result) {
+  const ColmapExport colmap = WriteColmapModel(dir, result);
+  for (const std::string& w : colmap.warnings)
+    std::fprintf(stderr, "retrotrack calibrate: %s\n", w.c_str());
+  std::printf(
+      "wrote %s: COLMAP text model, %d cameras, %d images, %d keypoints, %d "
+      "points (seen by 2+ cameras) with %d observations\n",
+      dir.c_str(), colmap.cameras, colmap.images, colmap.keypoints, colmap.points,
+      colmap.observations);
+}
+
 struct CalibrateFlags {
-  std::string dataset, out, world, compare, opencv, refine_dir;
+  std::string dataset, out, world, compare, opencv, colmap, refine_dir;
   std::vector<std::string> objects, fix, scale_distances;
   std::string distortion = "auto";
   double target_sigma_mm = 0.1;
@@ -69,6 +99,12 @@ void AddFlags(CLI::App& app, CalibrateFlags* f) {
   app.add_option("--opencv", f->opencv,
                  "also write the network as an OpenCV FileStorage file (YAML; per "
                  "camera camera_matrix, distortion_coefficients, image size, R and T)");
+  app.add_option("--colmap", f->colmap,
+                 "also write a COLMAP text model into this folder (created if "
+                 "missing): the cameras (FULL_OPENCV), one image per camera at its "
+                 "pose with the kept observations as keypoints, the targets two "
+                 "cameras or more saw at each adjusted frame as points with their "
+                 "tracks");
   app.add_option(
       "--compare", f->compare,
       "a known network (a simulated dataset's network_truth.json): print how "
@@ -194,6 +230,7 @@ int Calibrate(const CalibrateFlags& f) {
     throw UsageError(e.what());
   }
   options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
+  if (!f.colmap.empty()) CheckColmapFolder(f.colmap);
   CalibrateSequence calibration(dataset, objects, f.objects, options);
   ProgressPrinter progress("calibrate: detect and name", f.quiet);
   const auto start = std::chrono::steady_clock::now();
@@ -213,6 +250,7 @@ int Calibrate(const CalibrateFlags& f) {
   WriteNetworkFile(f.out, run.result.network);
   if (!f.opencv.empty()) WriteOpenCvNetwork(f.opencv, run.result.network);
   PrintSummary(f, run, elapsed_s());
+  if (!f.colmap.empty()) WriteColmap(f.colmap, run.result);
   if (!f.refine_dir.empty())
     WriteRefinedObjects(f.refine_dir, run.result.refined, objects);
   if (run.failed > 0) {

@@ -1,6 +1,7 @@
 #include "modules/bundle/calibrate.h"
 
 #include <algorithm>
+#include <utility>
 
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
@@ -170,8 +171,10 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
                                                                : std::to_string(o));
   }
   result->quality = AssessCalibration(problem, object_of_frame, ids, names);
+  result->frame_objects.resize(problem.frames.size());
   for (const auto& [fo, index] : frame_index) {
     result->T_world_object[fo] = problem.frames[index].T_world_object;
+    result->frame_objects[index] = fo;
   }
   result->network.world = "frame of camera " +
                           input.cameras[result->graph.reference].id +

@@ -69,6 +69,9 @@ struct CalibrationResult {
   CameraGraph graph;
   // Each adjusted (frame, object)'s pose in the network's world.
   std::map<std::pair<int, int>, Rigid3d> T_world_object;
+  // The (frame, object) key of each of problem.frames (problem.observations'
+  // `frame` indexes it).
+  std::vector<std::pair<int, int>> frame_objects;
   std::string error;  // names the camera(s) at fault, when false
 };
 

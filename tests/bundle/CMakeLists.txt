@@ -12,3 +12,5 @@ retrotrack_add_test(bundle_distortion_model_test SRCS distortion_model_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
 retrotrack_add_test(bundle_refine_objects_test SRCS refine_objects_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_export_test SRCS export_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)
