@@ -59,7 +59,7 @@ struct CalibrateFlags {
   std::string distortion = "auto";
   double target_sigma_mm = 0.1;
   int threads = 0, rounds = 3;
-  bool quiet = false;
+  bool quiet = false, allow_missing = false;
 };
 
 void AddFlags(CLI::App& app, CalibrateFlags* f) {
@@ -111,6 +111,9 @@ void AddFlags(CLI::App& app, CalibrateFlags* f) {
       "points over the volume triangulate through the new one");
   app.add_option("--threads", f->threads, "worker threads (0: all cores)")
       ->capture_default_str();
+  app.add_flag("--allow-missing", f->allow_missing,
+               "leave out, with a warning, a camera that never sees enough of the "
+               "objects (default: exit 1 naming it)");
   app.add_flag("--quiet", f->quiet, "no progress on stderr (warnings still go there)");
 }
 
@@ -224,6 +227,7 @@ int Calibrate(const CalibrateFlags& f) {
   options.calibrate.distortion.fixed_count =
       f.distortion == "auto" ? 0 : std::stoi(f.distortion);
   options.world = f.world;
+  options.allow_missing = f.allow_missing;
   try {
     options.calibrate.init.fixed_intrinsics = FixedIntrinsics(f.fix);
   } catch (const InputError& e) {
@@ -244,6 +248,7 @@ int Calibrate(const CalibrateFlags& f) {
         std::fprintf(stderr, "retrotrack calibrate: %s\n", message.c_str());
       });
   run.result.network.extra["scale"] = ScaleNote(f, objects, distances);
+  if (!run.left_out.empty()) run.result.network.extra["left_out"] = run.left_out;
   for (const std::string& w : run.result.quality.warnings) {
     std::fprintf(stderr, "retrotrack calibrate: warning: %s\n", w.c_str());
   }

@@ -91,6 +91,7 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
     if (!InitializeCamera(images, input.cameras[c].width, input.cameras[c].height,
                           options.init, &init)) {
       failed += (failed.empty() ? "" : "; ") + input.cameras[c].id + ": " + init.error;
+      result->failed_cameras.push_back(c);
       continue;
     }
     init.camera.id = input.cameras[c].id;
@@ -108,8 +109,10 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
   if (!BuildCameraGraph(sightings, options.graph, &result->graph)) {
     std::string names;
     for (int c = 0; c < n; ++c) {
-      if (!result->graph.placed[c])
+      if (!result->graph.placed[c]) {
         names += (names.empty() ? "" : ", ") + input.cameras[c].id;
+        result->failed_cameras.push_back(c);
+      }
     }
     result->error = "camera(s) " + names + " share no agreeing frames with the others";
     return false;

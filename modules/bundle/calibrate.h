@@ -73,6 +73,8 @@ struct CalibrationResult {
   // `frame` indexes it).
   std::vector<std::pair<int, int>> frame_objects;
   std::string error;  // names the camera(s) at fault, when false
+  // When false: the cameras at fault (indices into the input's cameras).
+  std::vector<int> failed_cameras;
 };
 
 bool CalibrateNetwork(const CalibrationInput& input, const CalibrateOptions& options,

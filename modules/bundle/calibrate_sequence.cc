@@ -58,7 +58,7 @@ CalibrateSequence::CalibrateSequence(const Dataset& dataset,
 }
 
 CalibrationInput CalibrateSequence::InputFromNames(
-    const std::vector<Kept>& kept) const {
+    const std::vector<Kept>& kept, const std::vector<int>& input_camera) const {
   std::unordered_map<std::string, std::pair<int, int>> index;
   for (size_t o = 0; o < objects_.size(); ++o) {
     for (size_t t = 0; t < objects_[o].targets.size(); ++t) {
@@ -67,10 +67,13 @@ CalibrationInput CalibrateSequence::InputFromNames(
     }
   }
   CalibrationInput input;
-  for (const std::string& id : dataset_.cameras) input.cameras.push_back({id, 0, 0});
-  input.images.resize(dataset_.cameras.size());
+  for (size_t c = 0; c < dataset_.cameras.size(); ++c) {
+    if (input_camera[c] >= 0) input.cameras.push_back({dataset_.cameras[c], 0, 0});
+  }
+  input.images.resize(input.cameras.size());
   input.objects = objects_;
   for (const Kept& k : kept) {
+    if (input_camera[k.camera] < 0) continue;
     for (size_t i = 0; i < k.blobs.size(); ++i) {
       if (k.names[i].empty()) continue;
       const auto it = index.find(k.names[i]);
@@ -78,7 +81,7 @@ CalibrationInput CalibrateSequence::InputFromNames(
       const Blob& b = k.blobs[i];
       const double sigma =
           b.sigma_px > 0 ? std::sqrt(b.sigma_px * b.sigma_px + 1e-4) : 0.05;
-      input.Add(k.camera, k.frame, it->second.first,
+      input.Add(input_camera[k.camera], k.frame, it->second.first,
                 objects_[it->second.first].targets[it->second.second].xyz,
                 Eigen::Vector2d(b.u, b.v), sigma);
     }
@@ -138,14 +141,41 @@ CalibrationRun CalibrateSequence::Run(const Progress& progress, const Warn& warn
     return n;
   };
   run.named.push_back(count_named());
+  // Dataset camera -> the calibration input's (-1: left out).
+  std::vector<int> input_camera(dataset_.cameras.size());
+  for (size_t c = 0; c < input_camera.size(); ++c)
+    input_camera[c] = static_cast<int>(c);
   const auto calibrate = [&]() {
-    CalibrationInput input = InputFromNames(kept);
-    for (size_t c = 0; c < input.cameras.size(); ++c) {
-      input.cameras[c].width = width[c];
-      input.cameras[c].height = height[c];
-    }
-    if (!CalibrateNetwork(input, options_.calibrate, &run.result)) {
-      throw InputError("calibrate: " + run.result.error);
+    while (true) {
+      CalibrationInput input = InputFromNames(kept, input_camera);
+      for (size_t c = 0; c < dataset_.cameras.size(); ++c) {
+        if (input_camera[c] < 0) continue;
+        input.cameras[input_camera[c]].width = width[c];
+        input.cameras[input_camera[c]].height = height[c];
+      }
+      if (CalibrateNetwork(input, options_.calibrate, &run.result)) break;
+      const int left =
+          static_cast<int>(input.cameras.size() - run.result.failed_cameras.size());
+      if (!options_.allow_missing || run.result.failed_cameras.empty() || left < 2) {
+        throw InputError("calibrate: " + run.result.error +
+                         (options_.allow_missing
+                              ? " (fewer than two cameras would be left)"
+                              : " (--allow-missing leaves such cameras out)"));
+      }
+      // Leave the cameras at fault out and calibrate the others.
+      if (warn) warn("warning: " + run.result.error + "; left out (--allow-missing)");
+      for (const int f : run.result.failed_cameras) {
+        for (size_t c = 0; c < input_camera.size(); ++c) {
+          if (input_camera[c] == f) {
+            run.left_out.push_back(dataset_.cameras[c]);
+            input_camera[c] = -1;
+          }
+        }
+      }
+      int next = 0;
+      for (int& index : input_camera) {
+        if (index >= 0) index = next++;
+      }
     }
     ++run.rounds;
   };
@@ -161,7 +191,8 @@ CalibrationRun CalibrateSequence::Run(const Progress& progress, const Warn& warn
     long long changed = 0;
     const Image no_image;
     for (Kept& k : kept) {
-      const Camera& camera = run.result.network.cameras[k.camera].camera;
+      if (input_camera[k.camera] < 0) continue;
+      const Camera& camera = run.result.network.cameras[input_camera[k.camera]].camera;
       std::vector<std::string> names =
           identifiers[k.camera]->Identify(no_image, k.blobs, &camera);
       for (size_t i = 0; i < names.size(); ++i) changed += names[i] != k.names[i];

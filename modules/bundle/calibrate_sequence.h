@@ -31,6 +31,9 @@ struct CalibrateSequenceOptions {
   // The world frame: "" (the best connected camera's), "camera:ID", or
   // "object:NAME@FRAME" (that object at that frame).
   std::string world;
+  // Cameras that cannot be calibrated are left out (CalibrationRun::left_out)
+  // while two or more remain, instead of failing.
+  bool allow_missing = false;
 };
 
 struct CalibrationRun {
@@ -42,6 +45,7 @@ struct CalibrationRun {
   std::vector<long long> changed;
   long long images = 0, missing = 0, failed = 0;
   std::vector<std::string> failures;  // "frame F, camera C: why" (first 20)
+  std::vector<std::string> left_out;  // camera ids (allow_missing)
 };
 
 class CalibrateSequence {
@@ -58,7 +62,8 @@ class CalibrateSequence {
 
  private:
   struct Kept;
-  CalibrationInput InputFromNames(const std::vector<Kept>& kept) const;
+  CalibrationInput InputFromNames(const std::vector<Kept>& kept,
+                                  const std::vector<int>& input_camera) const;
   void SetWorld(CalibrationRun* run) const;
 
   const Dataset& dataset_;

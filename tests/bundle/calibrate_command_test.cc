@@ -196,7 +196,20 @@ TEST_F(CalibrateCommand, ACameraWithoutImagesIsNamedAndABadWorldIsAUsageOfNothin
                     nullptr, &err),
             1);
   EXPECT_NE(err.find("node2"), std::string::npos) << err;
+  EXPECT_NE(err.find("--allow-missing"), std::string::npos) << err;
   EXPECT_FALSE(std::filesystem::exists(Dir() + "/x.json"));
+  // --allow-missing: the others calibrated, node2 left out with a warning.
+  EXPECT_EQ(RunArgs(RunCalibrate,
+                    {"calibrate", partial, "--object", kCube, "--out",
+                     Dir() + "/x.json", "--allow-missing", "--quiet"},
+                    nullptr, &err),
+            0)
+      << err;
+  EXPECT_NE(err.find("warning"), std::string::npos) << err;
+  EXPECT_NE(err.find("node2"), std::string::npos) << err;
+  const Network three = ReadNetworkFile(Dir() + "/x.json");
+  EXPECT_EQ(three.cameras.size(), 3u);
+  EXPECT_EQ(three.FindCamera("node2"), -1);
   EXPECT_EQ(RunArgs(RunCalibrate,
                     {"calibrate", Sim(), "--object", kCube, "--out", Dir() + "/y.json",
                      "--world", "camera:node9", "--quiet"},
