@@ -65,6 +65,27 @@ if(TARGET retrotrack)
     TIMEOUT 600
     LABELS acceptance
     ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
+  # Network calibration on independent renders (issue 13): the cube alone
+  # through a 1.2 x 1.2 x 0.7 m volume, five cameras of two sensor sizes,
+  # barrel and pincushion lenses; `retrotrack calibrate` from the images and
+  # the cube file alone, scored by score_network.py against the true network
+  # (after a rigid alignment <= 0.015 mm RMS, |scale| <= 20 ppm, distances
+  # <= 0.015 mm RMS). 40 frames here (the issue's figures are for 60) to keep
+  # the test, rendering included, near 2 minutes on 2 idle cores; the render
+  # is cached in acceptance_calibration/ (render.stamp). Measured (seed 1):
+  # 40 frames 0.0046 mm, +3.0 ppm, distances 0.0052 mm; 60 frames 0.0037 mm,
+  # +3.2 ppm, 0.0042 mm.
+  add_test(NAME acceptance_independent_calibration
+           COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_calibration_acceptance.sh
+                   $<TARGET_FILE:retrotrack>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/render_views.py
+                   ${CMAKE_CURRENT_SOURCE_DIR}/score_network.py
+                   ${CMAKE_BINARY_DIR}/acceptance_calibration
+                   --scenes 40)
+  set_tests_properties(acceptance_independent_calibration PROPERTIES
+    TIMEOUT 1200
+    LABELS acceptance
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
 else()
   message(STATUS "acceptance: no retrotrack target (apps/), "
                  "acceptance tests not added")

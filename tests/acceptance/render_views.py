@@ -11,10 +11,13 @@ quirks does not pass here for free.
 usage: render_views.py OUT_DIR [--scenes N] [--cameras 4] [--seed S]
                        [--objects DIR] [--jobs J] [--rig ring|mixed]
                        [--max-tilt-deg T] [--min-cameras M]
+                       [--scenario objects|calibration] [--hard-lenses]
+                       [--target-error-mm E]
 
-Without the last three options (the defaults: --rig ring, uniform random
-rotations, every camera) the output for a seed is the same as before they
-existed, image for image and byte for byte; the options only add to it.
+Without the options from --rig on (the defaults: --rig ring, uniform random
+rotations, every camera, --scenario objects) the output for a seed is the
+same as before they existed, image for image and byte for byte; the options
+only add to it.
 
 Model (all numbers drawn per camera unless said otherwise):
 - Camera: 2448 x 2048 px, fx ~ 3000-3400 px, OpenCV distortion k1 in
@@ -85,6 +88,64 @@ Opt-in models (for the tracking acceptance test, issue 12):
 - truth.json's "render" then also carries "rig", "max_tilt_deg" and
   "min_cameras" for the options given.
 
+Opt-in models (for the calibration acceptance test, issue 13; the cameras'
+code is in calib_lenses.py):
+- --scenario calibration: the cube alone (cube.json of --objects), its origin
+  uniform in 1200 x 1200 x 700 mm around the world origin, its rotation as for
+  --max-tilt-deg 50 (any yaw; --max-tilt-deg overrides), --scenes frames,
+  each resampled until the cube is in view (body centre 30 px inside, a
+  listed target) of at least 2 cameras (--min-cameras overrides). The true
+  network goes to network_truth.json, not network.json (a calibration is given
+  no network); truth.json as always. Five cameras by default (--cameras),
+  camera i has lens CALIB_RIG[i % 5]:
+    sensor (px)   fx (px)     d1 (px)
+    4096 x 3000   3050-3300   -120 .. -60  (barrel)
+    2448 x 2048   3600-3900   +15 .. +40   (pincushion)
+    4096 x 3000   3300-3600   -80 .. -40   (barrel)
+    2448 x 2048   3600-3900   -60 .. -25   (barrel)
+    4096 x 3000   3600-3900   +20 .. +50   (pincushion)
+  fy = fx (1 +- 1e-3); principal point 15-60 px off the image centre in each
+  axis (random sign); [k1, k2, p1, p2, k3] drawn as for --rig mixed (d1 from
+  the table, |d2| up to 0.3 |d1|, |d3| 3-15 px) with p1, p2 in +-1e-3, and
+  resampled until valid the same way (corners undistort, d r_d / d r >= 0.25
+  along 16 directions up to 1.5 x the corner radius). Azimuth 360 i / n +- 10
+  degrees, elevation 18-35 degrees, looking at a point N(0, 20 mm) from the
+  volume centre, roll +-5 degrees, at the least distance (1 mm steps) from
+  which the camera sees the whole volume: its 27 corner, edge, face and
+  centre points project at least 30 px inside the image (so every cube
+  position passes the view rule unless hidden). That puts the cameras 1.6-3.0
+  m away (seed 1: 1666, 2937, 2030, 2956, 2079 mm; the cameras looking along
+  a volume side come closer than those looking along a diagonal) and the
+  6 mm discs at 5.9-10.4 px (medians 7.3 and 8.0) in the 2448 x 2048
+  cameras, 7.3-19.1 px (medians 9.7-11.9) in the 4096 x 3000 ones (f *
+  diameter / depth, listed discs; seed 1, 60 frames; printed per camera). The
+  flash is set for the distance: the brightness model's peak_1500 is the peak
+  at the camera's distance D instead of 1.5 m (peak * (D / range)^2); glints,
+  streaks, hot pixels, noise and vignetting as above.
+- --hard-lenses (with --scenario calibration): each lens also gets rational
+  and thin-prism terms, distortion [k1, k2, p1, p2, k3, k4, k5, k6, s1, s2, s3,
+  s4] (12 coefficients, cv2.projectPoints' order): the seven extra terms'
+  displacements at the pinhole corner radius r_c (fx k4 r_c^3, fx k5 r_c^5,
+  fx k6 r_c^7, fx s1 r_c^2, fx s2 r_c^4, fy s3 r_c^2, fy s4 r_c^4) drawn in
+  [-1, 1] px (their own random stream, [seed, 12]: the cameras' other draws
+  stay those of the plain scenario) and scaled together until OpenCV's
+  5-coefficient model misses the true lens by HARD_FIT_RMS_PX[i % 5] = 0.006,
+  0.0127, 0.0268, 0.0567, 0.12 px RMS (within 0.5%): a grid every 64 px over
+  the image undistorted through the true lens, fx, fy, cx, cy, k1, k2, p1,
+  p2, k3 fitted to it by Gauss-Newton (pose fixed; a bundle adjustment could
+  absorb a little more through the camera's rotation). The figures are
+  printed per camera (the largest residual, in a corner, is 3-6 x the RMS).
+  The camera distances are solved with the hard lens, so they (and the
+  scenes) may differ from the plain scenario's.
+- --target-error-mm E: every target is rendered at its object file's xyz plus
+  N(0, E) per axis (random stream [seed, 20], rounded to 1e-6 mm), so the
+  object that is rendered is not exactly the object in the file; the true
+  (moved) objects are written as OUT_DIR/object_truth_NAME.json and are the
+  objects of truth.json.
+- truth.json's "render" then also carries "scenario", "hard_lenses",
+  "target_error_mm", and per camera "peak_ref_mm" (D) and "fit5_rms_px",
+  "fit5_max_px" (the 5-coefficient fit above; about 1e-13 for plain lenses).
+
 Truth rows (image_point_columns): camera, frame, target, u, v, diameter_px
 (f * diameter / depth), centroid_du, centroid_dv (noise-free intensity centroid
 of the target's own image minus (u, v)), peak_dn (noise-free peak above the
@@ -105,6 +166,8 @@ import time
 
 import cv2
 import numpy as np
+
+import calib_lenses
 
 W, H = 2448, 2048
 SS = 8            # sub-samples per pixel and axis
@@ -304,6 +367,40 @@ def make_mixed_camera(rng, idx, n_cams):
     return camera_dict(rng, idx, Wc, Hc, K, dist, pose, r_corner)
 
 
+def make_calibration_camera(rng, idx, n_cams, hard_rng=None):
+    """A camera of the calibration rig: lens calib_lenses.CALIB_RIG[idx % 5],
+    with the hard lens's extra terms drawn from hard_rng when given, at the
+    least distance that sees the whole volume (documented above)."""
+    lens = calib_lenses.CALIB_RIG[idx % len(calib_lenses.CALIB_RIG)]
+    Wc, Hc = lens["size"]
+    K, dist, r_corner = calib_lenses.draw_lens(rng, lens)
+    if hard_rng is not None:
+        target = calib_lenses.HARD_FIT_RMS_PX[idx % len(calib_lenses.HARD_FIT_RMS_PX)]
+        r_c = math.hypot(max(K[0, 2] + 0.5, Wc - 0.5 - K[0, 2]) / K[0, 0],
+                         max(K[1, 2] + 0.5, Hc - 0.5 - K[1, 2]) / K[1, 1])
+        dist, rms, mx, rc = calib_lenses.make_hard(hard_rng, K, dist, Wc, Hc, r_c, target)
+        r_corner = max(r_c, rc)
+        fit = (rms, mx)
+    else:
+        fit = calib_lenses.fit_five(K, dist, Wc, Hc)
+    R, t, C, D = calib_lenses.place(rng, idx, n_cams, K, dist, Wc, Hc, 1.2 * r_corner)
+    c = camera_dict(rng, idx, Wc, Hc, K, dist, (R, t, C), r_corner)
+    c["peak_ref_mm"] = D
+    c["fit5_rms_px"], c["fit5_max_px"] = fit
+    return c
+
+
+def perturb_targets(objs, sigma_mm, rng):
+    """Every target of every object moved by N(0, sigma_mm) per axis (rounded
+    to 1e-6 mm); the objects' json then holds the moved (true) targets."""
+    for o in objs.objs:
+        xyz = np.round(o["xyz"] + rng.normal(0.0, sigma_mm, o["xyz"].shape), 6)
+        o["xyz"] = xyz
+        o["json"] = json.loads(json.dumps(o["json"]))
+        for tj, p in zip(o["json"]["targets"], xyz):
+            tj["xyz"] = [float(v) for v in p]
+
+
 def camera_json(c):
     K = c["K"]
     return {"id": c["id"], "image_size": [c["W"], c["H"]], "model": "opencv",
@@ -402,12 +499,13 @@ def listed(c, g):
             and BORDER - 0.5 <= u <= W - 0.5 - BORDER and BORDER - 0.5 <= v <= H - 0.5 - BORDER)
 
 
-def sample_scene(rng, objs, cams, max_tries=2000, rotation=random_rotation, min_cams=None):
-    """Object poses; each object in view of every camera (min_cams None) or of
-    at least min_cams cameras: its body centre projects 30 px inside the image
-    and it has a listed target there."""
-    lo = np.array([-300.0, -300.0, -200.0])
-    hi = -lo
+def sample_scene(rng, objs, cams, max_tries=2000, rotation=random_rotation, min_cams=None,
+                 half=(300.0, 300.0, 200.0)):
+    """Object poses, origins uniform in +-half (mm); each object in view of
+    every camera (min_cams None) or of at least min_cams cameras: its body
+    centre projects 30 px inside the image and it has a listed target there."""
+    hi = np.array(half, float)
+    lo = -hi
     need = len(cams) if min_cams is None else min(min_cams, len(cams))
     for _ in range(max_tries):
         t = [rng.uniform(lo, hi) for _ in objs.objs]
@@ -576,7 +674,8 @@ def render_view(frame, ci):
             continue
         x0, y0, patch, full_area = r
         u, v = g["uv"]
-        amp = (c["peak_1500"] * (1500.0 / g["range"]) ** 2 * float(film(g["angle"]))
+        amp = (c["peak_1500"] * (c.get("peak_ref_mm", 1500.0) / g["range"]) ** 2
+               * float(film(g["angle"]))
                * float(vignetting(c, u, v)))
         patch = patch * np.float32(amp)
         in_image = add_patch(signal, x0, y0, patch)
@@ -653,6 +752,24 @@ def render_view(frame, ci):
 
 
 G = {}
+TARGET_ERROR_SEED = 20       # --target-error-mm: rng [seed, this]
+HARD_LENS_SEED = 12          # --hard-lenses: the extra terms' rng [seed, this]
+CALIB_MAX_TILT_DEG = 50.0    # --scenario calibration defaults
+CALIB_MIN_CAMERAS = 2
+
+
+def print_calibration_summary(cams, rows):
+    """Per camera: lens, distance, the 5-coefficient fit of the true lens and
+    the listed discs' image diameters."""
+    for c in cams:
+        d = [r[5] for r in rows if r[0] == c["id"] and r[9] > 0]
+        q = np.percentile(d, [0, 50, 100]) if d else [float("nan")] * 3
+        print("  %s %dx%d fx %.1f cx %+.1f cy %+.1f at %.0f mm, %d coefficients (k1 %+.4f), "
+              "5-coefficient fit of the true lens %.4f px RMS (max %.4f); discs %.1f / %.1f / "
+              "%.1f px (min / median / max)"
+              % (c["id"], c["W"], c["H"], c["K"][0, 0], c["K"][0, 2] - (c["W"] - 1) / 2,
+                 c["K"][1, 2] - (c["H"] - 1) / 2, c["peak_ref_mm"], len(c["dist"]), c["dist"][0],
+                 c["fit5_rms_px"], c["fit5_max_px"], q[0], q[1], q[2]))
 
 
 def _job(args):
@@ -664,12 +781,13 @@ def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("out")
     ap.add_argument("--scenes", type=int, default=20)
-    ap.add_argument("--cameras", type=int, default=4)
+    ap.add_argument("--cameras", type=int, default=None,
+                    help="number of cameras (default 4; 5 for --scenario calibration)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--objects", default=os.path.normpath(os.path.join(here, "..", "..", "calib")),
                     help="folder with cube.json and artefact.json")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--rig", choices=("ring", "mixed"), default="ring",
+    ap.add_argument("--rig", choices=("ring", "mixed"), default=None,
                     help="ring: identical 2448 x 2048 cameras (default); "
                          "mixed: five sensor sizes and lenses, see the module docstring")
     ap.add_argument("--max-tilt-deg", type=float, default=None,
@@ -677,8 +795,28 @@ def main(argv):
                          "(default: uniform random rotations)")
     ap.add_argument("--min-cameras", type=int, default=None,
                     help="each object in view of at least this many cameras "
-                         "(default: every camera)")
+                         "(default: every camera; 2 for --scenario calibration)")
+    ap.add_argument("--scenario", choices=("objects", "calibration"), default="objects",
+                    help="objects: the cube and the artefact (default); calibration: the "
+                         "cube alone through the calibration volume, see the module docstring")
+    ap.add_argument("--hard-lenses", action="store_true",
+                    help="calibration: lenses with rational and thin-prism terms "
+                         "(12 coefficients)")
+    ap.add_argument("--target-error-mm", type=float, default=None,
+                    help="render every target moved from its object file by N(0, this) "
+                         "per axis; the true objects go to object_truth_NAME.json")
     a = ap.parse_args(argv[1:])
+    calibration = a.scenario == "calibration"
+    if calibration and a.rig is not None:
+        ap.error("--rig does not apply to --scenario calibration (its own rig)")
+    if a.hard_lenses and not calibration:
+        ap.error("--hard-lenses needs --scenario calibration")
+    if a.target_error_mm is not None and not a.target_error_mm >= 0.0:
+        ap.error("--target-error-mm must be zero or positive")
+    if a.cameras is None:
+        a.cameras = 5 if calibration else 4
+    if a.rig is None:
+        a.rig = "ring"
     if a.cameras < 1 or a.scenes < 1:
         ap.error("--scenes and --cameras must be positive")
     if a.max_tilt_deg is not None and not 0.0 <= a.max_tilt_deg <= 180.0:
@@ -686,15 +824,26 @@ def main(argv):
     if a.min_cameras is not None and not 1 <= a.min_cameras <= a.cameras:
         ap.error("--min-cameras must be in [1, --cameras]")
     t0 = time.time()
-    files = [os.path.join(a.objects, "cube.json"), os.path.join(a.objects, "artefact.json")]
+    files = [os.path.join(a.objects, "cube.json")]
+    if not calibration:
+        files.append(os.path.join(a.objects, "artefact.json"))
     objs = Objects(files)
+    if a.target_error_mm is not None:
+        perturb_targets(objs, a.target_error_mm, np.random.default_rng([a.seed, TARGET_ERROR_SEED]))
     rng = np.random.default_rng(a.seed)
-    maker = make_mixed_camera if a.rig == "mixed" else make_camera
-    cams = [maker(rng, i, a.cameras) for i in range(a.cameras)]
     scene_opts = {}
-    if a.max_tilt_deg is not None:
-        scene_opts["rotation"] = lambda r: tilted_rotation(r, a.max_tilt_deg)
-    min_cams = a.min_cameras
+    max_tilt, min_cams = a.max_tilt_deg, a.min_cameras
+    if calibration:
+        hard_rng = np.random.default_rng([a.seed, HARD_LENS_SEED]) if a.hard_lenses else None
+        cams = [make_calibration_camera(rng, i, a.cameras, hard_rng) for i in range(a.cameras)]
+        max_tilt = CALIB_MAX_TILT_DEG if max_tilt is None else max_tilt
+        min_cams = min(CALIB_MIN_CAMERAS, a.cameras) if min_cams is None else min_cams
+        scene_opts["half"] = calib_lenses.CALIB_HALF
+    else:
+        maker = make_mixed_camera if a.rig == "mixed" else make_camera
+        cams = [maker(rng, i, a.cameras) for i in range(a.cameras)]
+    if max_tilt is not None:
+        scene_opts["rotation"] = lambda r: tilted_rotation(r, max_tilt)
     if min_cams is not None:
         scene_opts["min_cams"] = min_cams
     scenes = [sample_scene(rng, objs, cams, **scene_opts) for _ in range(a.scenes)]
@@ -721,7 +870,9 @@ def main(argv):
     network = {"format": "retrotrack.network/1",
                "world": "centre of the working volume, z up (render_views.py)",
                "cameras": [camera_json(c) for c in cams]}
-    json.dump(network, open(os.path.join(a.out, "network.json"), "w"), indent=1)
+    # A calibration is given no network: the true one is network_truth.json.
+    network_file = "network_truth.json" if calibration else "network.json"
+    json.dump(network, open(os.path.join(a.out, network_file), "w"), indent=1)
     dataset = {"format": "retrotrack.dataset/1", "cameras": [c["id"] for c in cams],
                "images": "{camera}/{frame:06d}.png",
                "frames": [{"frame": f, "time": round(0.5 * f, 3), "tags": {"scene": f}}
@@ -749,13 +900,26 @@ def main(argv):
     # Keys only for the opt-in models, so the default truth stays as it was.
     if a.rig != "ring":
         truth["render"]["rig"] = a.rig
-    if a.max_tilt_deg is not None:
-        truth["render"]["max_tilt_deg"] = a.max_tilt_deg
+    if max_tilt is not None:
+        truth["render"]["max_tilt_deg"] = max_tilt
     if min_cams is not None:
         truth["render"]["min_cameras"] = min_cams
+    if calibration:
+        truth["render"]["scenario"] = "calibration"
+        truth["render"]["hard_lenses"] = a.hard_lenses
+        for c in cams:
+            truth["render"]["cameras"][c["id"]].update(
+                {k: float(c[k]) for k in ("peak_ref_mm", "fit5_rms_px", "fit5_max_px")})
+    if a.target_error_mm is not None:
+        truth["render"]["target_error_mm"] = a.target_error_mm
+        for o in objs.objs:
+            json.dump(o["json"], open(os.path.join(a.out, "object_truth_%s.json" % o["name"]), "w"),
+                      indent=1)
     if art is not None:
         truth["tcp"] = {"tool": art["name"], "xyz": art["features"]["tcp"]["xyz"]}
     json.dump(truth, open(os.path.join(a.out, "truth.json"), "w"))
+    if calibration:
+        print_calibration_summary(cams, rows)
     print("render_views.py: wrote %s: %d frames x %d cameras, %d listed target images "
           "(%d rendered partly hidden or cut), %.1f s"
           % (a.out, a.scenes, len(cams), len(rows), partial, time.time() - t0))
