@@ -71,8 +71,9 @@ if(TARGET retrotrack)
   # the cube file alone, scored by score_network.py against the true network
   # (after a rigid alignment <= 0.015 mm RMS, |scale| <= 20 ppm, distances
   # <= 0.015 mm RMS). 40 frames here (the issue's figures are for 60) to keep
-  # the test, rendering included, near 2 minutes on 2 idle cores; the render
-  # is cached in acceptance_calibration/ (render.stamp). Measured (seed 1):
+  # the test, rendering included, near 3 minutes on 2 shared cores (160 s of
+  # CPU: rendering 130 s, calibrate 25 s); the render is cached in
+  # acceptance_calibration/ (render.stamp). Measured (seed 1):
   # 40 frames 0.0046 mm, +3.0 ppm, distances 0.0052 mm; 60 frames 0.0037 mm,
   # +3.2 ppm, 0.0042 mm.
   add_test(NAME acceptance_independent_calibration
@@ -83,6 +84,25 @@ if(TARGET retrotrack)
                    ${CMAKE_BINARY_DIR}/acceptance_calibration
                    --scenes 40)
   set_tests_properties(acceptance_independent_calibration PROPERTIES
+    TIMEOUT 1200
+    LABELS acceptance
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
+  # The same with hard lenses and an imperfect cube (run_calibration_acceptance.sh
+  # --hard: 12-coefficient lenses that a 5-coefficient model fits only to
+  # 0.006-0.12 px RMS, the rendered targets N(0, 0.02 mm) off the cube file
+  # that calibrate is given): the issue's shape figure, after a similarity
+  # alignment <= 0.015 mm RMS. Measured with the 5-coefficient model (seed 1):
+  # 60 frames 0.0062 mm (rigid 0.0062 mm, -0.1 ppm, distances 0.0062 mm);
+  # 40 frames (run here) 0.0069 mm (0.0071 mm, -2.5 ppm, 0.0069 mm); it should
+  # improve with the 8/12/14-coefficient models.
+  add_test(NAME acceptance_independent_calibration_hard
+           COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_calibration_acceptance.sh
+                   $<TARGET_FILE:retrotrack>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/render_views.py
+                   ${CMAKE_CURRENT_SOURCE_DIR}/score_network.py
+                   ${CMAKE_BINARY_DIR}/acceptance_calibration_hard
+                   --scenes 40 --hard)
+  set_tests_properties(acceptance_independent_calibration_hard PROPERTIES
     TIMEOUT 1200
     LABELS acceptance
     ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON}")
