@@ -1,8 +1,11 @@
 // retrotrack calibrate DATASET --object FILE... --out network.json [--world W]
+// retrotrack calibrate DATASET --object FILE... --network OLD --out network.json
+//                      [--check check.json]
 //
 // Flags in, the calibration sequence (modules/bundle) over the dataset's
 // images, the network file (spec section 3) out, with each camera's
-// reprojection RMS and observations as optional keys.
+// reprojection RMS and observations as optional keys; from an earlier
+// network, the new one in its world and the network check (spec section 10).
 #include <chrono>
 #include <cstdio>
 
@@ -14,10 +17,38 @@
 #include "modules/core/dataset.h"
 #include "modules/core/errors.h"
 #include "modules/core/network.h"
+#include "modules/core/network_check.h"
 #include "modules/core/object.h"
 #include "modules/core/thread_pool.h"
 
 namespace retrotrack {
+
+namespace {
+
+// The check's lines, and its file when asked for.
+void PrintCheck(const Network& reference, const CalibrationRun& run,
+                const std::string& reference_path, const std::string& check_path) {
+  // rms before: this dataset through the earlier network.
+  const NetworkCheck check =
+      ToNetworkCheck(reference, run.result, run.check, reference_path);
+  if (!check_path.empty()) WriteNetworkCheck(check_path, check);
+  std::string moved;
+  for (const NetworkCheckCamera& c : check.cameras) {
+    std::printf(
+        "  %-8s %-6s dt %7.4f mm (limit %.4f), dr %7.5f deg (limit %.5f), rms %.4f px "
+        "before, %.4f px after\n",
+        c.id.c_str(), c.moved ? "MOVED" : "stayed", c.dt_mm,
+        c.extra["limit_dt_mm"].get<double>(), c.dr_deg,
+        c.extra["limit_dr_deg"].get<double>(), c.rms_px_before, c.rms_px_after);
+    if (c.moved) moved += (moved.empty() ? "" : ", ") + c.id;
+  }
+  std::printf("%s%s: %s\n",
+              check_path.empty() ? "" : ("wrote " + check_path + ": ").c_str(),
+              ("against " + reference_path).c_str(),
+              moved.empty() ? "no camera moved" : ("moved: " + moved).c_str());
+}
+
+}  // namespace
 
 int RunCalibrate(int argc, char** argv) {
   CLI::App app(
@@ -25,7 +56,8 @@ int RunCalibrate(int argc, char** argv) {
       "known "
       "objects alone",
       "retrotrack calibrate");
-  std::string dataset_path, out_path, world, compare_path, opencv_path;
+  std::string dataset_path, out_path, world, compare_path, opencv_path, network_path,
+      check_path;
   std::vector<std::string> object_files, fix;
   int threads = 0, rounds = 3;
   bool quiet = false;
@@ -54,6 +86,12 @@ int RunCalibrate(int argc, char** argv) {
       "--compare", compare_path,
       "a known network (a simulated dataset's network_truth.json): print how "
       "points over the volume triangulate through the new one");
+  app.add_option("--network", network_path,
+                 "an earlier network of these cameras: naming through it, the "
+                 "adjustment from it, the new network in its world");
+  app.add_option("--check", check_path,
+                 "with --network: write the network check (spec section 10): per "
+                 "camera how far it moved and whether it did");
   app.add_option("--threads", threads, "worker threads (0: all cores)")
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress on stderr (warnings still go there)");
@@ -61,6 +99,13 @@ int RunCalibrate(int argc, char** argv) {
   return RunCommand(app, argc, argv, [&]() {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
     if (rounds < 0) throw UsageError("--max-rounds must be 0 or more");
+    if (!check_path.empty() && network_path.empty()) {
+      throw UsageError("--check needs --network (the network to check against)");
+    }
+    if (!network_path.empty() && !world.empty()) {
+      throw UsageError(
+          "--world and --network: the new network is in the earlier one's world");
+    }
     SetGlobalThreadCount(threads);
     const Dataset dataset = ReadDataset(dataset_path);
     std::vector<ObjectModel> objects;
@@ -74,6 +119,10 @@ int RunCalibrate(int argc, char** argv) {
       throw UsageError(e.what());
     }
     options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
+    if (!network_path.empty()) {
+      options.reference = ReadNetworkFile(network_path);
+      options.reference_source = network_path;
+    }
     CalibrateSequence calibration(dataset, objects, object_files, options);
     ProgressPrinter progress("calibrate: detect and name", quiet);
     const auto start = std::chrono::steady_clock::now();
@@ -101,6 +150,9 @@ int RunCalibrate(int argc, char** argv) {
           "  %-8s fx %9.2f fy %9.2f cx %8.2f cy %8.2f k1 %+.4f  rms %.4f px (%d)\n",
           cam.id.c_str(), cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion[0],
           s.cameras[c].rms_px, s.cameras[c].observations);
+    }
+    if (options.reference) {
+      PrintCheck(*options.reference, run, network_path, check_path);
     }
     if (!compare_path.empty()) {
       const Network truth = ReadNetworkFile(compare_path);

@@ -31,9 +31,14 @@ int RunSimulate(int argc, char** argv) {
   app.add_option("--repeats", options.repeats, "tcp: repeats of the probing sequence")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app.add_option("--cameras", options.cameras, "number of camera nodes")
-      ->check(CLI::Range(1, 64))
-      ->capture_default_str();
+  CLI::Option* cameras =
+      app.add_option("--cameras", options.cameras, "number of camera nodes")
+          ->check(CLI::Range(1, 64))
+          ->capture_default_str();
+  app.add_option("--network", options.network_file,
+                 "simulate these cameras (a network file) instead of the cell made "
+                 "from --seed and --cameras")
+      ->excludes(cameras);
   app.add_option("--frames", options.frames, "calibration: frames")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

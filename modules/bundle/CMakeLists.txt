@@ -2,12 +2,16 @@
 retrotrack_add_library(retrotrack_bundle
   SRCS
     adjust.cc
+    adjust_problem.cc
     calibrate.cc
     calibrate_sequence.cc
     camera_graph.cc
     compare.cc
+    covariance.cc
     export.cc
     camera_init.cc
+    moved_cameras.cc
+    recalibrate.cc
     reprojection.cc
   DEPS
     retrotrack_core
@@ -16,4 +20,5 @@ retrotrack_add_library(retrotrack_bundle
     retrotrack_pipeline
     Ceres::ceres
     opencv_core
+    opencv_calib3d
 )

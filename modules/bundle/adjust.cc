@@ -6,6 +6,7 @@
 
 #include <ceres/ceres.h>
 
+#include "modules/bundle/adjust_problem.h"
 #include "modules/bundle/reprojection.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
@@ -17,38 +18,10 @@ namespace retrotrack {
 
 namespace {
 
-struct Blocks {
-  std::vector<std::array<double, Camera::kNumParams>> intrinsics;
-  std::vector<std::array<double, 6>> cameras, frames;
-};
-
 ceres::Solver::Summary Solve(const AdjustOptions& options,
-                             const NetworkProblem& problem, Blocks* blocks) {
+                             const NetworkProblem& problem, NetworkBlocks* blocks) {
   ceres::Problem ceres_problem;
-  for (const NetworkProblem::Observation& o : problem.observations) {
-    if (o.rejected) continue;
-    ceres_problem.AddResidualBlock(
-        MakeReprojectionCost(o.xyz_object, o.uv_px, o.sigma_px),
-        new ceres::HuberLoss(options.huber_sigmas), blocks->intrinsics[o.camera].data(),
-        blocks->cameras[o.camera].data(), blocks->frames[o.frame].data());
-  }
-  for (size_t c = 0; c < problem.cameras.size(); ++c) {
-    double* intrinsics = blocks->intrinsics[c].data();
-    double* pose = blocks->cameras[c].data();
-    if (!ceres_problem.HasParameterBlock(pose)) continue;
-    const bool fixed_pose =
-        static_cast<int>(c) == options.world_camera ||
-        std::find(options.fixed_cameras.begin(), options.fixed_cameras.end(),
-                  static_cast<int>(c)) != options.fixed_cameras.end();
-    if (fixed_pose) ceres_problem.SetParameterBlockConstant(pose);
-    if (options.fixed_intrinsics.size() >= Camera::kNumParams) {
-      ceres_problem.SetParameterBlockConstant(intrinsics);
-    } else if (!options.fixed_intrinsics.empty()) {
-      ceres_problem.SetManifold(
-          intrinsics,
-          new ceres::SubsetManifold(Camera::kNumParams, options.fixed_intrinsics));
-    }
-  }
+  BuildAdjustProblem(options, problem, blocks, &ceres_problem);
   ceres::Solver::Options solver =
       PreciseSolverOptions(ceres::SPARSE_SCHUR, options.max_iterations, 1e-12,
                            GlobalThreadPool().num_threads());
@@ -116,14 +89,7 @@ void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
     THROW_CHECK(o.frame >= 0 && o.frame < n_frames);
     THROW_CHECK_GT(o.sigma_px, 0.0);
   }
-  Blocks blocks;
-  for (const NetworkProblem::CameraState& c : problem->cameras) {
-    blocks.intrinsics.push_back(c.camera.Params());
-    blocks.cameras.push_back(PoseBlock(c.T_camera_world));
-  }
-  for (const NetworkProblem::Frame& f : problem->frames) {
-    blocks.frames.push_back(PoseBlock(f.T_world_object));
-  }
+  NetworkBlocks blocks(*problem);
   *summary = AdjustSummary();
   for (int round = 0; round < options.max_rounds; ++round) {
     const ceres::Solver::Summary result = Solve(options, *problem, &blocks);

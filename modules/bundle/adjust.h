@@ -59,6 +59,9 @@ struct AdjustOptions {
   // camera's pose too.
   std::vector<int> fixed_intrinsics;
   std::vector<int> fixed_cameras;
+  // Cameras whose intrinsics are all held (a recalibration's check holds
+  // the earlier network's cameras' lenses, recalibrate.h).
+  std::vector<int> fixed_camera_intrinsics;
 
   void Check() const;  // OptionError naming the field
 };

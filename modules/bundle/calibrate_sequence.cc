@@ -55,6 +55,26 @@ CalibrateSequence::CalibrateSequence(const Dataset& dataset,
   } else if (!world.empty()) {
     throw InputError("--world " + world + ": expected camera:ID or object:NAME@FRAME");
   }
+  if (options_.reference) {
+    if (!world.empty()) {
+      throw OptionError(
+          "CalibrateSequenceOptions.world must be empty with a reference network");
+    }
+    options_.recalibrate.Check();
+    options_.pipeline.network_may_lack_cameras = true;
+    bool shared = false;
+    for (const std::string& id : dataset.cameras) {
+      shared |= options_.reference->FindCamera(id) >= 0;
+    }
+    if (!shared) {
+      std::string ids;
+      for (const NetworkCamera& c : options_.reference->cameras)
+        ids += (ids.empty() ? "" : ", ") + c.camera.id;
+      throw InputError(options_.reference_source +
+                       ": holds none of the dataset's cameras (it has " +
+                       (ids.empty() ? std::string("none") : ids) + ")");
+    }
+  }
 }
 
 CalibrationInput CalibrateSequence::InputFromNames(
@@ -92,7 +112,8 @@ CalibrationRun CalibrateSequence::Run(const Progress& progress, const Warn& warn
       height(dataset_.cameras.size(), 0);
   // Pass 1: naming without intrinsics.
   {
-    FramePipeline pipeline(dataset_, objects_, object_sources_, nullptr,
+    FramePipeline pipeline(dataset_, objects_, object_sources_,
+                           options_.reference ? &*options_.reference : nullptr,
                            options_.pipeline);
     pipeline.Run(
         [&](const FrameResult& frame) {
@@ -143,7 +164,13 @@ CalibrationRun CalibrateSequence::Run(const Progress& progress, const Warn& warn
       input.cameras[c].width = width[c];
       input.cameras[c].height = height[c];
     }
-    if (!CalibrateNetwork(input, options_.calibrate, &run.result)) {
+    if (options_.reference) {
+      if (!RecalibrateNetwork(input, *options_.reference, options_.calibrate,
+                              options_.recalibrate, &run.result, &run.check)) {
+        throw InputError("calibrate from " + options_.reference_source + ": " +
+                         run.result.error);
+      }
+    } else if (!CalibrateNetwork(input, options_.calibrate, &run.result)) {
       throw InputError("calibrate: " + run.result.error);
     }
     ++run.rounds;

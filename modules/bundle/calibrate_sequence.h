@@ -2,7 +2,10 @@
 // through the frame pipeline without intrinsics (each camera's pinhole
 // estimated by naming), the network from what was named (calibrate.h), then
 // naming again through that network from the kept blobs and adjusting again,
-// until the names stop changing (at most max_renaming_rounds).
+// until the names stop changing (at most max_renaming_rounds). Given an
+// earlier network (options.reference), naming goes through it from the
+// start and each network is a recalibration from it (recalibrate.h): in its
+// world, with the check of which cameras moved.
 //
 // Memory holds the named blobs of every image (a calibration needs them all
 // at once), not the images.
@@ -14,10 +17,12 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "modules/bundle/calibrate.h"
+#include "modules/bundle/recalibrate.h"
 #include "modules/core/dataset.h"
 #include "modules/core/object.h"
 #include "modules/pipeline/frame_pipeline.h"
@@ -31,6 +36,11 @@ struct CalibrateSequenceOptions {
   // The world frame: "" (the best connected camera's), "camera:ID", or
   // "object:NAME@FRAME" (that object at that frame).
   std::string world;
+  // An earlier network (--network), named in errors as reference_source;
+  // world must then be "" (the network is in the earlier one's world).
+  std::optional<Network> reference;
+  std::string reference_source;
+  RecalibrateOptions recalibrate;
 };
 
 struct CalibrationRun {
@@ -42,6 +52,7 @@ struct CalibrationRun {
   std::vector<long long> changed;
   long long images = 0, missing = 0, failed = 0;
   std::vector<std::string> failures;  // "frame F, camera C: why" (first 20)
+  RecalibrationCheck check;           // with options.reference
 };
 
 class CalibrateSequence {

@@ -7,6 +7,7 @@ retrotrack_add_library(retrotrack_core
     detections.cc
     json_io.cc
     network.cc
+    network_check.cc
     object.cc
     pose_log.cc
     rigid.cc

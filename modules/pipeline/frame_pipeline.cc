@@ -36,6 +36,7 @@ FramePipeline::FramePipeline(const Dataset& dataset,
     for (const NetworkCamera& c : network->cameras) by_id[c.camera.id] = &c.camera;
     for (size_t c = 0; c < n; ++c) {
       auto it = by_id.find(dataset.cameras[c]);
+      if (it == by_id.end() && options_.network_may_lack_cameras) continue;
       if (it == by_id.end()) {
         throw InputError("network: camera '" + dataset.cameras[c] +
                          "' of the dataset is missing");

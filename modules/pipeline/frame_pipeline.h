@@ -35,6 +35,9 @@ struct PipelineOptions {
   IdentifyOptions identify;
   // Frames per batch; 0: enough that every thread has an image to work on.
   int batch_frames = 0;
+  // A given network may lack cameras of the dataset: those are named
+  // without intrinsics, as without a network (recalibration with new nodes).
+  bool network_may_lack_cameras = false;
 
   void Check() const;
 };
@@ -69,7 +72,8 @@ class FramePipeline {
  public:
   // network may be nullptr (naming then estimates each camera's pinhole);
   // given, it must hold every camera of the dataset (InputError naming the
-  // camera otherwise), and images must have its sizes. Without a network
+  // camera otherwise, unless options.network_may_lack_cameras), and images
+  // must have its sizes. Without a network
   // the first image of a camera fixes its size. object_sources name the
   // objects' files in errors.
   FramePipeline(const Dataset& dataset, const std::vector<ObjectModel>& objects,

@@ -188,7 +188,9 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
   CellOptions cell;
   cell.num_cameras = options.cameras;
   cell.seed = options.seed;
-  const Network network = MakeCell(cell);
+  const Network network = options.network_file.empty()
+                              ? MakeCell(cell)
+                              : ReadNetworkFile(options.network_file);
   const Scenario scenario = MakeScenario(options);
   const Dataset dataset =
       WriteDatasetFiles(out_dir, network, scenario.frames, options.image_extension);

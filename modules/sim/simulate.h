@@ -29,6 +29,9 @@ struct SimulateOptions {
   std::string image_extension = "png";  // png | tif
   std::string cube_file;                // empty: the built-in calib/cube.json
   std::string artefact_file;            // empty: the built-in calib/artefact.json
+  // The cameras from this network file instead of the cell made from seed
+  // and cameras (a cell with a knocked node, a calibrated network).
+  std::string network_file;
   RenderOptions render;
 
   void Check() const;  // throws OptionError naming the field out of range

@@ -2,3 +2,4 @@ retrotrack_add_test(core_camera_test SRCS camera_test.cc DEPS retrotrack_core op
 retrotrack_add_test(core_rigid_test SRCS rigid_test.cc DEPS retrotrack_core)
 retrotrack_add_test(core_io_test SRCS io_test.cc DEPS retrotrack_core)
 retrotrack_add_test(core_thread_pool_test SRCS thread_pool_test.cc DEPS retrotrack_core)
+retrotrack_add_test(core_network_check_test SRCS network_check_test.cc DEPS retrotrack_core)
