@@ -161,6 +161,35 @@ TEST_F(RecalibrateTest, AKnockedNodeIsFlaggedAndNoOther) {
   EXPECT_FALSE(file.extra.contains("new_cameras"));
 }
 
+// Why the check holds the lenses: freed, a camera's pose trades off against
+// its focal length and principal point and is ten times less certain
+// (measured: sigma_dt 0.29-0.35 mm against 0.03-0.06 mm), too coarse for a
+// 1.5 mm knock at 5 sigma.
+TEST_F(RecalibrateTest, TheCheckWithTheLensesFreedIsTenTimesCoarser) {
+  MakeEarlier(4);
+  Network now = truth_;
+  KnockCamera(&now, 2, 1.5, 0.02, 5);
+  RecalibrateOptions freed;
+  freed.check_with_lenses_held = false;
+  CalibrationResult held_result, freed_result;
+  RecalibrationCheck held, loose;
+  const CalibrationInput later = Later(now);
+  ASSERT_TRUE(RecalibrateNetwork(later, earlier_, CalibrateOptions(),
+                                 RecalibrateOptions(), &held_result, &held));
+  ASSERT_TRUE(RecalibrateNetwork(later, earlier_, CalibrateOptions(), freed,
+                                 &freed_result, &loose));
+  for (int c = 0; c < 4; ++c) {
+    EXPECT_GT(loose.alignment.cameras[c].sigma_dt_mm,
+              5 * held.alignment.cameras[c].sigma_dt_mm)
+        << c;
+    EXPECT_GT(loose.alignment.cameras[c].sigma_dr_deg,
+              5 * held.alignment.cameras[c].sigma_dr_deg)
+        << c;
+  }
+  EXPECT_FALSE(loose.alignment.cameras[2].moved);
+  EXPECT_TRUE(held.alignment.cameras[2].moved);
+}
+
 TEST_F(RecalibrateTest, AStillCellMovesNothing) {
   MakeEarlier(4);
   CalibrationResult result;
