@@ -1,9 +1,12 @@
 // retrotrack calibrate DATASET --object FILE... --out network.json [--world W]
+// retrotrack calibrate DATASET --object FILE... --network OLD --out network.json
+//                      [--check check.json]
 //
 // Flags in, the calibration sequence (modules/bundle) over the dataset's
 // images, the network file (spec section 3) out, with each camera's
 // reprojection RMS, observations and distortion model as optional keys, and
-// the scale's source and uncertainty.
+// the scale's source and uncertainty; from an earlier network, the new one in
+// its world and the network check (spec section 10).
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -16,12 +19,36 @@
 #include "modules/core/dataset.h"
 #include "modules/core/errors.h"
 #include "modules/core/network.h"
+#include "modules/core/network_check.h"
 #include "modules/core/object.h"
 #include "modules/core/thread_pool.h"
 
 namespace retrotrack {
 
 namespace {
+
+// The check's lines, and its file when asked for.
+void PrintCheck(const Network& reference, const CalibrationRun& run,
+                const std::string& reference_path, const std::string& check_path) {
+  // rms before: this dataset through the earlier network.
+  const NetworkCheck check =
+      ToNetworkCheck(reference, run.result, run.check, reference_path);
+  if (!check_path.empty()) WriteNetworkCheck(check_path, check);
+  std::string moved;
+  for (const NetworkCheckCamera& c : check.cameras) {
+    std::printf(
+        "  %-8s %-6s dt %7.4f mm (limit %.4f), dr %7.5f deg (limit %.5f), rms %.4f px "
+        "before, %.4f px after\n",
+        c.id.c_str(), c.moved ? "MOVED" : "stayed", c.dt_mm,
+        c.extra["limit_dt_mm"].get<double>(), c.dr_deg,
+        c.extra["limit_dr_deg"].get<double>(), c.rms_px_before, c.rms_px_after);
+    if (c.moved) moved += (moved.empty() ? "" : ", ") + c.id;
+  }
+  std::printf("%s%s: %s\n",
+              check_path.empty() ? "" : ("wrote " + check_path + ": ").c_str(),
+              ("against " + reference_path).c_str(),
+              moved.empty() ? "no camera moved" : ("moved: " + moved).c_str());
+}
 
 // --colmap DIR can be made (one level) before the images are read.
 void CheckColmapFolder(const std::string& dir) {
@@ -54,7 +81,7 @@ void WriteColmap(const std::string& dir, const CalibrationResult& result) {
 }
 
 struct CalibrateFlags {
-  std::string dataset, out, world, compare, opencv, colmap, refine_dir;
+  std::string dataset, out, world, compare, opencv, colmap, refine_dir, network, check;
   std::vector<std::string> objects, fix, scale_distances;
   std::string distortion = "auto";
   double target_sigma_mm = 0.1;
@@ -72,6 +99,12 @@ void AddFlags(CLI::App& app, CalibrateFlags* f) {
   app.add_option("--world", f->world,
                  "the world frame: camera:ID, or object:NAME@FRAME (default: the best "
                  "connected camera's frame)");
+  app.add_option("--network", f->network,
+                 "an earlier network of these cameras: naming through it, the "
+                 "adjustment from it, the new network in its world");
+  app.add_option("--check", f->check,
+                 "with --network: write the network check (spec section 10): per "
+                 "camera how far it moved and whether it did");
   app.add_option("--fix", f->fix,
                  "hold parameters of every camera at their start: fx fy cx cy k1 k2 p1 "
                  "p2 k3 k4 k5 k6 s1 s2 s3 s4 tauX tauY, focal, principal, distortion, "
@@ -177,7 +210,9 @@ void PrintSummary(const CalibrateFlags& f, const CalibrationRun& run, double sec
         "rms %.4f px (%d), image covered %.0f%%\n",
         cam.id.c_str(), cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion[0],
         cam.num_distortion, s.cameras[c].rms_px, s.cameras[c].observations,
-        100 * run.result.quality.cameras[c].coverage.fraction);
+        c < run.result.quality.cameras.size()
+            ? 100 * run.result.quality.cameras[c].coverage.fraction
+            : 0.0);
   }
   for (const ObjectQuality& o : run.result.quality.objects) {
     std::printf(
@@ -202,6 +237,13 @@ int Calibrate(const CalibrateFlags& f) {
   if (f.threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
   if (f.rounds < 0) throw UsageError("--max-rounds must be 0 or more");
   if (!(f.target_sigma_mm > 0)) throw UsageError("--target-sigma must be positive");
+  if (!f.check.empty() && f.network.empty()) {
+    throw UsageError("--check needs --network (the network to check against)");
+  }
+  if (!f.network.empty() && !f.world.empty()) {
+    throw UsageError(
+        "--world and --network: the new network is in the earlier one's world");
+  }
   SetGlobalThreadCount(f.threads);
   const Dataset dataset = ReadDataset(f.dataset);
   std::vector<ObjectModel> objects;
@@ -228,6 +270,10 @@ int Calibrate(const CalibrateFlags& f) {
       f.distortion == "auto" ? 0 : std::stoi(f.distortion);
   options.world = f.world;
   options.allow_missing = f.allow_missing;
+  if (!f.network.empty()) {
+    options.reference = ReadNetworkFile(f.network);
+    options.reference_source = f.network;
+  }
   try {
     options.calibrate.init.fixed_intrinsics = FixedIntrinsics(f.fix);
   } catch (const InputError& e) {
@@ -256,6 +302,7 @@ int Calibrate(const CalibrateFlags& f) {
   if (!f.opencv.empty()) WriteOpenCvNetwork(f.opencv, run.result.network);
   PrintSummary(f, run, elapsed_s());
   if (!f.colmap.empty()) WriteColmap(f.colmap, run.result);
+  if (options.reference) PrintCheck(*options.reference, run, f.network, f.check);
   if (!f.refine_dir.empty())
     WriteRefinedObjects(f.refine_dir, run.result.refined, objects);
   if (run.failed > 0) {

@@ -2,15 +2,19 @@
 retrotrack_add_library(retrotrack_bundle
   SRCS
     adjust.cc
+    adjust_problem.cc
     calibrate.cc
     calibrate_sequence.cc
     calibration_quality.cc
     camera_graph.cc
     compare.cc
+    covariance.cc
     diagnostics.cc
     distortion_model.cc
     export.cc
     camera_init.cc
+    moved_cameras.cc
+    recalibrate.cc
     refine_objects.cc
     reprojection.cc
   DEPS
@@ -20,4 +24,5 @@ retrotrack_add_library(retrotrack_bundle
     retrotrack_pipeline
     Ceres::ceres
     opencv_core
+    opencv_calib3d
 )

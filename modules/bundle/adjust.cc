@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include <ceres/ceres.h>
-#include <ceres/normal_prior.h>
 
+#include "modules/bundle/adjust_problem.h"
 #include "modules/bundle/reprojection.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
@@ -18,68 +18,10 @@ namespace retrotrack {
 
 namespace {
 
-struct Blocks {
-  std::vector<std::array<double, Camera::kNumParams>> intrinsics;
-  std::vector<std::array<double, 6>> cameras, frames;
-  std::vector<std::array<double, 3>> points;
-};
-
 ceres::Solver::Summary Solve(const AdjustOptions& options,
-                             const NetworkProblem& problem, Blocks* blocks) {
+                             const NetworkProblem& problem, NetworkBlocks* blocks) {
   ceres::Problem ceres_problem;
-  for (const NetworkProblem::Observation& o : problem.observations) {
-    if (o.rejected) continue;
-    const int n = problem.cameras[o.camera].camera.num_distortion;
-    if (o.point >= 0) {
-      ceres_problem.AddResidualBlock(
-          MakePointReprojectionCost(n, o.uv_px, o.sigma_px),
-          new ceres::HuberLoss(options.huber_sigmas),
-          blocks->intrinsics[o.camera].data(), blocks->cameras[o.camera].data(),
-          blocks->frames[o.frame].data(), blocks->points[o.point].data());
-      continue;
-    }
-    ceres_problem.AddResidualBlock(
-        MakeReprojectionCost(n, o.xyz_object, o.uv_px, o.sigma_px),
-        new ceres::HuberLoss(options.huber_sigmas), blocks->intrinsics[o.camera].data(),
-        blocks->cameras[o.camera].data(), blocks->frames[o.frame].data());
-  }
-  for (size_t p = 0; p < problem.points.size(); ++p) {
-    if (!ceres_problem.HasParameterBlock(blocks->points[p].data())) continue;
-    const NetworkProblem::Point& point = problem.points[p];
-    ceres_problem.AddResidualBlock(
-        new ceres::NormalPrior(
-            ceres::Matrix(Eigen::Matrix3d::Identity() / point.sigma_mm),
-            ceres::Vector(point.nominal)),
-        nullptr, blocks->points[p].data());
-  }
-  for (const NetworkProblem::Distance& d : problem.distances) {
-    double* a = blocks->points[d.a].data();
-    double* b = blocks->points[d.b].data();
-    if (!ceres_problem.HasParameterBlock(a) || !ceres_problem.HasParameterBlock(b)) {
-      continue;
-    }
-    ceres_problem.AddResidualBlock(MakeDistanceCost(d.mm, d.sigma_mm), nullptr, a, b);
-  }
-  for (size_t c = 0; c < problem.cameras.size(); ++c) {
-    double* intrinsics = blocks->intrinsics[c].data();
-    double* pose = blocks->cameras[c].data();
-    if (!ceres_problem.HasParameterBlock(pose)) continue;
-    const bool fixed_pose =
-        static_cast<int>(c) == options.world_camera ||
-        std::find(options.fixed_cameras.begin(), options.fixed_cameras.end(),
-                  static_cast<int>(c)) != options.fixed_cameras.end();
-    if (fixed_pose) ceres_problem.SetParameterBlockConstant(pose);
-    const int size = problem.cameras[c].camera.NumParams();
-    std::vector<int> fixed;
-    for (const int i : options.fixed_intrinsics) {
-      if (i < size) fixed.push_back(i);
-    }
-    if (static_cast<int>(fixed.size()) >= size) {
-      ceres_problem.SetParameterBlockConstant(intrinsics);
-    } else if (!fixed.empty()) {
-      ceres_problem.SetManifold(intrinsics, new ceres::SubsetManifold(size, fixed));
-    }
-  }
+  BuildAdjustProblem(options, problem, blocks, &ceres_problem);
   ceres::Solver::Options solver =
       PreciseSolverOptions(ceres::SPARSE_SCHUR, options.max_iterations, 1e-12,
                            GlobalThreadPool().num_threads());
@@ -160,17 +102,7 @@ void AdjustNetwork(const AdjustOptions& options, NetworkProblem* problem,
     THROW_CHECK(d.a >= 0 && d.a < n_points && d.b >= 0 && d.b < n_points && d.a != d.b);
     THROW_CHECK_GT(d.sigma_mm, 0.0);
   }
-  Blocks blocks;
-  for (const NetworkProblem::CameraState& c : problem->cameras) {
-    blocks.intrinsics.push_back(c.camera.Params());
-    blocks.cameras.push_back(PoseBlock(c.T_camera_world));
-  }
-  for (const NetworkProblem::Frame& f : problem->frames) {
-    blocks.frames.push_back(PoseBlock(f.T_world_object));
-  }
-  for (const NetworkProblem::Point& p : problem->points) {
-    blocks.points.push_back({p.xyz.x(), p.xyz.y(), p.xyz.z()});
-  }
+  NetworkBlocks blocks(*problem);
   *summary = AdjustSummary();
   for (int round = 0; round < options.max_rounds; ++round) {
     const ceres::Solver::Summary result = Solve(options, *problem, &blocks);

@@ -14,3 +14,9 @@ retrotrack_add_test(bundle_refine_objects_test SRCS refine_objects_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
 retrotrack_add_test(bundle_export_test SRCS export_test.cc
                     DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_covariance_test SRCS covariance_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_recalibrate_test SRCS recalibrate_test.cc
+                    DEPS retrotrack_bundle retrotrack_sim)
+retrotrack_add_test(bundle_recalibrate_command_test SRCS recalibrate_command_test.cc
+                    DEPS retrotrack_commands)
