@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <utility>
 
+#include "modules/bundle/covariance.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
 
@@ -18,10 +19,15 @@ void CalibrationInput::Add(int camera, int frame, int object,
   image.Add(xyz, uv, sigma);
 }
 
+namespace {
+
+const char* const kParamNames[Camera::kNumParams] = {
+    "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2",   "k3",
+    "k4", "k5", "k6", "s1", "s2", "s3", "s4", "tauX", "tauY"};
+
+}  // namespace
+
 std::vector<int> FixedIntrinsics(const std::vector<std::string>& names) {
-  static const char* const kParams[Camera::kNumParams] = {
-      "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2",   "k3",
-      "k4", "k5", "k6", "s1", "s2", "s3", "s4", "tauX", "tauY"};
   std::vector<int> fixed;
   for (const std::string& name : names) {
     const auto add = [&](int first, int last) {
@@ -38,7 +44,7 @@ std::vector<int> FixedIntrinsics(const std::vector<std::string>& names) {
     } else {
       int index = -1;
       for (int i = 0; i < Camera::kNumParams; ++i) {
-        if (name == kParams[i]) index = i;
+        if (name == kParamNames[i]) index = i;
       }
       if (index < 0) {
         throw InputError(
@@ -55,6 +61,44 @@ std::vector<int> FixedIntrinsics(const std::vector<std::string>& names) {
 }
 
 namespace {
+
+// Per camera its parameters' standard deviations, the strong correlations
+// between them (|r| >= 0.9) and its centre's sigma, from the adjustment's
+// covariance, as optional keys of the network file.
+void AddUncertainties(const AdjustOptions& adjust, const NetworkProblem& problem,
+                      CalibrationResult* result) {
+  NetworkCovariance covariance;
+  std::string error;
+  if (!EstimateNetworkCovariance(adjust, problem, CovarianceOptions(), &covariance,
+                                 &error)) {
+    result->quality.warnings.push_back("no parameter uncertainties: " + error);
+    return;
+  }
+  result->network.extra["variance_factor"] = covariance.variance_factor;
+  for (size_t c = 0; c < result->network.cameras.size(); ++c) {
+    const CameraCovariance& cc = covariance.cameras[c];
+    const Camera& camera = problem.cameras[c].camera;
+    const auto sigma = cc.IntrinsicsSigma();
+    const IntrinsicsMatrix r = cc.IntrinsicsCorrelation();
+    nlohmann::json sigmas = nlohmann::json::object();
+    nlohmann::json strong = nlohmann::json::array();
+    for (int i = 0; i < camera.NumParams(); ++i) {
+      sigmas[kParamNames[i]] = sigma[i];
+      for (int j = i + 1; j < camera.NumParams(); ++j) {
+        if (std::abs(r(i, j)) >= 0.9) {
+          strong.push_back(
+              {{"a", kParamNames[i]}, {"b", kParamNames[j]}, {"r", r(i, j)}});
+        }
+      }
+    }
+    const Eigen::Matrix3d centre =
+        CentreCovariance(problem.cameras[c].T_camera_world, cc.pose);
+    nlohmann::json& extra = result->network.cameras[c].extra;
+    extra["sigma"] = sigmas;
+    extra["correlations"] = strong;
+    extra["sigma_centre_mm"] = std::sqrt(std::max(0.0, centre.trace()));
+  }
+}
 
 // Keys of (frame, object) as one integer for the camera graph's sightings.
 long long Key(const std::pair<int, int>& fo, int objects) {
@@ -204,6 +248,7 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
   for (const ObjectQuality& o : result->quality.objects)
     objects_json.push_back(ObjectQualityJson(o));
   result->network.extra["objects"] = objects_json;
+  AddUncertainties(adjust, problem, result);
   result->network.extra["warnings"] = result->quality.warnings;
   result->problem = std::move(problem);
   return true;

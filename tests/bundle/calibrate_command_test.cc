@@ -83,7 +83,24 @@ TEST_F(CalibrateCommand, TheNetworkFromImagesAloneTriangulatesLikeTheTrueOne) {
   for (const NetworkCamera& c : network.cameras) {
     ASSERT_TRUE(c.extra.contains("rms_px"));
     EXPECT_LT(c.extra["rms_px"].get<double>(), 0.1) << c.camera.id;
+    // The simulator's lenses are Brown-Conrady: no camera needs more.
+    EXPECT_EQ(c.camera.num_distortion, 5) << c.camera.id;
+    ASSERT_TRUE(c.extra.contains("quality")) << c.camera.id;
+    EXPECT_GT(c.extra["quality"]["coverage"].get<double>(), 0.3) << c.camera.id;
+    // The parameters' sigmas from the covariance, and the truth within them
+    // (the world's camera aside, intrinsics do not depend on the world).
+    ASSERT_TRUE(c.extra.contains("sigma")) << c.camera.id;
+    const Camera& t = truth.cameras[truth.FindCamera(c.camera.id)].camera;
+    const double sigma_fx = c.extra["sigma"]["fx"].get<double>();
+    const double sigma_cx = c.extra["sigma"]["cx"].get<double>();
+    EXPECT_GT(sigma_fx, 0.01) << c.camera.id;
+    EXPECT_LT(sigma_fx, 2.0) << c.camera.id;
+    EXPECT_LT(std::abs(c.camera.fx - t.fx), 6 * sigma_fx) << c.camera.id;
+    EXPECT_LT(std::abs(c.camera.cx - t.cx), 6 * sigma_cx) << c.camera.id;
   }
+  ASSERT_TRUE(network.extra.contains("objects"));
+  EXPECT_LT(network.extra["objects"][0]["residual_rms_mm"].get<double>(), 0.05);
+  EXPECT_TRUE(network.extra["warnings"].empty()) << network.extra["warnings"].dump();
   // The OpenCV export, read back by OpenCV: the same cameras.
   cv::FileStorage fs(yaml, cv::FileStorage::READ);
   ASSERT_TRUE(fs.isOpened());
