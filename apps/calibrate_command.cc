@@ -7,6 +7,7 @@
 // reprojection RMS, observations and distortion model as optional keys, and
 // the scale's source and uncertainty; from an earlier network, the new one in
 // its world and the network check (spec section 10).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -108,7 +109,8 @@ void AddFlags(CLI::App& app, CalibrateFlags* f) {
   app.add_option("--fix", f->fix,
                  "hold parameters of every camera at their start: fx fy cx cy k1 k2 p1 "
                  "p2 k3 k4 k5 k6 s1 s2 s3 s4 tauX tauY, focal, principal, distortion, "
-                 "intrinsics (k3: 0)");
+                 "intrinsics (k3: 0); or a camera's id: all its intrinsics (at the "
+                 "--network's values, else at its own start)");
   app.add_option("--distortion", f->distortion,
                  "distortion coefficients per camera: auto (5, or OpenCV's 8, 12 or 14 "
                  "where the residuals show the lens needs them), or 5, 8, 12, 14 for "
@@ -274,11 +276,21 @@ int Calibrate(const CalibrateFlags& f) {
     options.reference = ReadNetworkFile(f.network);
     options.reference_source = f.network;
   }
-  try {
-    options.calibrate.init.fixed_intrinsics = FixedIntrinsics(f.fix);
-  } catch (const InputError& e) {
-    throw UsageError(e.what());
+  std::vector<std::string> parameters;
+  for (const std::string& name : f.fix) {
+    if (IsParameterName(name)) {
+      parameters.push_back(name);
+    } else if (std::find(dataset.cameras.begin(), dataset.cameras.end(), name) !=
+               dataset.cameras.end()) {
+      options.calibrate.fixed_camera_ids.push_back(name);
+    } else {
+      throw UsageError("--fix " + name +
+                       ": neither a parameter (fx fy cx cy k1 k2 p1 p2 k3 k4 k5 k6 s1 "
+                       "s2 s3 s4 tauX tauY focal principal distortion intrinsics) nor "
+                       "a camera of the dataset");
+    }
   }
+  options.calibrate.init.fixed_intrinsics = FixedIntrinsics(parameters);
   options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
   if (!f.colmap.empty()) CheckColmapFolder(f.colmap);
   CalibrateSequence calibration(dataset, objects, f.objects, options);

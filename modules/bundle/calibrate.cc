@@ -27,6 +27,14 @@ const char* const kParamNames[Camera::kNumParams] = {
 
 }  // namespace
 
+bool IsParameterName(const std::string& name) {
+  for (const char* p : kParamNames) {
+    if (name == p) return true;
+  }
+  return name == "intrinsics" || name == "focal" || name == "principal" ||
+         name == "distortion";
+}
+
 std::vector<int> FixedIntrinsics(const std::vector<std::string>& names) {
   std::vector<int> fixed;
   for (const std::string& name : names) {
@@ -200,6 +208,12 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
   }
   AdjustOptions adjust = options.adjust;
   adjust.world_camera = result->graph.reference;
+  for (int c = 0; c < n; ++c) {
+    const auto& ids = options.fixed_camera_ids;
+    if (std::find(ids.begin(), ids.end(), input.cameras[c].id) != ids.end()) {
+      adjust.fixed_camera_intrinsics.push_back(c);
+    }
+  }
   AdjustNetwork(adjust, &problem, &result->summary);
   SelectDistortionModels(options.distortion, adjust, &problem, &result->summary,
                          &result->distortion);

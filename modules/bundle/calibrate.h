@@ -55,7 +55,13 @@ struct CalibrateOptions {
   AdjustOptions adjust;  // world_camera is set to the graph's reference
   DistortionSelectionOptions distortion;
   ObjectRefineOptions refine;  // refine.enabled needs CalibrationInput::objects
+  // Cameras (by id) whose intrinsics are held at their start: the earlier
+  // network's with recalibration, else their own start (camera_init.h).
+  std::vector<std::string> fixed_camera_ids;
 };
+
+// Whether a --fix name is a parameter name (FixedIntrinsics accepts it).
+bool IsParameterName(const std::string& name);
 
 struct CalibrationResult {
   Network network;

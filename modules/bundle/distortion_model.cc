@@ -84,7 +84,11 @@ void SelectDistortionModels(const DistortionSelectionOptions& options,
       const Camera& cam = problem->cameras[c].camera;
       const ResidualStructure& s = (*choices)[c].structure;
       const int next = NextCount(cam.num_distortion);
-      if (!climbing[c] || next == 0 || next > options.max_count) continue;
+      const bool camera_held = std::find(adjust.fixed_camera_intrinsics.begin(),
+                                         adjust.fixed_camera_intrinsics.end(),
+                                         c) != adjust.fixed_camera_intrinsics.end();
+      if (!climbing[c] || camera_held || next == 0 || next > options.max_count)
+        continue;
       if (s.dof == 0 || s.p_value >= options.structure_p) continue;
       (*choices)[c].steps.push_back(
           Format("%g coefficients: residual pattern %.4f px over the image (p = %.2g)",

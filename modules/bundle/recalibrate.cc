@@ -295,6 +295,12 @@ AdjustOptions AdjustFromReference(const CalibrateOptions& options,
       adjust.world_camera = c;
     }
   }
+  for (int c = 0; c < n; ++c) {
+    const auto& ids = options.fixed_camera_ids;
+    if (std::find(ids.begin(), ids.end(), problem.cameras[c].camera.id) != ids.end()) {
+      adjust.fixed_camera_intrinsics.push_back(c);
+    }
+  }
   *held = adjust;
   for (int c = 0; c < n; ++c) {
     if (ref[c] >= 0 && recalibrate.check_with_lenses_held) {

@@ -143,6 +143,22 @@ TEST(CalibrateNetwork, FixedParametersStayAtTheirStart) {
             (std::vector<int>{0, 1, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17}));
   EXPECT_EQ(FixedIntrinsics({"k3", "s1", "tauY"}), (std::vector<int>{8, 12, 17}));
   EXPECT_THROW(FixedIntrinsics({"k7"}), InputError);
+  EXPECT_TRUE(IsParameterName("tauX"));
+  EXPECT_FALSE(IsParameterName("node1"));
+}
+
+// --fix ID: that camera's intrinsics stay at its own start, the others move.
+TEST(CalibrateNetwork, ACameraHeldByItsIdKeepsItsStart) {
+  const Scene scene;
+  CalibrateOptions options;
+  const CalibrationInput input = scene.Input(30, 1, 0.0, 4);
+  options.fixed_camera_ids = {input.cameras[1].id};
+  CalibrationResult result;
+  ASSERT_TRUE(CalibrateNetwork(input, options, &result)) << result.error;
+  const Camera& held = result.network.cameras[1].camera;
+  const Camera& start = result.inits[1].camera;
+  EXPECT_EQ(held.Params(), start.Params());
+  EXPECT_NE(result.network.cameras[0].camera.Params(), result.inits[0].camera.Params());
 }
 
 TEST(CalibrateNetwork, ACameraThatNeverSeesEnoughIsNamed) {
