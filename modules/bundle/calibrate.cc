@@ -108,6 +108,40 @@ void AddUncertainties(const AdjustOptions& adjust, const NetworkProblem& problem
   }
 }
 
+}  // namespace
+
+void FinishCalibration(const CalibrationInput& input, const AdjustOptions& adjust,
+                       NetworkProblem problem, CalibrationResult* result) {
+  THROW_CHECK_EQ(result->frame_objects.size(), problem.frames.size());
+  THROW_CHECK_EQ(result->network.cameras.size(), problem.cameras.size());
+  result->object_of_frame.assign(problem.frames.size(), 0);
+  int objects = static_cast<int>(input.objects.size());
+  for (size_t f = 0; f < problem.frames.size(); ++f) {
+    result->object_of_frame[f] = result->frame_objects[f].second;
+    objects = std::max(objects, result->frame_objects[f].second + 1);
+  }
+  std::vector<std::string> ids, names;
+  for (const auto& c : input.cameras) ids.push_back(c.id);
+  for (int o = 0; o < objects; ++o) {
+    names.push_back(o < static_cast<int>(input.objects.size()) ? input.objects[o].name
+                                                               : std::to_string(o));
+  }
+  result->quality = AssessCalibration(problem, result->object_of_frame, ids, names);
+  for (size_t c = 0; c < result->network.cameras.size(); ++c) {
+    result->network.cameras[c].extra["quality"] =
+        CameraQualityJson(result->quality.cameras[c]);
+  }
+  nlohmann::json objects_json = nlohmann::json::array();
+  for (const ObjectQuality& o : result->quality.objects)
+    objects_json.push_back(ObjectQualityJson(o));
+  result->network.extra["objects"] = objects_json;
+  AddUncertainties(adjust, problem, result);
+  result->network.extra["warnings"] = result->quality.warnings;
+  result->problem = std::move(problem);
+}
+
+namespace {
+
 // Keys of (frame, object) as one integer for the camera graph's sightings.
 long long Key(const std::pair<int, int>& fo, int objects) {
   return static_cast<long long>(fo.first) * objects + fo.second;
@@ -225,13 +259,6 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
     RefineObjects(options.refine, input.objects, object_of_frame, adjust, &problem,
                   &result->summary, &result->refined);
   }
-  std::vector<std::string> ids, names;
-  for (const auto& c : input.cameras) ids.push_back(c.id);
-  for (int o = 0; o < objects; ++o) {
-    names.push_back(o < static_cast<int>(input.objects.size()) ? input.objects[o].name
-                                                               : std::to_string(o));
-  }
-  result->quality = AssessCalibration(problem, object_of_frame, ids, names);
   result->frame_objects.resize(problem.frames.size());
   for (const auto& [fo, index] : frame_index) {
     result->T_world_object[fo] = problem.frames[index].T_world_object;
@@ -255,16 +282,9 @@ bool CalibrateNetwork(const CalibrationInput& input_in, const CalibrateOptions& 
         {"residual_pattern_px", d.structure.systematic_px},
         {"residual_pattern_p", d.structure.p_value},
         {"steps", d.steps}};
-    camera.extra["quality"] = CameraQualityJson(result->quality.cameras[c]);
     result->network.cameras.push_back(camera);
   }
-  nlohmann::json objects_json = nlohmann::json::array();
-  for (const ObjectQuality& o : result->quality.objects)
-    objects_json.push_back(ObjectQualityJson(o));
-  result->network.extra["objects"] = objects_json;
-  AddUncertainties(adjust, problem, result);
-  result->network.extra["warnings"] = result->quality.warnings;
-  result->problem = std::move(problem);
+  FinishCalibration(input, adjust, std::move(problem), result);
   return true;
 }
 

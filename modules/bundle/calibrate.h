@@ -86,4 +86,11 @@ struct CalibrationResult {
 bool CalibrateNetwork(const CalibrationInput& input, const CalibrateOptions& options,
                       CalibrationResult* result);
 
+// The end of a calibration (and of a recalibration): from the adjusted
+// problem (its frames' keys in result->frame_objects, result->network built
+// from it in its camera order), the quality, the parameters' uncertainties
+// and the warnings as the network's optional keys; the problem kept.
+void FinishCalibration(const CalibrationInput& input, const AdjustOptions& adjust,
+                       NetworkProblem problem, CalibrationResult* result);
+
 }  // namespace retrotrack

@@ -446,25 +446,8 @@ bool RecalibrateNetwork(const CalibrationInput& input_in, const Network& referen
       RmsBefore(problem, same, through_unmoved, reference, check->reference);
   // What the result can be trusted for, as after a calibration from scratch.
   result->frame_objects.assign(problem.frames.size(), {0, 0});
-  result->object_of_frame.assign(problem.frames.size(), 0);
-  int objects = 1;
-  for (const auto& [fo, f] : index) {
-    result->frame_objects[f] = fo;
-    result->object_of_frame[f] = fo.second;
-    objects = std::max(objects, fo.second + 1);
-  }
-  std::vector<std::string> ids, names;
-  for (const auto& c : input.cameras) ids.push_back(c.id);
-  for (int o = 0; o < objects; ++o) {
-    names.push_back(o < static_cast<int>(input.objects.size()) ? input.objects[o].name
-                                                               : std::to_string(o));
-  }
-  result->quality = AssessCalibration(problem, result->object_of_frame, ids, names);
-  for (size_t c = 0; c < result->network.cameras.size(); ++c) {
-    result->network.cameras[c].extra["quality"] =
-        CameraQualityJson(result->quality.cameras[c]);
-  }
-  result->problem = std::move(problem);
+  for (const auto& [fo, f] : index) result->frame_objects[f] = fo;
+  FinishCalibration(input, adjust, std::move(problem), result);
   return true;
 }
 
