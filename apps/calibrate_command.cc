@@ -242,6 +242,11 @@ int Calibrate(const CalibrateFlags& f) {
   if (!f.check.empty() && f.network.empty()) {
     throw UsageError("--check needs --network (the network to check against)");
   }
+  if (!f.network.empty() && (!f.refine_dir.empty() || f.distortion != "auto")) {
+    throw UsageError(
+        "--network recalibrates with the earlier network's lens models and object "
+        "files: --refine-objects and --distortion go with a calibration from scratch");
+  }
   if (!f.network.empty() && !f.world.empty()) {
     throw UsageError(
         "--world and --network: the new network is in the earlier one's world");

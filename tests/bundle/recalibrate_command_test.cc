@@ -113,6 +113,25 @@ TEST_F(RecalibrateCommand, FailuresAreNamed) {
                      Old(), "--world", "camera:node1", "--quiet"},
                     nullptr, &err),
             2);
+  // The earlier network's lens models and objects: no refinement or model.
+  EXPECT_EQ(RunArgs(RunCalibrate,
+                    {"calibrate", Later(), "--object", kCube, "--out", out, "--network",
+                     Old(), "--refine-objects", Dir() + "/objects", "--quiet"},
+                    nullptr, &err),
+            2);
+  EXPECT_NE(err.find("--refine-objects"), std::string::npos) << err;
+  EXPECT_EQ(RunArgs(RunCalibrate,
+                    {"calibrate", Later(), "--object", kCube, "--out", out, "--network",
+                     Old(), "--distortion", "12", "--quiet"},
+                    nullptr, &err),
+            2);
+  // A --fix that is neither a parameter nor a camera.
+  EXPECT_EQ(RunArgs(RunCalibrate,
+                    {"calibrate", Later(), "--object", kCube, "--out", out, "--fix",
+                     "node9", "--quiet"},
+                    nullptr, &err),
+            2);
+  EXPECT_NE(err.find("--fix node9"), std::string::npos) << err;
   // OLD unreadable.
   const std::string missing = Dir() + "/no_such_network.json";
   EXPECT_EQ(RunArgs(RunCalibrate,
