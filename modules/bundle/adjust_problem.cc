@@ -28,6 +28,12 @@ bool IsPoseHeld(const AdjustOptions& options, int c) {
              options.fixed_cameras.end();
 }
 
+bool AreIntrinsicsHeld(const AdjustOptions& options, int c) {
+  return std::find(options.fixed_camera_intrinsics.begin(),
+                   options.fixed_camera_intrinsics.end(),
+                   c) != options.fixed_camera_intrinsics.end();
+}
+
 void BuildAdjustProblem(const AdjustOptions& options, const NetworkProblem& problem,
                         NetworkBlocks* blocks, ceres::Problem* ceres_problem) {
   for (const NetworkProblem::Observation& o : problem.observations) {
@@ -70,10 +76,7 @@ void BuildAdjustProblem(const AdjustOptions& options, const NetworkProblem& prob
     if (IsPoseHeld(options, static_cast<int>(c))) {
       ceres_problem->SetParameterBlockConstant(pose);
     }
-    const bool all_held =
-        std::find(options.fixed_camera_intrinsics.begin(),
-                  options.fixed_camera_intrinsics.end(),
-                  static_cast<int>(c)) != options.fixed_camera_intrinsics.end();
+    const bool all_held = AreIntrinsicsHeld(options, static_cast<int>(c));
     const int size = problem.cameras[c].camera.NumParams();
     std::vector<int> fixed;
     for (const int i : options.fixed_intrinsics) {

@@ -29,6 +29,8 @@ struct NetworkBlocks {
 
 // Whether camera c's pose is held (the world camera or a fixed one).
 bool IsPoseHeld(const AdjustOptions& options, int c);
+// Whether all of camera c's intrinsics are held (fixed_camera_intrinsics).
+bool AreIntrinsicsHeld(const AdjustOptions& options, int c);
 
 // Adds to ceres_problem (empty) the residuals of problem's used observations
 // over blocks' parameters (which must outlive ceres_problem).

@@ -51,9 +51,16 @@ ImageCoverage MeasureCoverage(const NetworkProblem& problem, int camera,
 
 ResidualStructure MeasureResidualStructure(const NetworkProblem& problem, int camera,
                                            const ImageGrid& grid, int min_per_cell) {
+  return MeasureResidualStructure(problem, camera, Residuals(problem), grid,
+                                  min_per_cell);
+}
+
+ResidualStructure MeasureResidualStructure(const NetworkProblem& problem, int camera,
+                                           const std::vector<Eigen::Vector2d>& r,
+                                           const ImageGrid& grid, int min_per_cell) {
   THROW_CHECK(camera >= 0 && camera < static_cast<int>(problem.cameras.size()));
+  THROW_CHECK_EQ(r.size(), problem.observations.size());
   const Camera& cam = problem.cameras[camera].camera;
-  const std::vector<Eigen::Vector2d> r = Residuals(problem);
   struct Cell {
     int n = 0;
     double w = 0;

@@ -50,6 +50,12 @@ ImageCoverage MeasureCoverage(const NetworkProblem& problem, int camera,
 ResidualStructure MeasureResidualStructure(const NetworkProblem& problem, int camera,
                                            const ImageGrid& grid = ImageGrid(),
                                            int min_per_cell = 6);
+// The same from the problem's residuals (Residuals below), computed once for
+// all cameras.
+ResidualStructure MeasureResidualStructure(
+    const NetworkProblem& problem, int camera,
+    const std::vector<Eigen::Vector2d>& residuals, const ImageGrid& grid = ImageGrid(),
+    int min_per_cell = 6);
 
 // Per observation, the reprojection residual in px (uv - observed); zero for
 // an observation behind its camera.

@@ -5,6 +5,7 @@
 
 #include <boost/math/distributions/fisher_f.hpp>
 
+#include "modules/bundle/adjust_problem.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
 
@@ -46,6 +47,16 @@ std::string Format(const char* format, double a, double b, double c) {
   return text;
 }
 
+// Every camera's residual structure, from one projection of the problem.
+void MeasureStructures(const NetworkProblem& problem,
+                       std::vector<DistortionChoice>* choices) {
+  const std::vector<Eigen::Vector2d> residuals = Residuals(problem);
+  for (size_t c = 0; c < choices->size(); ++c) {
+    (*choices)[c].structure =
+        MeasureResidualStructure(problem, static_cast<int>(c), residuals);
+  }
+}
+
 }  // namespace
 
 void DistortionSelectionOptions::Check() const {
@@ -74,9 +85,7 @@ void SelectDistortionModels(const DistortionSelectionOptions& options,
     }
   }
   std::vector<bool> climbing(n, options.fixed_count == 0 && !held);
-  for (int c = 0; c < n; ++c) {
-    (*choices)[c].structure = MeasureResidualStructure(*problem, c);
-  }
+  MeasureStructures(*problem, choices);
   while (true) {
     // Cameras whose residuals still carry a pattern take the next model.
     std::vector<int> up;
@@ -84,11 +93,10 @@ void SelectDistortionModels(const DistortionSelectionOptions& options,
       const Camera& cam = problem->cameras[c].camera;
       const ResidualStructure& s = (*choices)[c].structure;
       const int next = NextCount(cam.num_distortion);
-      const bool camera_held = std::find(adjust.fixed_camera_intrinsics.begin(),
-                                         adjust.fixed_camera_intrinsics.end(),
-                                         c) != adjust.fixed_camera_intrinsics.end();
-      if (!climbing[c] || camera_held || next == 0 || next > options.max_count)
+      if (!climbing[c] || AreIntrinsicsHeld(adjust, c) || next == 0 ||
+          next > options.max_count) {
         continue;
+      }
       if (s.dof == 0 || s.p_value >= options.structure_p) continue;
       (*choices)[c].steps.push_back(
           Format("%g coefficients: residual pattern %.4f px over the image (p = %.2g)",
@@ -151,9 +159,7 @@ void SelectDistortionModels(const DistortionSelectionOptions& options,
         AdjustNetwork(adjust, problem, summary);
       }
     }
-    for (int c = 0; c < n; ++c) {
-      (*choices)[c].structure = MeasureResidualStructure(*problem, c);
-    }
+    MeasureStructures(*problem, choices);
   }
   for (int c = 0; c < n; ++c) {
     (*choices)[c].num_distortion = problem->cameras[c].camera.num_distortion;

@@ -15,6 +15,7 @@
 #include "modules/core/dataset.h"
 #include "modules/core/network.h"
 #include "tests/bundle/colmap_model.h"
+#include "tests/bundle/run_command.h"
 
 namespace retrotrack {
 namespace {
@@ -25,20 +26,6 @@ std::string Dir() {
   return std::string(RETROTRACK_BINARY_DIR) + "/calibrate_command_test";
 }
 std::string Sim() { return Dir() + "/sim"; }
-
-int RunArgs(int (*command)(int, char**), std::vector<std::string> args,
-            std::string* out = nullptr, std::string* err = nullptr) {
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  testing::internal::CaptureStdout();
-  testing::internal::CaptureStderr();
-  const int code = command(static_cast<int>(argv.size()), argv.data());
-  const std::string o = testing::internal::GetCapturedStdout();
-  const std::string e = testing::internal::GetCapturedStderr();
-  if (out != nullptr) *out = o;
-  if (err != nullptr) *err = e;
-  return code;
-}
 
 // The simulated dataset and one calibration of it, with its exports.
 class CalibrateCommand : public ::testing::Test {

@@ -17,6 +17,7 @@
 #include "modules/core/network.h"
 #include "modules/core/network_check.h"
 #include "modules/sim/cell.h"
+#include "tests/bundle/run_command.h"
 #include "tests/bundle/simulated_views.h"
 
 namespace retrotrack {
@@ -29,20 +30,6 @@ std::string Dir() {
 }
 std::string Later() { return Dir() + "/later"; }   // the knocked cell's run
 std::string Old() { return Dir() + "/old.json"; }  // the cell before
-
-int RunArgs(int (*command)(int, char**), std::vector<std::string> args,
-            std::string* out = nullptr, std::string* err = nullptr) {
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  testing::internal::CaptureStdout();
-  testing::internal::CaptureStderr();
-  const int code = command(static_cast<int>(argv.size()), argv.data());
-  const std::string o = testing::internal::GetCapturedStdout();
-  const std::string e = testing::internal::GetCapturedStderr();
-  if (out != nullptr) *out = o;
-  if (err != nullptr) *err = e;
-  return code;
-}
 
 class RecalibrateCommand : public ::testing::Test {
  protected:
