@@ -32,6 +32,8 @@
 set -u
 
 me=run_tracking_acceptance.sh
+# shellcheck source=render_cache.sh
+source "$(dirname "${BASH_SOURCE[0]}")/render_cache.sh"
 usage() {
   echo "usage: $0 RETROTRACK RENDERER SCORER OUT_DIR [--scenes N] [--seed S]" >&2
   exit 2
@@ -86,32 +88,10 @@ ds=$out/dataset
 
 # ---------------------------------------------------------------- render
 render_args=(--scenes "$scenes" --seed "$seed" --rig mixed --cameras 5 --max-tilt-deg 45)
-stamp_file=$out/render.stamp
 stamp="render_views.py ${render_args[*]}
 $(sha256sum "$renderer" "$cube" "$artefact" | awk '{print $1}' | tr '\n' ' ')"
-if [ -f "$ds/dataset.json" ] && [ -f "$ds/truth.json" ] && [ -f "$ds/network.json" ] \
-   && [ -f "$stamp_file" ] && [ "$(cat "$stamp_file")" = "$stamp" ]; then
-  echo "== dataset $ds is up to date (render.stamp), not rendering again"
-else
-  # Only ever delete something that looks like a dataset (or an empty folder).
-  if [ -e "$ds" ]; then
-    if [ -f "$ds/dataset.json" ] || [ -z "$(ls -A "$ds" 2>/dev/null)" ]; then
-      rm -rf -- "$ds"
-    else
-      echo "$me: $ds exists and is not a dataset; not overwriting it" >&2
-      exit 2
-    fi
-  fi
-  rm -f -- "$stamp_file"
-  echo "== render_views.py $ds ${render_args[*]}"
-  start=$(date +%s)
-  "$python" "$renderer" "$ds" "${render_args[@]}" --objects "$calib" || {
-    echo "$me: rendering failed" >&2
-    exit 1
-  }
-  echo "   render took $(( $(date +%s) - start )) s"
-  printf '%s\n' "$stamp" > "$stamp_file"
-fi
+render_cached "$ds" "$stamp" dataset.json truth.json network.json -- \
+  "$python" "$renderer" "$ds" "${render_args[@]}" --objects "$calib"
 
 status=0
 # score LABEL POSES REPORT

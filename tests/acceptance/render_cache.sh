@@ -1,0 +1,42 @@
+# Sourced by the acceptance scripts: a rendered dataset kept between runs.
+#
+# render_cached DS STAMP FILE... -- COMMAND...
+#   Runs COMMAND (which renders into DS) unless DS holds every FILE and
+#   DS/../render.stamp equals STAMP (what made it: the render options and the
+#   hashes of the renderer and its inputs). Only ever deletes something that
+#   looks like a dataset (or an empty folder). Exits the script with 2 when
+#   DS is something else, 1 when rendering fails; $me names the script.
+render_cached() {
+  local ds=$1 stamp=$2
+  shift 2
+  local stamp_file
+  stamp_file="$(dirname "$ds")/render.stamp"
+  local fresh=1
+  while [ "$1" != "--" ]; do
+    [ -f "$ds/$1" ] || fresh=0
+    shift
+  done
+  shift
+  if [ $fresh -eq 1 ] && [ -f "$stamp_file" ] && [ "$(cat "$stamp_file")" = "$stamp" ]; then
+    echo "== dataset $ds is up to date (render.stamp), not rendering again"
+    return 0
+  fi
+  if [ -e "$ds" ]; then
+    if [ -f "$ds/dataset.json" ] || [ -z "$(ls -A "$ds" 2>/dev/null)" ]; then
+      rm -rf -- "$ds"
+    else
+      echo "$me: $ds exists and is not a dataset; not overwriting it" >&2
+      exit 2
+    fi
+  fi
+  rm -f -- "$stamp_file"
+  echo "== $(basename "$2") $ds ${*:4}"
+  local start
+  start=$(date +%s)
+  "$@" || {
+    echo "$me: rendering failed" >&2
+    exit 1
+  }
+  echo "   render took $(( $(date +%s) - start )) s"
+  printf '%s\n' "$stamp" > "$stamp_file"
+}
