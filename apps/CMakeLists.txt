@@ -31,3 +31,14 @@ retrotrack_add_library(retrotrack_commands
 
 add_executable(retrotrack main.cc)
 target_link_libraries(retrotrack PRIVATE retrotrack_commands)
+
+# `cmake --install build [--prefix DIR]`: the binary into DIR/bin, the
+# project's object files and the formats page beside it (README, "Install").
+include(GNUInstallDirs)
+install(TARGETS retrotrack RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES
+  ${PROJECT_SOURCE_DIR}/calib/cube.json
+  ${PROJECT_SOURCE_DIR}/calib/artefact.json
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/retrotrack/calib)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/FORMATS.md
+  DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -13,6 +13,7 @@
 #include "bench/tcp_bench.h"
 #include "bench/track_bench.h"
 #include "modules/core/errors.h"
+#include "modules/core/suggest.h"
 #include "modules/core/thread_pool.h"
 
 namespace retrotrack {
@@ -31,7 +32,7 @@ int RunBenchCodes(int argc, char** argv) {
   app.add_option("--scenes", o.scenes, "random scenes, each seen by every camera")
       ->capture_default_str();
   app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
-  app.add_option("--seed", o.seed)->capture_default_str();
+  app.add_option("--seed", o.seed, "random seed of the scenes")->capture_default_str();
   int threads = 0;
   app.add_option("--threads", threads, "worker threads (0: all cores)")
       ->capture_default_str();
@@ -44,6 +45,7 @@ int RunBenchCodes(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--dump", o.dump_scene, "print truth, blobs and names of this scene");
   app.add_flag("--json", o.json, "last line: one JSON object");
+  SetHelpFooter(app, {"retrotrack bench codes --scenes 20 --json"});
   return RunCommand(app, argc, argv, [&] {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
     SetGlobalThreadCount(threads);
@@ -64,7 +66,7 @@ int RunBenchTrack(int argc, char** argv) {
   app.add_option("--frames", o.frames, "rendered frame sets, each seen by every camera")
       ->capture_default_str();
   app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
-  app.add_option("--seed", o.seed)->capture_default_str();
+  app.add_option("--seed", o.seed, "random seed of the scenes")->capture_default_str();
   int threads = 0;
   app.add_option("--threads", threads,
                  "worker threads for rendering and TrackSequence (0: all cores); the "
@@ -82,6 +84,7 @@ int RunBenchTrack(int argc, char** argv) {
                  "keep the logs, datasets and pose logs here (default: a temporary "
                  "folder, removed)");
   app.add_flag("--json", o.json, "last line: one JSON object");
+  SetHelpFooter(app, {"retrotrack bench track --frames 20 --json"});
   return RunCommand(app, argc, argv, [&] {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
     SetGlobalThreadCount(threads);
@@ -102,7 +105,7 @@ int RunBenchCalibrate(int argc, char** argv) {
   app.add_option("--frames", o.frames, "frames of the whole calibration")
       ->capture_default_str();
   app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
-  app.add_option("--seed", o.seed)->capture_default_str();
+  app.add_option("--seed", o.seed, "random seed of the scenes")->capture_default_str();
   app.add_option("--adjust-frames", o.adjust_frames,
                  "frame counts of the adjustment-alone table")
       ->capture_default_str();
@@ -118,7 +121,8 @@ int RunBenchCalibrate(int argc, char** argv) {
                  "keep the simulated dataset here (default: a temporary folder, "
                  "removed)");
   app.add_flag("--json", o.json, "last line: one JSON object");
-  app.add_flag("--quiet", o.quiet, "no progress on stderr");
+  app.add_flag("--quiet", o.quiet, "no progress on stderr (the results still print)");
+  SetHelpFooter(app, {"retrotrack bench calibrate --adjust-only --json"});
   return RunCommand(app, argc, argv, [&] {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
     SetGlobalThreadCount(threads);
@@ -135,12 +139,14 @@ int RunBenchRun(int argc, char** argv) {
       "second against `detect` and against decoding the same images, same threads",
       "retrotrack bench run");
   RunBenchOptions o;
-  app.add_option("--frames-per-direction", o.frames_per_direction)
+  app.add_option("--frames-per-direction", o.frames_per_direction,
+                 "frames per probing direction of the simulated run")
       ->capture_default_str();
-  app.add_option("--positions", o.positions)->capture_default_str();
-  app.add_option("--repeats", o.repeats)->capture_default_str();
+  app.add_option("--positions", o.positions, "cube positions")->capture_default_str();
+  app.add_option("--repeats", o.repeats, "repeats of each position")
+      ->capture_default_str();
   app.add_option("--cameras", o.cameras, "cameras of the cell")->capture_default_str();
-  app.add_option("--seed", o.seed)->capture_default_str();
+  app.add_option("--seed", o.seed, "random seed of the scenes")->capture_default_str();
   app.add_option("--trials", o.trials, "timings per stage, the fastest kept")
       ->capture_default_str();
   int threads = 0;
@@ -150,7 +156,8 @@ int RunBenchRun(int argc, char** argv) {
                  "keep the simulated dataset here (default: a temporary folder, "
                  "removed)");
   app.add_flag("--json", o.json, "last line: one JSON object");
-  app.add_flag("--quiet", o.quiet, "no progress on stderr");
+  app.add_flag("--quiet", o.quiet, "no progress on stderr (the results still print)");
+  SetHelpFooter(app, {"retrotrack bench run --json"});
   return RunCommand(app, argc, argv, [&] {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
     SetGlobalThreadCount(threads);
@@ -188,7 +195,13 @@ int RunBench(int argc, char** argv) {
         "          accuracy against the true network)\n"
         "  run     the whole chain of `retrotrack run` (issue 14) on a simulated\n"
         "          probing run: images/s against `detect` and against decoding the\n"
-        "          same images with the same threads\n");
+        "          same images with the same threads\n"
+        "\nExamples:\n"
+        "  retrotrack bench detect --json\n"
+        "  retrotrack bench tcp --trials 50\n"
+        "\nExit codes: 0 done; 1 failed (bench codes: a wrong name), with one line on "
+        "stderr; 2 usage error.\n"
+        "retrotrack bench <benchmark> --help: its options.\n");
     return argc < 2 ? kExitUsage : kExitOk;
   }
   const std::string which = argv[1];
@@ -197,6 +210,7 @@ int RunBench(int argc, char** argv) {
                  "retrotrack bench tcp");
     TcpBenchOptions o;
     AddTcpBenchFlags(&app, &o);
+    SetHelpFooter(app, {"retrotrack bench tcp --trials 50"});
     return RunCommand(app, argc - 1, argv + 1, [&] { return RunTcpBench(o); });
   }
   if (which == "codes") return RunBenchCodes(argc - 1, argv + 1);
@@ -207,23 +221,34 @@ int RunBench(int argc, char** argv) {
     CLI::App app("Detector accuracy and speed against OpenCV",
                  "retrotrack bench detect");
     DetectBenchOptions o;
-    app.add_option("--accuracy-images", o.accuracy_images)->capture_default_str();
-    app.add_option("--speed-images", o.speed_images)->capture_default_str();
-    app.add_option("--repeats", o.repeats)->capture_default_str();
-    app.add_option("--seed", o.seed)->capture_default_str();
+    app.add_option("--accuracy-images", o.accuracy_images,
+                   "rendered images for the accuracy table")
+        ->capture_default_str();
+    app.add_option("--speed-images", o.speed_images, "rendered images for the timings")
+        ->capture_default_str();
+    app.add_option("--repeats", o.repeats, "timings per image, the median kept")
+        ->capture_default_str();
+    app.add_option("--seed", o.seed, "random seed of the scenes")
+        ->capture_default_str();
     app.add_flag("--json", o.json, "last line: one JSON object");
     app.add_flag("--verbose", o.verbose, "list the isolated targets retrotrack missed");
+    SetHelpFooter(app, {"retrotrack bench detect --json"});
     return RunCommand(app, argc - 1, argv + 1, [&] { return RunDetectBench(o); });
   }
   if (which == "render") {
     CLI::App app("Simulator rendering speed", "retrotrack bench render");
     RenderBenchOptions o;
-    app.add_option("--images", o.images)->capture_default_str();
-    app.add_option("--bits", o.bits)->capture_default_str();
+    app.add_option("--images", o.images, "images to render")->capture_default_str();
+    app.add_option("--bits", o.bits, "bits per pixel of the images (8 or 16)")
+        ->capture_default_str();
     app.add_flag("--json", o.json, "last line: one JSON object");
+    SetHelpFooter(app, {"retrotrack bench render --images 50 --json"});
     return RunCommand(app, argc - 1, argv + 1, [&] { return RunRenderBench(o); });
   }
-  std::fprintf(stderr, "retrotrack bench: unknown benchmark '%s'\n", which.c_str());
+  std::fprintf(stderr, "retrotrack bench: unknown benchmark '%s'%s\n", which.c_str(),
+               DidYouMean(which, {"detect", "render", "tcp", "codes", "track",
+                                  "calibrate", "run"})
+                   .c_str());
   return kExitUsage;
 }
 

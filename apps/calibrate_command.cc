@@ -38,7 +38,7 @@ void PrintCheck(const Network& reference, const CalibrationRun& run,
   if (!check_path.empty()) WriteNetworkCheck(check_path, check);
   std::string moved;
   for (const NetworkCheckCamera& c : check.cameras) {
-    std::printf(
+    Summary(
         "  %-8s %-6s dt %7.4f mm (limit %.4f), dr %7.5f deg (limit %.5f), rms %.4f px "
         "before, %.4f px after\n",
         c.id.c_str(), c.moved ? "MOVED" : "stayed", c.dt_mm,
@@ -46,10 +46,10 @@ void PrintCheck(const Network& reference, const CalibrationRun& run,
         c.extra["limit_dr_deg"].get<double>(), c.rms_px_before, c.rms_px_after);
     if (c.moved) moved += (moved.empty() ? "" : ", ") + c.id;
   }
-  std::printf("%s%s: %s\n",
-              check_path.empty() ? "" : ("wrote " + check_path + ": ").c_str(),
-              ("against " + reference_path).c_str(),
-              moved.empty() ? "no camera moved" : ("moved: " + moved).c_str());
+  Summary("%s%s: %s\n",
+          check_path.empty() ? "" : ("wrote " + check_path + ": ").c_str(),
+          ("against " + reference_path).c_str(),
+          moved.empty() ? "no camera moved" : ("moved: " + moved).c_str());
 }
 
 // --colmap DIR can be made (one level) before the images are read.
@@ -75,7 +75,7 @@ void WriteColmap(const std::string& dir, const CalibrationResult& result) {
   const ColmapExport colmap = WriteColmapModel(dir, result);
   for (const std::string& w : colmap.warnings)
     std::fprintf(stderr, "retrotrack calibrate: %s\n", w.c_str());
-  std::printf(
+  Summary(
       "wrote %s: COLMAP text model, %d cameras, %d images, %d keypoints, %d "
       "points (seen by 2+ cameras) with %d observations\n",
       dir.c_str(), colmap.cameras, colmap.images, colmap.keypoints, colmap.points,
@@ -92,12 +92,14 @@ void AddFlags(CLI::App& app, CalibrateFlags* f) {
   app.add_option("--world", f->world,
                  "the world frame: camera:ID, or object:NAME@FRAME (default: the best "
                  "connected camera's frame)");
-  app.add_option("--network", f->network,
-                 "an earlier network of these cameras: naming through it, the "
-                 "adjustment from it, the new network in its world");
+  auto* network =
+      app.add_option("--network", f->network,
+                     "an earlier network of these cameras: naming through it, the "
+                     "adjustment from it, the new network in its world");
   app.add_option("--check", f->check,
                  "with --network: write the network check (spec section 10): per "
-                 "camera how far it moved and whether it did");
+                 "camera how far it moved and whether it did")
+      ->needs(network);
   app.add_option("--fix", f->fix,
                  "hold parameters of every camera at their start: fx fy cx cy k1 k2 p1 "
                  "p2 k3 k4 k5 k6 s1 s2 s3 s4 tauX tauY, focal, principal, distortion, "
@@ -109,13 +111,15 @@ void AddFlags(CLI::App& app, CalibrateFlags* f) {
                  "every camera")
       ->check(CLI::IsMember({"auto", "5", "8", "12", "14"}))
       ->capture_default_str();
-  app.add_option("--refine-objects", f->refine_dir,
-                 "refine the objects' target coordinates with the network and write "
-                 "the refined object files into this folder");
+  auto* refine = app.add_option(
+      "--refine-objects", f->refine_dir,
+      "refine the objects' target coordinates with the network and write "
+      "the refined object files into this folder");
   app.add_option("--target-sigma", f->target_sigma_mm,
                  "with --refine-objects: mm per axis a target may sit off its file "
                  "when the file states no sigma_mm")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->needs(refine);
   app.add_option("--scale-distance", f->scale_distances,
                  "A,B,MM[,SIGMA]: targets A and B (NAME or OBJECT:NAME) certified MM "
                  "apart (SIGMA mm, default 0.001); sets the scale instead of the "
@@ -141,7 +145,7 @@ void AddFlags(CLI::App& app, CalibrateFlags* f) {
   app.add_flag("--allow-missing", f->allow_missing,
                "leave out, with a warning, a camera that never sees enough of the "
                "objects (default: exit 1 naming it)");
-  app.add_flag("--quiet", f->quiet, "no progress on stderr (warnings still go there)");
+  AddQuietFlag(app, &f->quiet);
 }
 
 // The network's scale: where it comes from and how well it is known.
@@ -182,7 +186,7 @@ void WriteRefinedObjects(const std::string& dir, const RefinedObjects& refined,
     const std::string path = dir + "/" + objects[o].name + ".json";
     WriteObjectFile(path, refined.objects[o]);
     const RefinedObjects::PerObject& p = refined.per_object[o];
-    std::printf(
+    Summary(
         "wrote %s: %d targets refined; beyond a similarity they moved %.4f mm RMS "
         "(largest %.4f mm) from the file, whose scale changed %+.1f ppm\n",
         path.c_str(), p.targets, p.moved_rms_mm, p.moved_max_mm, p.scale_ppm);
@@ -191,7 +195,7 @@ void WriteRefinedObjects(const std::string& dir, const RefinedObjects& refined,
 
 void PrintSummary(const CalibrateFlags& f, const CalibrationRun& run, double seconds) {
   const AdjustSummary& s = run.result.summary;
-  std::printf(
+  Summary(
       "wrote %s: %zu cameras, world: %s; %d adjustment(s), rms %.4f px over %d "
       "target images (%d rejected); %.1f s\n",
       f.out.c_str(), run.result.network.cameras.size(),
@@ -199,7 +203,7 @@ void PrintSummary(const CalibrateFlags& f, const CalibrationRun& run, double sec
       s.rejected, seconds);
   for (size_t c = 0; c < run.result.network.cameras.size(); ++c) {
     const Camera& cam = run.result.network.cameras[c].camera;
-    std::printf(
+    Summary(
         "  %-8s fx %9.2f fy %9.2f cx %8.2f cy %8.2f k1 %+.4f (%2d coefficients)  "
         "rms %.4f px (%d), image covered %.0f%%\n",
         cam.id.c_str(), cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion[0],
@@ -209,7 +213,7 @@ void PrintSummary(const CalibrateFlags& f, const CalibrationRun& run, double sec
             : 0.0);
   }
   for (const ObjectQuality& o : run.result.quality.objects) {
-    std::printf(
+    Summary(
         "  object %s: %d frames, turned up to %.1f deg; %d targets triangulated in "
         "frames lie %.4f mm RMS (largest %.4f mm) from their coordinates\n",
         o.name.c_str(), o.frames, o.tilt_deg, o.points, o.rms_mm, o.max_mm);
@@ -220,7 +224,7 @@ void PrintSummary(const CalibrateFlags& f, const CalibrationRun& run, double sec
     const NetworkComparison cmp =
         CompareNetworks(truth, run.result.network, Eigen::Vector3d(900, 0, 600),
                         Eigen::Vector3d(600, 600, 350));
-    std::printf(
+    Summary(
         "against %s: %d points over the volume triangulate to %.4f mm RMS after a "
         "rigid alignment, scale %+.1f ppm, distances %.4f mm RMS\n",
         f.compare.c_str(), cmp.points, cmp.rms_mm, cmp.scale_ppm, cmp.distance_rms_mm);
@@ -233,9 +237,6 @@ int Calibrate(const CalibrateFlags& f) {
   if (f.threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
   if (f.rounds < 0) throw UsageError("--max-rounds must be 0 or more");
   if (!(f.target_sigma_mm > 0)) throw UsageError("--target-sigma must be positive");
-  if (!f.check.empty() && f.network.empty()) {
-    throw UsageError("--check needs --network (the network to check against)");
-  }
   if (!f.network.empty() && (!f.refine_dir.empty() || f.distortion != "auto")) {
     throw UsageError(
         "--network recalibrates with the earlier network's lens models and object "
@@ -244,6 +245,13 @@ int Calibrate(const CalibrateFlags& f) {
   if (!f.network.empty() && !f.world.empty()) {
     throw UsageError(
         "--world and --network: the new network is in the earlier one's world");
+  }
+  // The form of --world is the command line's; whether its camera or object
+  // is in the data is the library's to say (exit 1).
+  if (!f.world.empty() && f.world.rfind("camera:", 0) != 0 &&
+      f.world.rfind("object:", 0) != 0) {
+    throw UsageError("--world " + f.world +
+                     ": expected camera:ID or object:NAME@FRAME");
   }
   SetGlobalThreadCount(f.threads);
   const Dataset dataset = ReadDataset(f.dataset);
@@ -259,9 +267,9 @@ int Calibrate(const CalibrateFlags& f) {
   CalibrateSequenceOptions options;
   if (f.refine_dir.empty() && !distances.empty()) {
     const double ppm = ApplyScaleDistance(distances.front(), &objects);
-    std::printf("--scale-distance %s: %s scaled by %+.1f ppm\n",
-                distances.front().text.c_str(),
-                objects[distances.front().object].name.c_str(), ppm);
+    Summary("--scale-distance %s: %s scaled by %+.1f ppm\n",
+            distances.front().text.c_str(),
+            objects[distances.front().object].name.c_str(), ppm);
   }
   options.calibrate.refine.enabled = !f.refine_dir.empty();
   options.calibrate.refine.default_sigma_mm = f.target_sigma_mm;
@@ -292,6 +300,11 @@ int Calibrate(const CalibrateFlags& f) {
   options.calibrate.init.fixed_intrinsics = FixedIntrinsics(parameters);
   options.calibrate.adjust.fixed_intrinsics = options.calibrate.init.fixed_intrinsics;
   if (!f.colmap.empty()) CheckColmapFolder(f.colmap);
+  // The outputs' folders before the work, so that a path that cannot be
+  // written fails now rather than after the adjustment.
+  for (const std::string* out : {&f.out, &f.opencv, &f.check}) {
+    if (!out->empty()) CreateParent(*out);
+  }
   CalibrateSequence calibration(dataset, objects, f.objects, options);
   ProgressPrinter progress("calibrate: detect and name", f.quiet);
   const auto start = std::chrono::steady_clock::now();
@@ -302,7 +315,7 @@ int Calibrate(const CalibrateFlags& f) {
   CalibrationRun run = calibration.Run(
       [&](int done, int total) { progress.Update(done, total, elapsed_s()); },
       [&](const std::string& message) {
-        std::fprintf(stderr, "retrotrack calibrate: %s\n", message.c_str());
+        std::fprintf(stderr, "retrotrack calibrate: %s\n", OneLine(message).c_str());
       });
   run.result.network.extra["scale"] = ScaleNote(f, objects, distances);
   if (!run.left_out.empty()) run.result.network.extra["left_out"] = run.left_out;
@@ -333,6 +346,13 @@ int RunCalibrate(int argc, char** argv) {
       "retrotrack calibrate");
   CalibrateFlags flags;
   AddFlags(app, &flags);
+  SetHelpFooter(
+      app,
+      {"retrotrack calibrate out/cal --object calib/cube.json --out out/network.json",
+       "retrotrack calibrate out/cal2 --object calib/cube.json --network "
+       "out/network.json \\\n      --check out/check.json --out out/network2.json",
+       "retrotrack calibrate out/cal --object calib/cube.json --distortion 8 \\\n      "
+       "--opencv out/network.yaml --colmap out/colmap --out out/network.json"});
   return RunCommand(app, argc, argv, [&]() { return Calibrate(flags); });
 }
 

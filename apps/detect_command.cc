@@ -16,6 +16,7 @@
 #include "modules/core/object.h"
 #include "modules/core/thread_pool.h"
 #include "modules/pipeline/frame_pipeline.h"
+#include "modules/track/track_sequence.h"
 
 namespace retrotrack {
 
@@ -24,6 +25,7 @@ namespace {
 // Counts of the summary line.
 struct DetectTally {
   long long images = 0, blobs = 0, named = 0, missing = 0, failed = 0;
+  std::vector<std::string> missing_images;  // the first kMaxListedMissing
 };
 
 // The rows of one frame: accepted (and deblended) blobs to the log, rejected
@@ -37,13 +39,16 @@ void WriteFrame(const Dataset& dataset, const FrameResult& result,
     const CameraImage& r = result.images[c];
     const std::string& camera = dataset.cameras[c];
     if (r.status == CameraImage::Status::kMissing) {
+      if (tally->missing_images.size() < kMaxListedMissing) {
+        tally->missing_images.push_back(dataset.ImagePath(camera, frame));
+      }
       ++tally->missing;
       continue;
     }
     if (r.status == CameraImage::Status::kFailed) {
       // Reported and skipped; the rest of the dataset is processed.
       std::fprintf(stderr, "retrotrack detect: frame %d, camera %s: %s\n", frame,
-                   camera.c_str(), r.error.c_str());
+                   camera.c_str(), OneLine(r.error).c_str());
       ++tally->failed;
       continue;
     }
@@ -96,7 +101,13 @@ int RunDetect(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--fit", options.fit_model,
                "refine centres by a blurred-ellipse fit (slower)");
-  app.add_flag("--quiet", quiet, "no progress on stderr");
+  AddQuietFlag(app, &quiet);
+
+  SetHelpFooter(
+      app,
+      {"retrotrack detect cell --object calib/cube.json --object calib/artefact.json "
+       "\\\n      --network cell/network_truth.json --out cell/detections.csv",
+       "retrotrack detect cell --out cell/blobs.csv --rejected cell/rejected.csv"});
 
   return RunCommand(app, argc, argv, [&]() {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
@@ -126,6 +137,8 @@ int RunDetect(int argc, char** argv) {
     }
     FramePipeline frames(dataset, objects, object_files,
                          network_path.empty() ? nullptr : &network, pipeline);
+    CreateParent(out_path);
+    if (!rejected_path.empty()) CreateParent(rejected_path);
     DetectionsWriter writer(out_path);
     std::unique_ptr<CsvWriter> rejected;
     if (!rejected_path.empty()) {
@@ -149,8 +162,9 @@ int RunDetect(int argc, char** argv) {
         [&](int done, int total) { progress.Update(done, total, elapsed_s()); });
     writer.Close();
     if (rejected) rejected->Close();
+    WarnMissingImages("retrotrack detect", tally.missing, tally.missing_images);
     const double seconds = elapsed_s();
-    std::printf(
+    Summary(
         "wrote %s: %lld images (%lld missing, %lld unreadable), %lld targets, %lld "
         "named, %.1f s (%.1f images/s)\n",
         out_path.c_str(), tally.images, tally.missing, tally.failed, tally.blobs,

@@ -4,10 +4,14 @@
 #include <string>
 #include <vector>
 
+#include <glog/logging.h>
+
 #include "apps/command.h"
 #include "apps/commands.h"
 #include "apps/targets_command.h"
 #include "apps/tcp_command.h"
+#include "modules/core/provenance.h"
+#include "modules/core/suggest.h"
 #include "retrotrack/version.h"
 
 namespace {
@@ -34,7 +38,7 @@ const std::vector<Subcommand>& Subcommands() {
       {"targets", &retrotrack::RunTargets,
        "printable SVG sheets of coded tiles; design new dot4 tiles"},
       {"bench", &retrotrack::RunBench,
-       "benchmarks against peers: detect, render, codes, track, tcp, calibrate"},
+       "benchmarks against peers: detect, render, codes, track, tcp, calibrate, run"},
   };
   return commands;
 }
@@ -52,6 +56,13 @@ void PrintUsage(std::FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Ceres logs through glog, raw, on stderr: a step its linear solver failed
+  // and retried, a rank-deficient Jacobian that the covariance code handles.
+  // Those are its internals; the commands report the outcome (convergence,
+  // residuals, what could not be estimated) in their own lines. Only a fatal
+  // error, a bug, still prints.
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  retrotrack::SetProgram(RETROTRACK_VERSION, argc, argv);
   if (argc < 2) {
     PrintUsage(stderr);
     return retrotrack::kExitUsage;
@@ -68,7 +79,10 @@ int main(int argc, char** argv) {
   for (const auto& c : Subcommands()) {
     if (command == c.name) return c.run(argc - 1, argv + 1);
   }
-  std::fprintf(stderr, "retrotrack: unknown command '%s'\n", command.c_str());
+  std::vector<std::string> names;
+  for (const auto& c : Subcommands()) names.push_back(c.name);
+  std::fprintf(stderr, "retrotrack: unknown command '%s'%s\n", command.c_str(),
+               retrotrack::DidYouMean(command, names).c_str());
   PrintUsage(stderr);
   return retrotrack::kExitUsage;
 }

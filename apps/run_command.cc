@@ -26,6 +26,7 @@
 #include "modules/core/network.h"
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
+#include "modules/core/provenance.h"
 #include "modules/core/thread_pool.h"
 #include "modules/run/run_chain.h"
 #include "modules/tcp/tcp_calibration.h"
@@ -98,22 +99,6 @@ std::string DefaultGroupBy(const Dataset& dataset) {
   return group_by;
 }
 
-void CreateDirectory(const std::string& dir) {
-  std::error_code error;
-  std::filesystem::create_directories(dir, error);
-  if (error) throw IoError(dir + ": cannot create: " + error.message());
-}
-
-// ISO 8601, UTC, to the second.
-std::string UtcNow() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char text[32];
-  std::strftime(text, sizeof(text), "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return text;
-}
-
 int Run(RunFlags f, const std::vector<std::string>& command) {
   if (f.threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
   if (f.network.empty() == f.calibration.empty()) {
@@ -136,7 +121,7 @@ int Run(RunFlags f, const std::vector<std::string>& command) {
   const std::filesystem::path dir(f.out_dir);
   const std::string poses_path = (dir / "poses.csv").string();
   PrepareTcp(f.solve, objects, f.objects, poses_path, &input, &tcp_options);
-  CreateDirectory(f.out_dir);
+  CreateFolder(f.out_dir);
   int exit_code = kExitOk;
 
   // 1. The network: given, or calibrated first.
@@ -194,7 +179,7 @@ int Run(RunFlags f, const std::vector<std::string>& command) {
   chain.calibrated_network = calibrated_network ? &*calibrated_network : nullptr;
   ProgressPrinter progress("run", f.quiet);
   const auto warn = [&](const std::string& message) {
-    std::fprintf(stderr, "retrotrack run: %s\n", message.c_str());
+    std::fprintf(stderr, "retrotrack run: %s\n", OneLine(message).c_str());
   };
   const RunChainResult result = RunChain(
       dataset, objects, f.objects, network, chain,
@@ -203,23 +188,19 @@ int Run(RunFlags f, const std::vector<std::string>& command) {
   if (tally.failed > 0 || result.tcp_error.size() > 0) exit_code = kExitFailure;
 
   // 4. The summary.
-  std::printf(
-      "wrote %s: %d frames, %lld images (%lld missing, %lld unusable), %.1f s\n",
-      poses_path.c_str(), tally.frames, tally.images, tally.missing, tally.failed,
-      elapsed_s());
+  WarnMissingImages("retrotrack run", tally.missing, tally.missing_images);
+  Summary("wrote %s: %d frames, %lld images (%lld missing, %lld unusable), %.1f s\n",
+          poses_path.c_str(), tally.frames, tally.images, tally.missing, tally.failed,
+          elapsed_s());
   if (result.tcp) {
-    if (!f.quiet) {
-      std::cout << FormatTcpSummary(*result.tcp);
-    } else {
-      for (const std::string& w : result.tcp->warnings) {
-        std::fprintf(stderr, "retrotrack run: warning: %s\n", w.c_str());
-      }
-    }
-    std::printf("wrote %s\n", chain.tcp_path.c_str());
+    if (!f.quiet) std::cout << FormatTcpSummary(*result.tcp);
+    if (ReportTcpOutcome(*result.tcp, "run") != kExitOk) exit_code = kExitFailure;
+    Summary("wrote %s\n", chain.tcp_path.c_str());
   } else {
-    std::fprintf(stderr, "retrotrack run: no TCP: %s\n", result.tcp_error.c_str());
+    std::fprintf(stderr, "retrotrack run: no TCP: %s\n",
+                 OneLine(result.tcp_error).c_str());
   }
-  std::printf("wrote %s\n", chain.report_path.c_str());
+  Summary("wrote %s\n", chain.report_path.c_str());
   if (tally.failed > 0) {
     std::fprintf(
         stderr,
@@ -241,13 +222,14 @@ int RunRun(int argc, char** argv) {
   app.add_option("DATASET", f.dataset, "the probing dataset (folder or dataset.json)")
       ->required();
   app.add_option("--network", f.network, "camera network (spec section 3)");
-  app.add_option(
+  auto* calibration = app.add_option(
       "--calibration", f.calibration,
       "calibrate the network first from this dataset (writes DIR/network.json)");
   app.add_option(
-      "--calibration-object", f.calibration_object,
-      "with --calibration: the known object of the calibration run (default: "
-      "the reference's object file)");
+         "--calibration-object", f.calibration_object,
+         "with --calibration: the known object of the calibration run (default: "
+         "the reference's object file)")
+      ->needs(calibration);
   app.add_option("--object", f.objects, "object files of the objects to track")
       ->required();
   app.add_option("--out", f.out_dir,
@@ -256,9 +238,14 @@ int RunRun(int argc, char** argv) {
   AddTcpSolveFlags(app, &f.solve, /*tool_required=*/false);
   app.add_option("--threads", f.threads, "worker threads (0: all cores)")
       ->capture_default_str();
-  app.add_flag("--quiet", f.quiet, "no progress or summary (warnings still on stderr)");
+  AddQuietFlag(app, &f.quiet);
   std::vector<std::string> command = {"retrotrack"};
   for (int i = 0; i < argc; ++i) command.push_back(argv[i]);
+  SetHelpFooter(
+      app, {"retrotrack run out/probing --calibration out/cal --object calib/cube.json "
+            "\\\n      --object calib/artefact.json --out out/run",
+            "retrotrack run out/probing --network out/network.json --object "
+            "calib/cube.json \\\n      --object calib/artefact.json --out out/run"});
   return RunCommand(app, argc, argv, [&]() { return Run(f, command); });
 }
 

@@ -16,16 +16,11 @@
 #include "modules/codes/dot4.h"
 #include "modules/codes/sheets.h"
 #include "modules/core/errors.h"
+#include "modules/core/output_file.h"
 
 namespace retrotrack {
 
 namespace {
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  if (!out) throw IoError(path + ": cannot write");
-}
 
 int WriteSheets(const std::vector<ObjectModel>& objects, const CodeBook& book,
                 const std::string& out_dir) {
@@ -33,8 +28,8 @@ int WriteSheets(const std::vector<ObjectModel>& objects, const CodeBook& book,
   for (const CodedTile& tile : book.tiles) {
     const ObjectModel& object = objects[tile.object];
     const std::string path = out_dir + "/" + TileSheetFileName(object, tile);
-    WriteText(path, TileSheetSvg(object, tile));
-    std::printf("%s\n", path.c_str());
+    WriteFileAtomically(path, TileSheetSvg(object, tile));
+    Summary("%s\n", path.c_str());
     ++written;
   }
   return written;
@@ -55,14 +50,23 @@ int RunTargets(int argc, char** argv) {
       "--object", object_files,
       "object file(s): sheets of their tiles; with --new, codes already in use");
   app.add_option("--out", out_dir, "output folder")->required();
-  app.add_option("--new", new_tiles,
-                 "design this many new dot4 tiles with unused codes");
+  auto* design = app.add_option("--new", new_tiles,
+                                "design this many new dot4 tiles with unused codes");
   app.add_option("--name", name, "--new: name of the new object")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->needs(design);
   app.add_option("--dot-diameter", dot_diameter_mm, "--new: dot diameter, mm")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->needs(design);
   app.add_option("--pitch", pitch_mm, "--new: spacing of the tiles in the template, mm")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->needs(design);
+  bool quiet = false;
+  AddQuietFlag(app, &quiet);
+
+  SetHelpFooter(app, {"retrotrack targets --object calib/cube.json --out sheets",
+                      "retrotrack targets --new 3 --name mytool --object "
+                      "calib/cube.json --out mytool"});
 
   return RunCommand(app, argc, argv, [&]() {
     if (object_files.empty() && new_tiles <= 0) {
@@ -76,11 +80,11 @@ int RunTargets(int argc, char** argv) {
     for (const std::string& file : object_files)
       objects.push_back(ReadObjectFile(file));
     const CodeBook book = BuildCodeBook(objects, object_files);
-    std::filesystem::create_directories(out_dir);
+    CreateFolder(out_dir);
     if (new_tiles == 0) {
       const int n = WriteSheets(objects, book, out_dir);
-      std::printf("wrote %d sheets to %s (print at 100 %%; check the 100 mm bar)\n", n,
-                  out_dir.c_str());
+      Summary("wrote %d sheets to %s (print at 100 %%; check the 100 mm bar)\n", n,
+              out_dir.c_str());
       return kExitOk;
     }
     const std::vector<int> unused = UnusedDot4Codes(book);
@@ -96,9 +100,11 @@ int RunTargets(int argc, char** argv) {
     WriteObjectFile(object_path, designed);
     const CodeBook designed_book = BuildCodeBook({designed}, {object_path});
     WriteSheets({designed}, designed_book, out_dir);
-    std::printf("wrote %s with %d tiles (codes", object_path.c_str(), new_tiles);
-    for (int c : codes) std::printf(" dot4:%d", c);
-    std::printf("); %zu dot4 codes left unused\n", unused.size() - codes.size());
+    std::string code_list;
+    for (int c : codes) code_list += " dot4:" + std::to_string(c);
+    Summary("wrote %s with %d tiles (codes%s); %zu dot4 codes left unused\n",
+            object_path.c_str(), new_tiles, code_list.c_str(),
+            unused.size() - codes.size());
     return kExitOk;
   });
 }

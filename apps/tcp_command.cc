@@ -14,6 +14,7 @@
 #include "modules/core/errors.h"
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
+#include "modules/core/provenance.h"
 #include "modules/core/tcp_report.h"
 #include "modules/tcp/tcp_calibration.h"
 #include "modules/tcp/tcp_from_pose_log.h"
@@ -159,49 +160,94 @@ int Run(const TcpCommandOptions& o) {
   // What-if: the log as an optical tracker with this noise would have
   // recorded it (for simulated true poses, or to test a recording's margin).
   input.noise = NoiseOf(o);
+  std::string noise_note;
+  if (input.noise) {
+    // A TCP of perturbed poses must not pass for one of the recording.
+    const TrackingNoiseOptions& n = *input.noise;
+    noise_note =
+        "this TCP is of the log with simulated tracking noise added (--noise " +
+        (o.noise.empty() ? std::string("0,0") : o.noise) +
+        (n.outlier_fraction > 0
+             ? ", --noise-outliers " + std::to_string(n.outlier_fraction)
+             : std::string()) +
+        ", seed " + std::to_string(n.seed) + "), not of the poses as recorded";
+    AddProvenanceNote("noise", {{"sigma_mm", n.sigma_mm},
+                                {"sigma_deg", n.sigma_deg},
+                                {"outlier_fraction", n.outlier_fraction},
+                                {"seed", n.seed},
+                                {"note", noise_note}});
+  }
   const TcpCalibration calibration =
       CalibrateTcpFromPoseLog(std::move(log), input, options);
+  CreateParent(o.out_path);
   WriteTcpReport(o.out_path, ToTcpReport(calibration));
   if (!o.quiet) {
     std::cout << FormatTcpSummary(calibration);
+    if (!noise_note.empty()) std::cout << "note: " << noise_note << "\n";
     std::cout << "wrote " << o.out_path << "\n";
-  } else {
-    for (const std::string& w : calibration.warnings) {
-      std::cerr << "retrotrack tcp: warning: " << w << "\n";
-    }
   }
-  return 0;
+  return ReportTcpOutcome(calibration, "tcp");
 }
 
 }  // namespace
 
+int ReportTcpOutcome(const TcpCalibration& c, const std::string& command) {
+  const std::string prefix = "retrotrack " + command + ": ";
+  for (const std::string& w : c.warnings) {
+    std::cerr << prefix << "warning: " << OneLine(w) << "\n";
+  }
+  int failed = 0;
+  for (const TcpGroupSolution& g : c.groups) {
+    if (!g.error) continue;
+    if (++failed <= 5) {
+      std::cerr << prefix << "group " << TagsToString(g.tags) << " (" << g.num_frames
+                << " frames) failed: " << OneLine(*g.error) << "\n";
+    }
+  }
+  if (failed > 5)
+    std::cerr << prefix << "... and " << failed - 5 << " more groups failed\n";
+  if (!c.groups.empty() && failed == static_cast<int>(c.groups.size())) {
+    std::cerr
+        << prefix << "every one of the " << failed
+        << " groups of --group-by failed (the all-frames solution is in the report)\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
 void AddTcpSolveFlags(CLI::App& app, TcpSolveFlags* f, bool tool_required) {
   auto* tool = app.add_option("--tool", f->tool, "name of the tool object in the log");
   if (tool_required) tool->required();
-  app.add_option("--reference", f->reference,
-                 "name of the reference object carrying the sphere (needs --object)");
+  auto* reference = app.add_option(
+      "--reference", f->reference,
+      "name of the reference object carrying the sphere (needs --object)");
   app.add_option("--radius", f->radius_mm,
                  "contact radius in mm (default: the reference sphere's radius, or 0 "
                  "without --reference)");
+  app.add_option("--method", f->tcp.method,
+                 "recommended estimate: contact, contact_sphere, lsq, paper1, paper2, "
+                 "paper2_z3")
+      ->capture_default_str();
   app.add_option(
-      "--method", f->tcp.method,
-      "recommended estimate: contact (default), contact_sphere, lsq, paper1, "
-      "paper2, paper2_z3");
-  app.add_option(
-      "--sphere", f->tcp.sphere,
-      "with --reference, where the sphere's centre comes from: auto (default: also "
-      "estimated from the probing, the file's tested against it, the recommended "
-      "contact TCP takes the estimate when the file fails), file, estimate");
+         "--sphere", f->tcp.sphere,
+         "with --reference, where the sphere's centre comes from: auto (also "
+         "estimated from the probing, the file's tested against it, the recommended "
+         "contact TCP takes the estimate when the file fails), file, estimate")
+      ->capture_default_str()
+      ->needs(reference);
   app.add_option(
       "--group-by", f->group_by,
       "tags, comma-separated: one solution per group (e.g. position,repeat)");
   app.add_option("--expected", f->expected,
                  "known TCP X,Y,Z (mm): adds an error table");
   app.add_option("--alpha", f->tcp.family_alpha,
-                 "family-wise alpha of the outlier tests (0.01)");
+                 "family-wise alpha of the outlier tests")
+      ->capture_default_str();
   app.add_option("--bootstrap", f->tcp.bootstrap_samples,
-                 "bootstrap resamples (200; 0: none)");
-  app.add_option("--seed", f->tcp.seed, "seed of RANSAC, bootstrap and --noise (1)");
+                 "bootstrap resamples (0: none)")
+      ->capture_default_str();
+  app.add_option("--seed", f->tcp.seed, "seed of RANSAC, bootstrap and --noise")
+      ->capture_default_str();
 }
 
 void PrepareTcp(const TcpSolveFlags& f, const std::vector<ObjectModel>& objects,
@@ -233,12 +279,20 @@ int RunTcp(int argc, char** argv) {
   app.add_option("--object", o.object_files,
                  "object files (the reference's, at least)");
   app.add_option("--out", o.out_path, "TCP report to write (JSON)")->required();
-  app.add_flag("--quiet", o.quiet, "no summary on stdout");
-  app.add_option(
+  AddQuietFlag(app, &o.quiet);
+  auto* noise = app.add_option(
       "--noise", o.noise,
       "simulation: add tracking noise MM,DEG (1-sigma per axis) to the log first");
   app.add_option("--noise-outliers", o.noise_outliers,
-                 "simulation: fraction of tool poses moved by 1.5 mm (with --noise)");
+                 "simulation: fraction of tool poses moved by 1.5 mm (with --noise)")
+      ->needs(noise);
+  SetHelpFooter(app, {"retrotrack tcp cell/poses.csv --tool artefact --reference cube "
+                      "--object calib/cube.json \\\n      --out cell/tcp.json",
+                      "retrotrack tcp poses.csv --tool artefact --reference cube "
+                      "--object calib/cube.json \\\n      --group-by position,repeat "
+                      "--expected=-41.612,-174.279,-145.913 --out tcp.json",
+                      "retrotrack tcp testdata/pivot/poses.csv --tool pointer --radius "
+                      "0 --method lsq --out pivot.json"});
   return RunCommand(app, argc, argv, [&] { return Run(o); });
 }
 

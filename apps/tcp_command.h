@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "modules/core/object.h"
+#include "modules/tcp/tcp_calibration.h"
 #include "modules/tcp/tcp_from_pose_log.h"
 #include "modules/tcp/tcp_options.h"
 
@@ -36,5 +37,10 @@ void AddTcpSolveFlags(CLI::App& app, TcpSolveFlags* f, bool tool_required);
 void PrepareTcp(const TcpSolveFlags& f, const std::vector<ObjectModel>& objects,
                 const std::vector<std::string>& object_files, const std::string& source,
                 TcpPoseLogInput* input, TcpOptions* options);
+
+// After a solve: the warnings on stderr (whatever --quiet), the groups that
+// failed (the first few, and a count). Returns kExitFailure when --group-by
+// made groups and every one failed, else kExitOk. `command` is "tcp" or "run".
+int ReportTcpOutcome(const TcpCalibration& calibration, const std::string& command);
 
 }  // namespace retrotrack

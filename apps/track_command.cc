@@ -52,14 +52,6 @@ void ParseFrameRange(const std::string& text, int* first, int* last) {
   if (*last < *first) throw UsageError("--frames " + text + ": LAST is before FIRST");
 }
 
-void CreateParent(const std::string& path) {
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  if (parent.empty()) return;
-  std::error_code error;
-  std::filesystem::create_directories(parent, error);
-  if (error) throw IoError(parent.string() + ": cannot create: " + error.message());
-}
-
 // "cube 998 ok, 2 lost; artefact 1000 ok"
 std::string StatusSummary(const TrackTally& tally) {
   std::string text;
@@ -122,7 +114,15 @@ int RunTrack(int argc, char** argv) {
   app.add_flag("--sigmas-as-given", sigmas_as_given,
                "take the centres' sigmas as true: do not scale the covariance by the "
                "fit's robust residual scale");
-  app.add_flag("--quiet", quiet, "no progress on stderr (warnings still go there)");
+  AddQuietFlag(app, &quiet);
+
+  SetHelpFooter(app,
+                {"retrotrack track cell --network cell/network_truth.json --object "
+                 "calib/cube.json \\\n      --object calib/artefact.json --relative "
+                 "artefact:cube --out cell/poses.csv",
+                 "retrotrack track cell --detections cell/detections.csv --network "
+                 "cell/network_truth.json \\\n      --object calib/cube.json --object "
+                 "calib/artefact.json --frames 0:99 --out part.csv"});
 
   return RunCommand(app, argc, argv, [&]() {
     if (threads < 0) throw UsageError("--threads must be 0 (all cores) or more");
@@ -156,11 +156,7 @@ int RunTrack(int argc, char** argv) {
     CreateParent(out_path);
     PoseLogWriter writer(out_path);
     std::map<std::string, std::unique_ptr<TumWriter>> tum;
-    if (!tum_dir.empty()) {
-      std::error_code error;
-      std::filesystem::create_directories(tum_dir, error);
-      if (error) throw IoError(tum_dir + ": cannot create: " + error.message());
-    }
+    CreateFolder(tum_dir);
     const auto write = [&](const FrameInfo&, const std::vector<PoseRecord>& rows) {
       for (const PoseRecord& r : rows) {
         writer.Write(r);
@@ -184,7 +180,7 @@ int RunTrack(int argc, char** argv) {
       progress.Update(done, total, elapsed_s());
     };
     const auto warn = [&](const std::string& message) {
-      std::fprintf(stderr, "retrotrack track: %s\n", message.c_str());
+      std::fprintf(stderr, "retrotrack track: %s\n", OneLine(message).c_str());
     };
     const TrackTally tally =
         detection_logs.empty()
@@ -201,8 +197,11 @@ int RunTrack(int argc, char** argv) {
            (tally.log_frames_not_in_dataset.size() >= 10 ? ", ..." : "") +
            "): skipped");
     }
+    if (detection_logs.empty()) {
+      WarnMissingImages("retrotrack track", tally.missing, tally.missing_images);
+    }
     const double seconds = elapsed_s();
-    std::printf(
+    Summary(
         "wrote %s: %d frames, %lld images (%lld missing, %lld unusable); %s; %lld "
         "target images named across cameras, %lld names dropped; %.1f s (%.1f "
         "frames/s)\n",

@@ -2,7 +2,7 @@
 // probing run of the simulated cell (as `retrotrack simulate --scenario tcp`
 // writes it: 5 MP PNGs from every camera) in a work folder; then on the
 // same images with the same global thread pool, each timed on its own:
-//   decode   every image read (OpenImageIO) and nothing else: the floor;
+//   decode   every image read (ReadImage: libpng) and nothing else: the floor;
 //   detect   the frame pipeline as `retrotrack detect --object ... --network`
 //            runs it (read, detect, name; no log written);
 //   run      the chain of `retrotrack run` (modules/run: the same pass,

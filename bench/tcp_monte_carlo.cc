@@ -145,9 +145,11 @@ void PrintRow(const Scenario& s, Outcome& out) {
 }  // namespace
 
 void AddTcpBenchFlags(CLI::App* app, TcpBenchOptions* options) {
-  app->add_option("--trials", options->trials, "trials per scenario (200)");
+  app->add_option("--trials", options->trials, "trials per scenario")
+      ->capture_default_str();
   app->add_option("--calib", options->calib_dir,
-                  "folder with cube.json and artefact.json");
+                  "folder with cube.json and artefact.json (default: the source tree's "
+                  "calib/)");
 }
 
 int RunTcpBench(const TcpBenchOptions& options) {

@@ -10,6 +10,7 @@
 #include "modules/bundle/reprojection.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/core/interrupt.h"
 #include "modules/core/thread_pool.h"
 #include "modules/pose/ceres_options.h"
 #include "modules/pose/refine.h"
@@ -17,6 +18,15 @@
 namespace retrotrack {
 
 namespace {
+
+// Ends the solve at the next iteration after SIGINT or SIGTERM
+// (modules/core/interrupt.h); Solve() then throws InterruptedError.
+class InterruptCallback : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    return Interrupted() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+};
 
 ceres::Solver::Summary Solve(const AdjustOptions& options,
                              const NetworkProblem& problem, NetworkBlocks* blocks) {
@@ -42,8 +52,12 @@ ceres::Solver::Summary Solve(const AdjustOptions& options,
     ordering->AddElementToGroup(blocks->intrinsics[c].data(), 2);
   }
   solver.linear_solver_ordering.reset(ordering);
+  InterruptCallback interrupt;
+  solver.callbacks.push_back(&interrupt);
   ceres::Solver::Summary summary;
+  ThrowIfInterrupted();
   ceres::Solve(solver, &ceres_problem, &summary);
+  ThrowIfInterrupted();
   return summary;
 }
 

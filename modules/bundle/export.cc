@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "modules/core/errors.h"
+#include "modules/core/output_file.h"
 
 namespace retrotrack {
 
@@ -68,23 +69,21 @@ struct ColmapPoint {
   bool projected = true;  // every observation projects (error defined)
 };
 
+// One text file of the model, composed in memory and renamed into place
+// complete by Close() (modules/core/output_file.h).
 class ColmapFile {
  public:
   ColmapFile(const std::filesystem::path& dir, const char* name, const char* header)
-      : path_((dir / name).string()), out_(path_) {
-    if (!out_) throw IoError(path_ + ": cannot create: " + std::strerror(errno));
+      : path_((dir / name).string()) {
     out_.precision(17);
     out_ << header;
   }
   std::ostream& out() { return out_; }
-  void Close() {
-    out_.close();
-    if (!out_) throw IoError(path_ + ": write error");
-  }
+  void Close() { WriteFileAtomically(path_, out_.str()); }
 
  private:
   std::string path_;
-  std::ofstream out_;
+  std::ostringstream out_;
 };
 
 void CheckColmapInput(const std::string& dir, const Network& network, size_t frames,

@@ -25,8 +25,11 @@ constexpr double kAprilCorner[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
 // the outer data ring of tagStandard41h12 at 1.8 (dots at 2.2).
 constexpr double kAprilDotClearance = 0.3;
 
-// Families are created once and never destroyed (libapriltag keeps them as
-// static tables; the create functions only wrap them).
+// The families whose code tables AprilTagCells draws, created once. No
+// detector adds these: apriltag_detector_add_family_bits hangs the decoding
+// table it builds on the family itself, and apriltag_detector_destroy frees
+// it, so two detectors sharing a family would leave the one destroyed later
+// decoding through a freed (NULL) table. Each AprilTagDecoder has its own.
 apriltag_family_t* Family(CodeFamily family) {
   static apriltag_family_t* tag36h11 = tag36h11_create();
   static apriltag_family_t* tag41h12 = tagStandard41h12_create();
@@ -95,6 +98,8 @@ bool MatchAprilTileDots(const AprilTagReading& reading,
 
 struct AprilTagDecoder::Impl {
   apriltag_detector_t* detector = nullptr;
+  apriltag_family_t* tag36h11 = nullptr;  // this decoder's own (see Family)
+  apriltag_family_t* tag41h12 = nullptr;
   AprilTagOptions options;
   std::vector<uint8_t> buffer;  // 8-bit copy of 16-bit images, reused
 };
@@ -107,16 +112,23 @@ AprilTagDecoder::AprilTagDecoder(bool tag36h11, bool tag41h12,
   impl_->detector->quad_decimate = options.quad_decimate;
   impl_->detector->nthreads = std::max(1, options.threads);
   if (tag36h11) {
-    apriltag_detector_add_family_bits(
-        impl_->detector, Family(CodeFamily::kApriltag36h11), options.max_hamming);
+    impl_->tag36h11 = tag36h11_create();
+    apriltag_detector_add_family_bits(impl_->detector, impl_->tag36h11,
+                                      options.max_hamming);
   }
   if (tag41h12) {
-    apriltag_detector_add_family_bits(
-        impl_->detector, Family(CodeFamily::kApriltag41h12), options.max_hamming);
+    impl_->tag41h12 = tagStandard41h12_create();
+    apriltag_detector_add_family_bits(impl_->detector, impl_->tag41h12,
+                                      options.max_hamming);
   }
 }
 
-AprilTagDecoder::~AprilTagDecoder() { apriltag_detector_destroy(impl_->detector); }
+AprilTagDecoder::~AprilTagDecoder() {
+  // The detector first: it frees the decoding tables it hung on the families.
+  apriltag_detector_destroy(impl_->detector);
+  if (impl_->tag36h11 != nullptr) tag36h11_destroy(impl_->tag36h11);
+  if (impl_->tag41h12 != nullptr) tagStandard41h12_destroy(impl_->tag41h12);
+}
 
 std::vector<AprilTagReading> AprilTagDecoder::Decode(const Image& image) {
   std::vector<AprilTagReading> readings;
@@ -143,7 +155,7 @@ std::vector<AprilTagReading> AprilTagDecoder::Decode(const Image& image) {
       continue;
     }
     AprilTagReading r;
-    r.family = det->family == Family(CodeFamily::kApriltag41h12)
+    r.family = det->family == impl_->tag41h12 && impl_->tag41h12 != nullptr
                    ? CodeFamily::kApriltag41h12
                    : CodeFamily::kApriltag36h11;
     r.id = det->id;

@@ -5,12 +5,17 @@ retrotrack_add_library(retrotrack_core
     csv.cc
     dataset.cc
     detections.cc
+    file_kind.cc
+    interrupt.cc
     json_io.cc
     network.cc
     network_check.cc
     object.cc
+    output_file.cc
     pose_log.cc
+    provenance.cc
     rigid.cc
+    suggest.cc
     tcp_report.cc
     thread_pool.cc
     truth.cc
@@ -19,4 +24,5 @@ retrotrack_add_library(retrotrack_core
     Eigen3::Eigen
     nlohmann_json::nlohmann_json
     Threads::Threads
+    OpenSSL::Crypto
 )

@@ -5,8 +5,13 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 
 #include "modules/core/errors.h"
+#include "modules/core/file_kind.h"
+#include "modules/core/limits.h"
+#include "modules/core/output_file.h"
+#include "modules/core/provenance.h"
 
 namespace retrotrack {
 
@@ -32,26 +37,12 @@ void SplitFields(const std::string& line, std::vector<std::string>* fields) {
   fields->resize(count);
 }
 
-// Reads one line without its "\n" or "\r\n"; false at the end of the file.
-bool ReadLine(std::FILE* file, std::string* line) {
-  line->clear();
-  char chunk[4096];
-  bool any = false;
-  while (std::fgets(chunk, sizeof(chunk), file) != nullptr) {
-    any = true;
-    *line += chunk;
-    if (line->back() == '\n') break;
-  }
-  while (!line->empty() && (line->back() == '\n' || line->back() == '\r')) {
-    line->pop_back();
-  }
-  return any;
-}
-
-// A field in quotes for a message, line breaks shown as \n and \r.
+// A field in quotes for a message, line breaks shown as \n and \r, and its
+// first 64 bytes only.
 std::string Quoted(const std::string& field) {
+  constexpr size_t kShownBytes = 64;
   std::string quoted = "\"";
-  for (const char c : field) {
+  for (const char c : field.substr(0, kShownBytes)) {
     if (c == '\n') {
       quoted += "\\n";
     } else if (c == '\r') {
@@ -60,23 +51,78 @@ std::string Quoted(const std::string& field) {
       quoted += c;
     }
   }
-  return quoted + "\"";
+  return quoted + (field.size() > kShownBytes ? "...\"" : "\"");
+}
+
+// The message of a line ReadTextLine refused.
+std::string Refused(const std::string& path, int line, LineRead read) {
+  const std::string where = path + ": line " + std::to_string(line) + ": ";
+  if (read == LineRead::kNulByte) return where + "holds a NUL byte: not a text file";
+  return where + "longer than " + std::to_string(kMaxLineBytes) +
+         " bytes (1 MiB): refused unread";
 }
 
 }  // namespace
 
-CsvReader::CsvReader(const std::string& path) : path_(path) {
+LineRead ReadTextLine(std::FILE* file, std::string* line, size_t max_bytes) {
+  line->clear();
+  bool any = false;
+  int c;
+  // Byte by byte (getc_unlocked is a macro on the stream's buffer): fgets
+  // cannot say how much it read when the line holds a NUL byte.
+  while ((c = getc_unlocked(file)) != EOF) {
+    any = true;
+    if (c == '\n') break;
+    if (c == '\0') return LineRead::kNulByte;
+    // One byte over: a "\r" before the "\n" is not the line's.
+    if (line->size() > max_bytes) return LineRead::kTooLong;
+    line->push_back(static_cast<char>(c));
+  }
+  while (!line->empty() && (line->back() == '\n' || line->back() == '\r')) {
+    line->pop_back();
+  }
+  if (line->size() > max_bytes) return LineRead::kTooLong;
+  return any ? LineRead::kLine : LineRead::kEnd;
+}
+
+CsvReader::CsvReader(const std::string& path, std::string kind)
+    : path_(path), kind_(std::move(kind)) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw IoError(path + ": is a directory, expected a CSV file");
+  }
   file_ = std::fopen(path.c_str(), "rb");
   if (file_ == nullptr) throw IoError(path + ": cannot open: " + std::strerror(errno));
+  RecordInput(path);
   // The header is the first line; a UTF-8 byte order mark before it is
   // dropped (spreadsheet programs write one).
-  const bool got_header = ReadLine(file_, &buffer_);
+  const LineRead got_header = ReadTextLine(file_, &buffer_, kMaxLineBytes);
   line_ = 1;
-  if (got_header && buffer_.compare(0, 3, "\xEF\xBB\xBF") == 0) buffer_.erase(0, 3);
-  if (!got_header || buffer_.empty()) {
+  if (got_header == LineRead::kTooLong || got_header == LineRead::kNulByte) {
+    std::fclose(file_);
+    file_ = nullptr;
+    const std::string kind = FileKindOfFile(path);
+    throw FormatError(Refused(path, 1, got_header) +
+                      (kind.empty() ? "" : ": this is " + kind));
+  }
+  if (got_header == LineRead::kLine && buffer_.compare(0, 3, "\xEF\xBB\xBF") == 0) {
+    buffer_.erase(0, 3);
+  }
+  if (got_header == LineRead::kEnd || buffer_.empty()) {
     std::fclose(file_);
     file_ = nullptr;
     throw FormatError(path + ": line 1: expected a header line");
+  }
+  // A JSON file given for a CSV one (a TCP report for a pose log) would
+  // otherwise be reported by whatever its first line's commas give.
+  const size_t first = buffer_.find_first_not_of(" \t");
+  if (first != std::string::npos && (buffer_[first] == '{' || buffer_[first] == '[')) {
+    std::fclose(file_);
+    file_ = nullptr;
+    const std::string kind = FileKindOfFile(path);
+    throw FormatError(path + ": line 1: starts with '" + buffer_[first] +
+                      "': this is " + (kind.empty() ? "a JSON file" : kind) +
+                      ", expected a CSV file with a header line");
   }
   SplitFields(buffer_, &header_);
   for (size_t i = 0; i < header_.size(); ++i) {
@@ -84,7 +130,9 @@ CsvReader::CsvReader(const std::string& path) : path_(path) {
       if (header_[k] == header_[i]) {
         std::fclose(file_);
         file_ = nullptr;
-        throw FormatError(path + ": line 1: column " + header_[i] +
+        const std::string& name = header_[i];
+        throw FormatError(path + ": line 1: column " +
+                          (name.size() > 64 ? name.substr(0, 64) + "..." : name) +
                           ": duplicate column name");
       }
     }
@@ -105,7 +153,11 @@ int CsvReader::Column(const std::string& name) const {
 int CsvReader::RequireColumn(const std::string& name) const {
   const int column = Column(name);
   if (column < 0) {
-    throw FormatError(path_ + ": line 1: column " + name + ": missing from the header");
+    std::string header;
+    for (const std::string& h : header_) header += (header.empty() ? "" : ",") + h;
+    const std::string kind = FileKindOfCsvHeader(header);
+    throw FormatError(path_ + ": line 1: column " + name + ": missing from the header" +
+                      (!kind.empty() && kind != kind_ ? "; this is " + kind : ""));
   }
   return column;
 }
@@ -113,7 +165,8 @@ int CsvReader::RequireColumn(const std::string& name) const {
 bool CsvReader::Next(std::vector<std::string>* fields) {
   if (file_ == nullptr) return false;
   do {
-    if (!ReadLine(file_, &buffer_)) {
+    const LineRead read = ReadTextLine(file_, &buffer_, kMaxLineBytes);
+    if (read == LineRead::kEnd) {
       // Kept open at its end, so that Seek can go back.
       if (std::ferror(file_) != 0) {
         throw IoError(path_ + ": read error after line " + std::to_string(line_));
@@ -121,6 +174,9 @@ bool CsvReader::Next(std::vector<std::string>* fields) {
       return false;
     }
     ++line_;
+    if (read == LineRead::kTooLong || read == LineRead::kNulByte) {
+      throw FormatError(Refused(path_, line_, read));
+    }
   } while (buffer_.empty());  // blank lines carry no row
   SplitFields(buffer_, fields);
   if (fields->size() != header_.size()) {
@@ -159,6 +215,10 @@ double CsvReader::ParseDouble(const std::string& field,
     throw FormatError(path_ + ": line " + std::to_string(line_) + ": column " + column +
                       ": expected a finite number, got " + Quoted(field));
   }
+  if (std::fabs(value) > kMaxNumberMagnitude) {
+    throw FormatError(path_ + ": line " + std::to_string(line_) + ": column " + column +
+                      ": a number beyond 1e15 in magnitude, got " + Quoted(field));
+  }
   return value;
 }
 
@@ -177,26 +237,15 @@ long long CsvReader::ParseInteger(const std::string& field,
 }
 
 CsvWriter::CsvWriter(const std::string& path, const std::vector<std::string>& header)
-    : path_(path), columns_(header.size()), header_(header) {
-  file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) {
-    throw IoError(path + ": cannot create: " + std::strerror(errno));
-  }
-  try {
-    WriteRow(header);
-  } catch (...) {
-    std::fclose(file_);
-    file_ = nullptr;
-    throw;
-  }
+    : path_(path), file_(path), columns_(header.size()), header_(header) {
+  WriteRow(header);
+  file_.EndHeader();
 }
 
-CsvWriter::~CsvWriter() {
-  if (file_ != nullptr) std::fclose(file_);
-}
+CsvWriter::~CsvWriter() = default;
 
 void CsvWriter::WriteRow(const std::vector<std::string>& fields) {
-  if (file_ == nullptr) throw IoError(path_ + ": write after close");
+  if (closed_) throw IoError(path_ + ": write after close");
   if (fields.size() != columns_) {
     throw FormatError(path_ + ": row of " + std::to_string(fields.size()) +
                       " fields, the header has " + std::to_string(columns_));
@@ -211,26 +260,17 @@ void CsvWriter::WriteRow(const std::vector<std::string>& fields) {
     line_buffer_ += fields[i];
   }
   line_buffer_ += '\n';
-  if (std::fwrite(line_buffer_.data(), 1, line_buffer_.size(), file_) !=
-      line_buffer_.size()) {
-    throw IoError(path_ + ": cannot write: " + std::strerror(errno));
-  }
+  file_.Write(line_buffer_);
 }
 
 void CsvWriter::Flush() {
-  if (file_ != nullptr && std::fflush(file_) != 0) {
-    throw IoError(path_ + ": cannot write: " + std::strerror(errno));
-  }
+  if (!closed_) file_.Flush();
 }
 
 void CsvWriter::Close() {
-  if (file_ == nullptr) return;
-  const bool write_error = std::ferror(file_) != 0;
-  const bool close_error = std::fclose(file_) != 0;
-  file_ = nullptr;
-  if (write_error || close_error) {
-    throw IoError(path_ + ": cannot write: " + std::strerror(errno));
-  }
+  if (closed_) return;
+  closed_ = true;
+  file_.Commit();
 }
 
 std::string FormatFixed(double value, int decimals) {

@@ -9,13 +9,28 @@
 #include <string_view>
 #include <vector>
 
+#include "modules/core/output_file.h"
+
 namespace retrotrack {
+
+// Reads one line of a text file into `line`, without its "\n" or "\r\n".
+// kTooLong when the line holds more than max_bytes: then max_bytes and a
+// byte of it were read and no more, so a file of one endless line costs no
+// memory. kNulByte when it holds a NUL byte (a binary file, or a damaged
+// one): the rest of that line is left unread. The line reader of CsvReader
+// and of the TUM reader.
+enum class LineRead { kEnd, kLine, kTooLong, kNulByte };
+LineRead ReadTextLine(std::FILE* file, std::string* line, size_t max_bytes);
 
 // Reads a CSV file line by line; the header maps names to columns, so readers
 // find columns by their header name, not their position.
 class CsvReader {
  public:
-  explicit CsvReader(const std::string& path);  // IoError if it cannot open
+  // IoError if it cannot open it (or it is a folder); FormatError without a
+  // header line.
+  // `kind`: what the reader expects, as FileKindOfCsvHeader names it
+  // (modules/core/file_kind.h; kDetectionsLogKind, kPoseLogKind).
+  explicit CsvReader(const std::string& path, std::string kind = "");
   ~CsvReader();
   CsvReader(const CsvReader&) = delete;
   CsvReader& operator=(const CsvReader&) = delete;
@@ -23,12 +38,15 @@ class CsvReader {
   const std::vector<std::string>& header() const { return header_; }
   // Column index of a header name, or -1.
   int Column(const std::string& name) const;
-  // Column index; FormatError naming the file when the column is missing.
+  // Column index; FormatError naming the file when the column is missing,
+  // and what the file is when its header says (a pose log given for a
+  // detections log) and that is not the reader's `kind`.
   int RequireColumn(const std::string& name) const;
 
   // Next row into fields; false at the end of the file. A row with a
-  // different number of fields than the header is a FormatError naming the
-  // line.
+  // different number of fields than the header, or a line longer than
+  // kMaxLineBytes (modules/core/limits.h; refused unread), is a FormatError
+  // naming the line.
   bool Next(std::vector<std::string>* fields);
   int line() const { return line_; }  // 1-based line number of the last row
   // The file offset of the next line, and a return to one: Seek(offset,
@@ -45,11 +63,14 @@ class CsvReader {
   std::string path_;
   std::FILE* file_ = nullptr;
   std::vector<std::string> header_;
+  std::string kind_;
   std::string buffer_;
   int line_ = 0;
 };
 
-// Writes a CSV file; flushes on Close() or destruction.
+// Writes a CSV file through an OutputFile (modules/core/output_file.h):
+// Close() renames it into place; destroyed unclosed (an error, SIGINT), it
+// stays as NAME.partial.csv with the rows written so far.
 class CsvWriter {
  public:
   CsvWriter(const std::string& path, const std::vector<std::string>& header);
@@ -63,7 +84,8 @@ class CsvWriter {
 
  private:
   std::string path_;
-  std::FILE* file_ = nullptr;
+  OutputFile file_;
+  bool closed_ = false;
   size_t columns_ = 0;
   std::vector<std::string> header_;  // names columns in error messages
   std::string line_buffer_;          // reused by WriteRow

@@ -11,6 +11,7 @@
 
 #include "modules/core/errors.h"
 #include "modules/core/json_io.h"
+#include "modules/core/limits.h"
 
 namespace retrotrack {
 
@@ -86,12 +87,12 @@ void CheckImagePattern(const JsonReader& r, const std::string& pattern,
     r.Fail("images", e.what());
   }
   if (next_frame == first) {
-    r.Fail("images", "image pattern \"" + pattern +
+    r.Fail("images", "image pattern \"" + Excerpt(pattern) +
                          "\" has no {frame} placeholder: every frame would read the "
                          "same image");
   }
   if (cameras.size() > 1 && next_camera == first) {
-    r.Fail("images", "image pattern \"" + pattern +
+    r.Fail("images", "image pattern \"" + Excerpt(pattern) +
                          "\" has no {camera} placeholder: every camera would read "
                          "the same image");
   }
@@ -155,7 +156,7 @@ Tags TagsFromJson(const nlohmann::json& j, const std::string& source,
       }
       tags.emplace_back(key, TagValue::String(text));
     } else {
-      r.Fail(key_path, "expected a string or an integer, got " + value.dump());
+      r.Fail(key_path, "expected a string or an integer, got " + JsonExcerpt(value));
     }
   }
   return tags;
@@ -173,7 +174,7 @@ std::string ExpandImagePattern(const std::string& pattern, const std::string& ca
   for (size_t i = 0; i < pattern.size(); ++i) {
     const char c = pattern[i];
     if (c == '}') {
-      throw FormatError("image pattern \"" + pattern + "\": '}' without '{'");
+      throw FormatError("image pattern \"" + Excerpt(pattern) + "\": '}' without '{'");
     }
     if (c != '{') {
       out += c;
@@ -181,7 +182,7 @@ std::string ExpandImagePattern(const std::string& pattern, const std::string& ca
     }
     const size_t close = pattern.find('}', i);
     if (close == std::string::npos) {
-      throw FormatError("image pattern \"" + pattern + "\": '{' without '}'");
+      throw FormatError("image pattern \"" + Excerpt(pattern) + "\": '{' without '}'");
     }
     const std::string name = pattern.substr(i + 1, close - i - 1);
     if (name == "camera") {
@@ -199,8 +200,9 @@ std::string ExpandImagePattern(const std::string& pattern, const std::string& ca
         if (result.ec != std::errc() || result.ptr != end) width = 0;
       }
       if (width < 1 || width > kMaxFrameDigits) {
-        throw FormatError("image pattern \"" + pattern + "\": unknown placeholder {" +
-                          name + "} (expected {camera}, {frame} or {frame:0Nd})");
+        throw FormatError("image pattern \"" + Excerpt(pattern) +
+                          "\": unknown placeholder {" + Excerpt(name) +
+                          "} (expected {camera}, {frame} or {frame:0Nd})");
       }
       char digits[32];
       std::snprintf(digits, sizeof(digits), "%0*d", width, frame);
@@ -211,6 +213,47 @@ std::string ExpandImagePattern(const std::string& pattern, const std::string& ca
   return out;
 }
 
+namespace {
+
+// frames[i] of a dataset file, appended to `frames` (which hold frames[0..i)).
+void AddFrame(const JsonReader& r, const nlohmann::json& value, size_t i,
+              const std::string& source, std::vector<FrameInfo>* frames) {
+  const std::string path = JsonPath("frames", i);
+  const nlohmann::json& f = r.Object(value, path);
+  FrameInfo frame;
+  const std::string frame_path = JsonPath(path, "frame");
+  frame.frame = r.FrameNumber(r.Member(f, path, "frame"), frame_path);
+  if (!frames->empty() && frame.frame <= frames->back().frame) {
+    r.Fail(frame_path, "frames must be strictly increasing: frame " +
+                           std::to_string(frame.frame) + " after frame " +
+                           std::to_string(frames->back().frame));
+  }
+  frame.time = r.Number(r.Member(f, path, "time"), JsonPath(path, "time"));
+  if (r.Has(f, "tags")) {
+    frame.tags = TagsFromJson(f.at("tags"), source, JsonPath(path, "tags"));
+  }
+  frames->push_back(std::move(frame));
+}
+
+// The tags of `frame` in the order `in_file` (the frame's object as read, in
+// file order) has them: pose logs repeat them as "position=1;repeat=1;...".
+void TagsInFileOrder(const nlohmann::ordered_json& in_file, FrameInfo* frame) {
+  if (!in_file.is_object() || !in_file.contains("tags")) return;
+  const nlohmann::ordered_json& tags_in_file = in_file.at("tags");
+  if (!tags_in_file.is_object()) return;
+  Tags& tags = frame->tags;
+  Tags ordered;
+  ordered.reserve(tags.size());
+  for (const auto& item : tags_in_file.items()) {
+    for (auto& tag : tags) {
+      if (tag.first == item.key()) ordered.push_back(std::move(tag));
+    }
+  }
+  tags = std::move(ordered);
+}
+
+}  // namespace
+
 Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source) {
   const JsonReader r(source);
   r.CheckFormat(j, kDatasetFormat);
@@ -218,6 +261,10 @@ Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source) {
 
   const nlohmann::json& cameras = r.Array(r.Member(j, "", "cameras"), "cameras");
   if (cameras.empty()) r.Fail("cameras", "expected at least one camera");
+  if (cameras.size() > static_cast<size_t>(kMaxCameras)) {
+    r.Fail("cameras", std::to_string(cameras.size()) + " cameras, more than the " +
+                          std::to_string(kMaxCameras) + " a dataset may have");
+  }
   std::unordered_map<std::string, size_t> camera_index;
   for (size_t i = 0; i < cameras.size(); ++i) {
     const std::string path = JsonPath("cameras", i);
@@ -234,22 +281,12 @@ Dataset DatasetFromJson(const nlohmann::json& j, const std::string& source) {
   CheckImagePattern(r, dataset.images, dataset.cameras);
 
   const nlohmann::json& frames = r.Array(r.Member(j, "", "frames"), "frames");
+  if (frames.size() > static_cast<size_t>(kMaxFrames)) {
+    r.Fail("frames", std::to_string(frames.size()) + " frames, more than the " +
+                         std::to_string(kMaxFrames) + " a dataset may have");
+  }
   for (size_t i = 0; i < frames.size(); ++i) {
-    const std::string path = JsonPath("frames", i);
-    const nlohmann::json& f = r.Object(frames[i], path);
-    FrameInfo frame;
-    const std::string frame_path = JsonPath(path, "frame");
-    frame.frame = r.FrameNumber(r.Member(f, path, "frame"), frame_path);
-    if (!dataset.frames.empty() && frame.frame <= dataset.frames.back().frame) {
-      r.Fail(frame_path, "frames must be strictly increasing: frame " +
-                             std::to_string(frame.frame) + " after frame " +
-                             std::to_string(dataset.frames.back().frame));
-    }
-    frame.time = r.Number(r.Member(f, path, "time"), JsonPath(path, "time"));
-    if (r.Has(f, "tags")) {
-      frame.tags = TagsFromJson(f.at("tags"), source, JsonPath(path, "tags"));
-    }
-    dataset.frames.push_back(std::move(frame));
+    AddFrame(r, frames[i], i, source, &dataset.frames);
   }
   return dataset;
 }
@@ -271,25 +308,54 @@ Dataset ReadDataset(const std::string& path) {
     root = fs::path(path).parent_path().string();
     if (root.empty()) root = ".";
   }
+  // Each element of "frames" becomes a FrameInfo as soon as the parser has
+  // it and is dropped from the document, so that a long dataset never exists
+  // as a JSON tree (about 0.5 kB a frame); the rest is read as before.
   // Parsed in file order so that each frame's tags keep the order they were
-  // written in (pose logs repeat them as "position=1;repeat=1;...").
-  const nlohmann::ordered_json ordered = ReadOrderedJsonFile(file);
-  Dataset dataset = DatasetFromJson(nlohmann::json(ordered), file);
-  dataset.root = root;
-  const auto& frames = ordered.at("frames");
-  for (size_t i = 0; i < dataset.frames.size(); ++i) {
-    const auto& f = frames[i];
-    if (!f.contains("tags")) continue;
-    Tags& tags = dataset.frames[i].tags;
-    Tags in_file_order;
-    in_file_order.reserve(tags.size());
-    for (const auto& item : f.at("tags").items()) {
-      for (auto& tag : tags) {
-        if (tag.first == item.key()) in_file_order.push_back(std::move(tag));
+  // written in.
+  using Ordered = nlohmann::ordered_json;
+  const JsonReader r(file);
+  std::vector<FrameInfo> frames;
+  size_t count = 0;   // elements of "frames"
+  std::string error;  // the first element's that is wrong
+  std::string key;
+  bool in_frames = false;
+  const Ordered::parser_callback_t keep = [&](int depth, Ordered::parse_event_t event,
+                                              Ordered& parsed) {
+    using Event = Ordered::parse_event_t;
+    if (depth == 1 && event == Event::key) {
+      key = parsed.get<std::string>();
+    } else if (depth == 1 && event == Event::array_start) {
+      in_frames = key == "frames";
+    } else if (depth == 1 && event == Event::array_end) {
+      in_frames = false;
+    } else if (in_frames && depth == 2 &&
+               (event == Event::object_end || event == Event::array_end ||
+                event == Event::value)) {
+      // As DatasetFromJson: the count is checked first, then each frame in
+      // order; past the first error or the limit they are only counted.
+      if (error.empty() && count < static_cast<size_t>(kMaxFrames)) {
+        try {
+          AddFrame(r, nlohmann::json(parsed), count, file, &frames);
+          TagsInFileOrder(parsed, &frames.back());
+        } catch (const FormatError& e) {
+          error = e.what();
+        }
       }
+      ++count;
+      return false;
     }
-    tags = std::move(in_file_order);
+    return true;
+  };
+  const Ordered rest = ReadOrderedJsonFile(file, keep);
+  if (count > static_cast<size_t>(kMaxFrames)) {
+    r.Fail("frames", std::to_string(count) + " frames, more than the " +
+                         std::to_string(kMaxFrames) + " a dataset may have");
   }
+  Dataset dataset = DatasetFromJson(nlohmann::json(rest), file);
+  if (!error.empty()) throw FormatError(error);
+  dataset.root = root;
+  dataset.frames = std::move(frames);
   return dataset;
 }
 

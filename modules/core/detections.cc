@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "modules/core/errors.h"
+#include "modules/core/file_kind.h"
 
 namespace retrotrack {
 
@@ -127,7 +128,7 @@ void RoundAsLogged(Detection* d) {
 }
 
 std::vector<Detection> ReadDetections(const std::string& path) {
-  CsvReader csv(path);
+  CsvReader csv(path, kDetectionsLogKind);
   const DetectionColumns columns(csv);
   std::vector<Detection> detections;
   std::vector<std::string> fields;
@@ -139,17 +140,40 @@ std::vector<Detection> ReadDetections(const std::string& path) {
   return detections;
 }
 
-// One log: its reader, its columns and its runs of rows of one frame.
+// One log: its reader, its columns and its runs of rows of one frame, in
+// file order: 20 bytes a run (a frame of a node's log), 2 MB for 100,000
+// frames. `order` sorts them by frame (stable: a frame's runs in file order)
+// only when the file is not in frame order.
 struct DetectionsFrameReader::File {
   struct Run {
     long long offset;  // of the run's first row
     int line;          // line() before that row
-    int rows;
+    int frame;
   };
-  explicit File(const std::string& path) : csv(path), columns(csv) {}
+  explicit File(const std::string& path)
+      : csv(path, kDetectionsLogKind), columns(csv) {}
   CsvReader csv;
   DetectionColumns columns;
-  std::map<int, std::vector<Run>> runs;  // by frame
+  std::vector<Run> runs;
+  std::vector<int> rows;   // of each run
+  std::vector<int> order;  // runs by frame; empty: runs are in frame order
+
+  const Run& ByFrame(size_t k) const { return runs[order.empty() ? k : order[k]]; }
+  // [first, last) of the frame's runs in ByFrame order.
+  std::pair<size_t, size_t> Find(int frame) const {
+    size_t lo = 0, hi = runs.size();
+    while (lo < hi) {
+      const size_t mid = (lo + hi) / 2;
+      if (ByFrame(mid).frame < frame)
+        lo = mid + 1;
+      else
+        hi = mid;
+    }
+    size_t last = lo;
+    while (last < runs.size() && ByFrame(last).frame == frame) ++last;
+    return {lo, last};
+  }
+  size_t RunIndex(size_t k) const { return order.empty() ? k : order[k]; }
 };
 
 DetectionsFrameReader::DetectionsFrameReader(const std::vector<std::string>& paths,
@@ -158,21 +182,31 @@ DetectionsFrameReader::DetectionsFrameReader(const std::vector<std::string>& pat
   std::vector<std::string> fields;
   for (const std::string& path : paths) {
     auto file = std::make_unique<File>(path);
-    File::Run run{file->csv.Tell(), file->csv.line(), 0};
     int run_frame = -1;
+    bool sorted = true;
     while (true) {
       const long long offset = file->csv.Tell();
       const int line = file->csv.line();
       if (!file->csv.Next(&fields)) break;
       const int frame = ParseFrame(file->csv, file->columns, fields);
-      if (frame != run_frame) {
-        if (run.rows > 0) file->runs[run_frame].push_back(run);
-        run = File::Run{offset, line, 0};
+      if (file->runs.empty() || frame != run_frame) {
+        if (!file->runs.empty() && frame < run_frame) sorted = false;
+        file->runs.push_back(File::Run{offset, line, frame});
+        file->rows.push_back(0);
         run_frame = frame;
       }
-      ++run.rows;
+      ++file->rows.back();
     }
-    if (run.rows > 0) file->runs[run_frame].push_back(run);
+    file->runs.shrink_to_fit();
+    file->rows.shrink_to_fit();
+    if (!sorted) {
+      file->order.resize(file->runs.size());
+      for (size_t i = 0; i < file->order.size(); ++i)
+        file->order[i] = static_cast<int>(i);
+      const auto& runs = file->runs;
+      std::stable_sort(file->order.begin(), file->order.end(),
+                       [&](int a, int b) { return runs[a].frame < runs[b].frame; });
+    }
     files_.push_back(std::move(file));
   }
 }
@@ -181,7 +215,8 @@ DetectionsFrameReader::~DetectionsFrameReader() = default;
 
 bool DetectionsFrameReader::HasFrame(int frame) const {
   for (const auto& file : files_) {
-    if (file->runs.count(frame)) return true;
+    const auto [first, last] = file->Find(frame);
+    if (first < last) return true;
   }
   return false;
 }
@@ -189,7 +224,10 @@ bool DetectionsFrameReader::HasFrame(int frame) const {
 std::vector<int> DetectionsFrameReader::Frames() const {
   std::vector<int> frames;
   for (const auto& file : files_) {
-    for (const auto& [frame, runs] : file->runs) frames.push_back(frame);
+    for (size_t k = 0; k < file->runs.size(); ++k) {
+      const int frame = file->ByFrame(k).frame;
+      if (frames.empty() || frames.back() != frame) frames.push_back(frame);
+    }
   }
   std::sort(frames.begin(), frames.end());
   frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
@@ -205,12 +243,13 @@ void DetectionsFrameReader::Read(int frame, std::vector<CameraDetections>* image
   std::vector<std::string> fields;
   Detection d;
   for (const auto& file : files_) {
-    const auto it = file->runs.find(frame);
-    if (it == file->runs.end()) continue;
-    for (const File::Run& run : it->second) {
+    const auto [first, end] = file->Find(frame);
+    for (size_t k = first; k < end; ++k) {
+      const File::Run& run = file->ByFrame(k);
+      const int rows = file->rows[file->RunIndex(k)];
       file->csv.Seek(run.offset, run.line);
       int last = -1;
-      for (int r = 0; r < run.rows; ++r) {
+      for (int r = 0; r < rows; ++r) {
         if (!file->csv.Next(&fields)) {
           throw IoError(file->csv.path() + ": changed while being read (line " +
                         std::to_string(file->csv.line()) + ")");

@@ -34,6 +34,13 @@ class OptionError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+// SIGINT or SIGTERM arrived (modules/core/interrupt.h): the command stops
+// where it is, keeps what it wrote as partial files, and exits 130.
+class InterruptedError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // A broken invariant inside retrotrack: a bug, not bad input (THROW_CHECK).
 class InternalError : public std::logic_error {
  public:

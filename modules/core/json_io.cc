@@ -2,12 +2,18 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
 
 #include "modules/core/errors.h"
+#include "modules/core/file_kind.h"
+#include "modules/core/limits.h"
+#include "modules/core/output_file.h"
+#include "modules/core/provenance.h"
 
 namespace retrotrack {
 
@@ -31,16 +37,96 @@ std::string StripExceptionId(const char* what) {
   return end != nullptr && what[0] == '[' ? std::string(end + 2) : std::string(what);
 }
 
-template <typename Json>
-Json ReadJson(const std::string& path) {
+// The text of a JSON file, refused unread when it is a folder or larger
+// than kMaxJsonFileBytes.
+std::string ReadJsonText(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw IoError(path + ": is a directory, expected a JSON file");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(path + ": cannot open: " + std::strerror(errno));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
+  const auto too_large = [&](std::int64_t bytes) {
+    return FormatError(path + ": " + std::to_string(bytes) + " bytes, more than the " +
+                       std::to_string(kMaxJsonFileBytes >> 20) +
+                       " MiB a JSON file may have: refused unread");
+  };
+  const auto size = std::filesystem::file_size(path, error);
+  if (!error && static_cast<std::int64_t>(size) > kMaxJsonFileBytes) {
+    throw too_large(static_cast<std::int64_t>(size));
+  }
+  // Read in chunks up to the limit: a pipe or a file that grows has no
+  // size to trust.
+  std::string text;
+  if (!error) text.reserve(static_cast<size_t>(size));
+  char chunk[1 << 16];
+  while (in.read(chunk, sizeof(chunk)) || in.gcount() > 0) {
+    text.append(chunk, static_cast<size_t>(in.gcount()));
+    if (static_cast<std::int64_t>(text.size()) > kMaxJsonFileBytes) {
+      throw too_large(static_cast<std::int64_t>(text.size()));
+    }
+  }
   if (in.bad()) throw IoError(path + ": cannot read: " + std::strerror(errno));
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) {
+    throw FormatError(path + ": empty file, expected a JSON document");
+  }
+  return text;
+}
+
+// Refuses arrays and objects nested deeper than kMaxJsonDepth before the
+// text is parsed: nlohmann's parser copes with any depth, but copying,
+// comparing or printing a document recurses once per level, and a file of
+// "[[[[..." a million deep would overflow the stack.
+void CheckJsonDepth(const std::string& text, const std::string& path) {
+  int depth = 0;
+  int line = 1;
+  size_t line_start = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth) {
+        throw FormatError(path + ": line " + std::to_string(line) + ", column " +
+                          std::to_string(i - line_start + 1) +
+                          ": arrays and objects nested deeper than " +
+                          std::to_string(kMaxJsonDepth));
+      }
+    } else if (c == ']' || c == '}') {
+      --depth;
+    } else if (c == '\n') {
+      ++line;
+      line_start = i + 1;
+    }
+  }
+}
+
+template <typename Json>
+Json ReadJson(const std::string& path,
+              const typename Json::parser_callback_t& callback = nullptr) {
+  const std::string text = ReadJsonText(path);
+  RecordInput(path, text);
+  CheckJsonDepth(text, path);
   try {
-    return Json::parse(buffer.str());
-  } catch (const nlohmann::json::parse_error& e) {
+    return Json::parse(text, callback);
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number beyond a double (1e400).
+    // A CSV log or an image given for a JSON file: say what it is rather
+    // than where its first bytes stop parsing.
+    const std::string kind =
+        FileKindOfText(std::string_view(text).substr(0, kFileKindBytes));
+    if (!kind.empty() && kind.find("JSON") == std::string::npos) {
+      throw FormatError(path + ": not valid JSON: this is " + kind);
+    }
     throw FormatError(path + ": not valid JSON: " + StripExceptionId(e.what()));
   }
 }
@@ -49,19 +135,36 @@ template <typename Json>
 void WriteJson(const std::string& path, const Json& j) {
   std::string text;
   try {
-    text = j.dump(2);
+    // Every document of a retrotrack format says how it was made (spec
+    // section 1); one that already carries its provenance keeps it.
+    if (j.is_object() && j.contains("format") && !j.contains("provenance")) {
+      Json with = j;
+      with["provenance"] = ProvenanceJson();
+      text = with.dump(2);
+    } else {
+      text = j.dump(2);
+    }
   } catch (const nlohmann::json::exception& e) {
     throw FormatError(path + ": cannot write JSON: " + StripExceptionId(e.what()));
   }
   text += '\n';
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw IoError(path + ": cannot create: " + std::strerror(errno));
-  out.write(text.data(), static_cast<std::streamsize>(text.size()));
-  out.close();
-  if (!out) throw IoError(path + ": cannot write: " + std::strerror(errno));
+  WriteFileAtomically(path, text);
 }
 
 }  // namespace
+
+std::string Excerpt(const std::string& text, size_t max_bytes) {
+  if (text.size() <= max_bytes) return text;
+  // Cut at the start of a UTF-8 character, not inside one.
+  size_t end = max_bytes;
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;
+  return text.substr(0, end) + "...";
+}
+
+std::string JsonExcerpt(const nlohmann::json& j, size_t max_bytes) {
+  return Excerpt(j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+                 max_bytes);
+}
 
 nlohmann::json ReadJsonFile(const std::string& path) {
   return ReadJson<nlohmann::json>(path);
@@ -69,6 +172,12 @@ nlohmann::json ReadJsonFile(const std::string& path) {
 
 nlohmann::ordered_json ReadOrderedJsonFile(const std::string& path) {
   return ReadJson<nlohmann::ordered_json>(path);
+}
+
+nlohmann::ordered_json ReadOrderedJsonFile(
+    const std::string& path,
+    const nlohmann::ordered_json::parser_callback_t& callback) {
+  return ReadJson<nlohmann::ordered_json>(path, callback);
 }
 
 void WriteJsonFile(const std::string& path, const nlohmann::json& j) {
@@ -80,7 +189,8 @@ void WriteOrderedJsonFile(const std::string& path, const nlohmann::ordered_json&
 }
 
 std::string JsonPath(const std::string& parent, const std::string& key) {
-  return parent.empty() ? key : parent + "." + key;
+  const std::string shown = Excerpt(key);
+  return parent.empty() ? shown : parent + "." + shown;
 }
 
 std::string JsonPath(const std::string& parent, size_t index) {
@@ -100,7 +210,14 @@ void JsonReader::CheckFormat(const nlohmann::json& j,
   }
   const std::string format = String(j.at("format"), "format");
   if (format != expected) {
-    Fail("format", "unknown format \"" + format + "\" (expected \"" + expected + "\")");
+    const std::string kind = FileKindOfFormat(format);
+    const std::string wanted = FileKindOfFormat(expected);
+    if (!kind.empty() && !wanted.empty() && kind != wanted) {
+      Fail("format", "this is " + kind + " (\"" + format + "\"), not " + wanted +
+                         " (\"" + expected + "\")");
+    }
+    Fail("format", "unknown format " + JsonExcerpt(j.at("format")) + " (expected \"" +
+                       expected + "\")");
   }
 }
 
@@ -125,17 +242,23 @@ std::string JsonReader::String(const nlohmann::json& j, const std::string& path)
 std::string JsonReader::Name(const nlohmann::json& j, const std::string& path) const {
   const std::string name = String(j, path);
   if (name.empty()) Fail(path, "empty name");
+  if (name.size() > kMaxNameBytes) {
+    Fail(path, "name " + JsonExcerpt(j) + " of " + std::to_string(name.size()) +
+                   " bytes, more than the " + std::to_string(kMaxNameBytes) +
+                   " a name may have");
+  }
   if (name == "." || name == "..") {
     // Camera ids and object names go into paths ("{camera}/..."): a name
     // that leaves its folder is refused like a name with '/'.
-    Fail(path, "name " + j.dump() + " is a path component, which names may not be");
+    Fail(path,
+         "name " + JsonExcerpt(j) + " is a path component, which names may not be");
   }
   for (const char c : name) {
     if (static_cast<unsigned char>(c) < 0x20) {
-      Fail(path, "name " + j.dump() + " contains a control character");
+      Fail(path, "name " + JsonExcerpt(j) + " contains a control character");
     }
     if (std::strchr(",/;=\"\\", c) != nullptr) {
-      Fail(path, "name " + j.dump() + " contains '" + std::string(1, c) +
+      Fail(path, "name " + JsonExcerpt(j) + " contains '" + std::string(1, c) +
                      "', which names may not contain");
     }
   }
@@ -146,6 +269,9 @@ double JsonReader::Number(const nlohmann::json& j, const std::string& path) cons
   if (!j.is_number()) Fail(path, "expected a number, got " + Describe(j));
   const double value = j.get<double>();
   if (!std::isfinite(value)) Fail(path, "expected a finite number, got " + Describe(j));
+  if (std::fabs(value) > kMaxNumberMagnitude) {
+    Fail(path, "a number beyond 1e15 in magnitude, got " + Describe(j));
+  }
   return value;
 }
 
@@ -165,7 +291,7 @@ long long JsonReader::Integer(const nlohmann::json& j, const std::string& path) 
     if (std::isfinite(value) && value == std::floor(value) && std::fabs(value) < 9e15) {
       return static_cast<long long>(value);
     }
-    Fail(path, "expected an integer, got " + j.dump());
+    Fail(path, "expected an integer, got " + JsonExcerpt(j));
   }
   Fail(path, "expected an integer, got " + Describe(j));
 }
@@ -224,7 +350,8 @@ nlohmann::json UnknownMembers(const nlohmann::json& j,
   nlohmann::json extra = nlohmann::json::object();
   if (!j.is_object()) return extra;
   for (const auto& [key, value] : j.items()) {
-    bool is_known = false;
+    // The provenance is of the file read, not of what is written from it.
+    bool is_known = key == "provenance";
     for (const char* k : known) is_known = is_known || key == k;
     if (!is_known) extra[key] = value;
   }

@@ -13,11 +13,19 @@
 
 namespace retrotrack {
 
-// Parses a file; IoError if it cannot be read, FormatError if not JSON.
+// Parses a file; IoError if it cannot be read (or is a folder), FormatError
+// if it is not JSON, is empty, is larger than kMaxJsonFileBytes or nests
+// deeper than kMaxJsonDepth (modules/core/limits.h; both refused before
+// parsing).
 nlohmann::json ReadJsonFile(const std::string& path);
 // The same, keeping the keys of objects in file order (nlohmann::json sorts
 // them), for content whose order means something (a dataset's tags).
 nlohmann::ordered_json ReadOrderedJsonFile(const std::string& path);
+// With nlohmann's parser callback: what it returns false for is left out of
+// the document (ReadDataset converts each frame so and drops it). Exceptions
+// it throws pass through.
+nlohmann::ordered_json ReadOrderedJsonFile(
+    const std::string& path, const nlohmann::ordered_json::parser_callback_t& callback);
 // Writes with 2-space indentation; IoError on failure.
 void WriteJsonFile(const std::string& path, const nlohmann::json& j);
 void WriteOrderedJsonFile(const std::string& path, const nlohmann::ordered_json& j);
@@ -61,8 +69,16 @@ class JsonReader {
 
 // Key paths for messages: JsonPath("cameras[2]", "fx") is "cameras[2].fx",
 // JsonPath("cameras", 2) is "cameras[2]"; an empty parent gives the bare key.
+// A key from a file is shown as its Excerpt.
 std::string JsonPath(const std::string& parent, const std::string& key);
 std::string JsonPath(const std::string& parent, size_t index);
+
+// A value from a file as a message shows it: its first max_bytes bytes
+// (whole UTF-8 characters) and "..." when it is longer, so that a name of a
+// megabyte does not make a message of a megabyte.
+std::string Excerpt(const std::string& text, size_t max_bytes = 64);
+// The same of a JSON value's compact text (strings quoted and escaped).
+std::string JsonExcerpt(const nlohmann::json& j, size_t max_bytes = 64);
 
 // The members of object j whose keys are not in `known`: the optional keys a
 // reader keeps so that a rewrite loses nothing.

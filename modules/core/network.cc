@@ -1,10 +1,11 @@
 #include "modules/core/network.h"
 
-#include <limits>
+#include <cstdint>
 #include <sstream>
 #include <unordered_map>
 
 #include "modules/core/json_io.h"
+#include "modules/core/limits.h"
 
 namespace retrotrack {
 
@@ -34,16 +35,26 @@ NetworkCamera CameraFromJson(const JsonReader& r, const nlohmann::json& j,
   const nlohmann::json& size = r.Member(j, path, "image_size");
   if (!size.is_array() || size.size() != 2) {
     r.Fail(size_path,
-           "expected 2 positive integers [width, height], got " + size.dump());
+           "expected 2 positive integers [width, height], got " + JsonExcerpt(size));
   }
   int wh[2];
   for (size_t i = 0; i < 2; ++i) {
     const long long v = r.Integer(size[i], JsonPath(size_path, i));
-    if (v <= 0 || v > std::numeric_limits<int>::max()) {
+    if (v <= 0) {
       r.Fail(JsonPath(size_path, i),
-             "expected a positive integer, got " + size[i].dump());
+             "expected a positive integer, got " + JsonExcerpt(size[i]));
+    }
+    if (v > kMaxImageSide) {
+      r.Fail(JsonPath(size_path, i), std::to_string(v) + " pixels, more than the " +
+                                         std::to_string(kMaxImageSide) +
+                                         " an image side may have");
     }
     wh[i] = static_cast<int>(v);
+  }
+  if (static_cast<std::int64_t>(wh[0]) * wh[1] > kMaxImagePixels) {
+    r.Fail(size_path, std::to_string(wh[0]) + " x " + std::to_string(wh[1]) +
+                          " pixels, more than the " + std::to_string(kMaxImagePixels) +
+                          " (2^27) an image may have");
   }
   camera.width = wh[0];
   camera.height = wh[1];
@@ -52,7 +63,7 @@ NetworkCamera CameraFromJson(const JsonReader& r, const nlohmann::json& j,
       r.String(r.Member(j, path, "model"), JsonPath(path, "model"));
   if (model != "opencv") {
     r.Fail(JsonPath(path, "model"),
-           "unknown camera model \"" + model + "\" (expected \"opencv\")");
+           "unknown camera model \"" + Excerpt(model) + "\" (expected \"opencv\")");
   }
   camera.fx = FocalLength(r, j, path, "fx");
   camera.fy = FocalLength(r, j, path, "fy");
@@ -64,7 +75,7 @@ NetworkCamera CameraFromJson(const JsonReader& r, const nlohmann::json& j,
     r.Fail(dist_path,
            "expected 5, 8, 12 or 14 numbers in OpenCV's order [k1, k2, p1, p2, k3, "
            "k4, k5, k6, s1, s2, s3, s4, tauX, tauY], got " +
-               dist.dump());
+               JsonExcerpt(dist));
   }
   camera.num_distortion = static_cast<int>(dist.size());
   for (size_t i = 0; i < dist.size(); ++i) {
@@ -92,6 +103,11 @@ Network NetworkFromJson(const nlohmann::json& j, const std::string& source) {
   Network network;
   if (r.Has(j, "world")) network.world = r.String(j.at("world"), "world");
   const nlohmann::json& cameras = r.Array(r.Member(j, "", "cameras"), "cameras");
+  if (cameras.empty()) r.Fail("cameras", "expected at least one camera");
+  if (cameras.size() > static_cast<size_t>(kMaxCameras)) {
+    r.Fail("cameras", std::to_string(cameras.size()) + " cameras, more than the " +
+                          std::to_string(kMaxCameras) + " a network may have");
+  }
   std::unordered_map<std::string, size_t> index;
   for (size_t i = 0; i < cameras.size(); ++i) {
     const std::string path = JsonPath("cameras", i);

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "modules/core/json_io.h"
+#include "modules/core/limits.h"
 
 namespace retrotrack {
 
@@ -81,6 +82,10 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
 
   std::unordered_map<std::string, size_t> target_index;
   const nlohmann::json& targets = r.Array(r.Member(j, "", "targets"), "targets");
+  if (targets.size() > static_cast<size_t>(kMaxTargetsPerObject)) {
+    r.Fail("targets", std::to_string(targets.size()) + " targets, more than the " +
+                          std::to_string(kMaxTargetsPerObject) + " an object may have");
+  }
   for (size_t i = 0; i < targets.size(); ++i) {
     const std::string path = JsonPath("targets", i);
     const nlohmann::json& t = r.Object(targets[i], path);
@@ -107,8 +112,8 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
     } else if (shape == "sphere") {
       target.shape = TargetShape::kSphere;
     } else {
-      r.Fail(JsonPath(path, "shape"),
-             "unknown shape \"" + shape + "\" (expected \"disc\" or \"sphere\")");
+      r.Fail(JsonPath(path, "shape"), "unknown shape \"" + Excerpt(shape) +
+                                          "\" (expected \"disc\" or \"sphere\")");
     }
     // A sphere looks the same from every side; a normal given for one is
     // still checked, so a typo does not pass unnoticed.
@@ -129,18 +134,22 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
   if (r.Has(j, "tiles")) {
     std::unordered_map<std::string, size_t> code_index;
     const nlohmann::json& tiles = r.Array(j.at("tiles"), "tiles");
+    if (tiles.size() > static_cast<size_t>(kMaxTilesPerObject)) {
+      r.Fail("tiles", std::to_string(tiles.size()) + " tiles, more than the " +
+                          std::to_string(kMaxTilesPerObject) + " an object may have");
+    }
     for (size_t i = 0; i < tiles.size(); ++i) {
       const std::string path = JsonPath("tiles", i);
       const nlohmann::json& t = r.Object(tiles[i], path);
       Tile tile;
       tile.code = r.String(r.Member(t, path, "code"), JsonPath(path, "code"));
       if (ParseTileId(tile.code, nullptr) < 0) {
-        r.Fail(JsonPath(path, "code"),
-               "malformed code \"" + tile.code + "\" (expected \"family:integer\")");
+        r.Fail(JsonPath(path, "code"), "malformed code \"" + Excerpt(tile.code) +
+                                           "\" (expected \"family:integer\")");
       }
       const auto [it, inserted] = code_index.emplace(tile.code, i);
       if (!inserted) {
-        r.Fail(JsonPath(path, "code"), "duplicate code \"" + tile.code +
+        r.Fail(JsonPath(path, "code"), "duplicate code \"" + Excerpt(tile.code) +
                                            "\" (also tiles[" +
                                            std::to_string(it->second) + "])");
       }
@@ -151,7 +160,7 @@ ObjectModel ObjectFromJson(const nlohmann::json& j, const std::string& source) {
         const std::string name_path = JsonPath(targets_path, k);
         const std::string name = r.String(names[k], name_path);
         if (target_index.count(name) == 0) {
-          r.Fail(name_path, "names a missing target \"" + name + "\"");
+          r.Fail(name_path, "names a missing target \"" + Excerpt(name) + "\"");
         }
         tile.targets.push_back(name);
       }

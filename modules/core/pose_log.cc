@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "modules/core/errors.h"
+#include "modules/core/file_kind.h"
 
 namespace retrotrack {
 
@@ -74,7 +75,7 @@ void PoseLogWriter::Write(const PoseRecord& r) {
 void PoseLogWriter::Close() { csv_.Close(); }
 
 std::vector<PoseRecord> ReadPoseLog(const std::string& path) {
-  CsvReader csv(path);
+  CsvReader csv(path, kPoseLogKind);
   const auto fail = [&](const std::string& column, const std::string& what) {
     throw FormatError(path + ": line " + std::to_string(csv.line()) + ": column " +
                       column + ": " + what);

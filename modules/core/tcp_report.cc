@@ -1,5 +1,7 @@
 #include "modules/core/tcp_report.h"
 
+#include <sstream>
+
 #include "modules/core/json_io.h"
 
 namespace retrotrack {
@@ -23,6 +25,20 @@ nlohmann::json MethodsToJson(const std::map<std::string, TcpMethodResult>& metho
   return j;
 }
 
+// Standard deviations: three numbers >= 0.
+Eigen::Vector3d Sigma(const JsonReader& r, const nlohmann::json& j,
+                      const std::string& path) {
+  const Eigen::Vector3d sigma = r.Vector3(j, path);
+  for (int i = 0; i < 3; ++i) {
+    if (sigma[i] < 0) {
+      std::ostringstream what;
+      what << "a standard deviation must be >= 0, got " << sigma[i];
+      r.Fail(JsonPath(path, static_cast<size_t>(i)), what.str());
+    }
+  }
+  return sigma;
+}
+
 std::map<std::string, TcpMethodResult> MethodsFromJson(const JsonReader& r,
                                                        const nlohmann::json& j,
                                                        const std::string& path) {
@@ -34,7 +50,15 @@ std::map<std::string, TcpMethodResult> MethodsFromJson(const JsonReader& r,
     result.tcp =
         r.Vector3(r.Member(value, method_path, "tcp"), JsonPath(method_path, "tcp"));
     if (r.Has(value, "sigma")) {
-      result.sigma = r.Vector3(value.at("sigma"), JsonPath(method_path, "sigma"));
+      result.sigma = Sigma(r, value.at("sigma"), JsonPath(method_path, "sigma"));
+    }
+    // The sphere's centre estimated from the probing (spec section 8), kept
+    // with the method's other keys but checked like its tcp.
+    if (r.Has(value, "sphere")) {
+      r.Vector3(value.at("sphere"), JsonPath(method_path, "sphere"));
+    }
+    if (r.Has(value, "sphere_sigma")) {
+      Sigma(r, value.at("sphere_sigma"), JsonPath(method_path, "sphere_sigma"));
     }
     result.extra = UnknownMembers(value, {"tcp", "sigma"});
     methods.emplace(name, std::move(result));
@@ -53,7 +77,7 @@ TcpReport TcpReportFromJson(const nlohmann::json& j, const std::string& source) 
     report.reference = r.String(j.at("reference"), "reference");
   }
   report.tcp = r.Vector3(r.Member(j, "", "tcp"), "tcp");
-  if (r.Has(j, "sigma")) report.sigma = r.Vector3(j.at("sigma"), "sigma");
+  if (r.Has(j, "sigma")) report.sigma = Sigma(r, j.at("sigma"), "sigma");
   report.method = r.String(r.Member(j, "", "method"), "method");
   report.methods = MethodsFromJson(r, r.Member(j, "", "methods"), "methods");
   if (r.Has(j, "groups")) {

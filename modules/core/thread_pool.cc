@@ -3,6 +3,10 @@
 #include <atomic>
 #include <memory>
 #include <stdexcept>
+#include <string>
+
+#include "modules/core/errors.h"
+#include "modules/core/limits.h"
 
 namespace retrotrack {
 
@@ -126,6 +130,12 @@ ThreadPool& GlobalThreadPool() {
 }
 
 void SetGlobalThreadCount(int num_threads) {
+  if (num_threads > kMaxThreads) {
+    // Asked for 100000, the pool would spend minutes starting threads.
+    throw OptionError("threads: " + std::to_string(num_threads) +
+                      " worker threads asked for, more than the " +
+                      std::to_string(kMaxThreads) + " allowed");
+  }
   std::lock_guard<std::mutex> lock(global_mutex);
   if (global_pool) {
     if (num_threads == global_count) return;

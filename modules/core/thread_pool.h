@@ -56,7 +56,8 @@ class ThreadPool {
 
 // The process's pool, made on first use with SetGlobalThreadCount's count
 // (default 0: all cores). Setting the count after first use throws
-// std::logic_error.
+// std::logic_error; a count above kMaxThreads (modules/core/limits.h)
+// OptionError.
 ThreadPool& GlobalThreadPool();
 void SetGlobalThreadCount(int num_threads);
 

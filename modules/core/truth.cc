@@ -9,6 +9,8 @@
 
 #include "modules/core/errors.h"
 #include "modules/core/json_io.h"
+#include "modules/core/output_file.h"
+#include "modules/core/provenance.h"
 
 namespace retrotrack {
 
@@ -83,17 +85,20 @@ bool WriteTail(std::FILE* file, std::FILE* points, std::FILE* faint) {
   bool ok = CopySideFile(points, file);
   std::fputs("\n  ],\n  \"faint_image_points\": [", file);
   ok = CopySideFile(faint, file) && ok;
-  std::fputs("\n  ]\n}\n", file);
+  std::fputs("\n  ],\n  \"provenance\": ", file);
+  std::fputs(Nested(ProvenanceJson(), 2).c_str(), file);
+  std::fputs("\n}\n", file);
   return ok && std::ferror(file) == 0;
 }
 
 // Writes the tail, closes the files and removes the side files. Returns false
 // on an I/O error.
+// Ends the document (the main file stays open for its OutputFile to commit
+// or keep) and removes the side files.
 bool Finish(std::FILE** file, std::FILE** points, const std::string& points_path,
             std::FILE** faint, const std::string& faint_path) {
   if (*file == nullptr) return true;
   bool ok = WriteTail(*file, *points, *faint);
-  ok = std::fclose(*file) == 0 && ok;
   std::fclose(*points);
   std::fclose(*faint);
   std::remove(points_path.c_str());
@@ -138,10 +143,8 @@ TruthWriter::TruthWriter(const std::string& path, const Network& network,
   const std::string network_json = Nested(NetworkToJson(network), 2);
   const std::string objects_text = Nested(objects_json, 2);
 
-  file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) {
-    throw IoError(path + ": cannot create: " + std::strerror(errno));
-  }
+  out_ = std::make_unique<OutputFile>(path);
+  file_ = out_->stream();
   points_ = std::fopen(points_path_.c_str(), "w+b");
   faint_ = points_ != nullptr ? std::fopen(faint_path_.c_str(), "w+b") : nullptr;
   if (faint_ == nullptr) {
@@ -152,8 +155,8 @@ TruthWriter::TruthWriter(const std::string& path, const Network& network,
       std::remove(points_path_.c_str());
       points_ = nullptr;
     }
-    std::fclose(file_);
     file_ = nullptr;
+    out_.reset();
     throw IoError(side + ": cannot create: " + std::strerror(error));
   }
   std::fprintf(file_, "{\n  \"format\": \"%s\",\n", kTruthFormat);
@@ -165,8 +168,10 @@ TruthWriter::TruthWriter(const std::string& path, const Network& network,
 
 TruthWriter::~TruthWriter() {
   // A destructor cannot report an error; Close() is the call that does. The
-  // document is still finished so that what was written stays readable.
+  // document is still finished so that the partial file kept (an interrupted
+  // simulation) is readable, with the frames so far.
   Finish(&file_, &points_, points_path_, &faint_, faint_path_);
+  out_.reset();
 }
 
 void TruthWriter::AddPose(const TruthPose& pose) {
@@ -210,8 +215,11 @@ void TruthWriter::AddRows(const std::vector<TruthImagePoint>& points, const char
 void TruthWriter::Close() {
   if (file_ == nullptr) return;
   if (!Finish(&file_, &points_, points_path_, &faint_, faint_path_)) {
-    throw IoError(path_ + ": cannot write: " + std::strerror(errno));
+    const int error = errno;
+    out_.reset();
+    throw IoError(path_ + ": cannot write: " + std::strerror(error));
   }
+  out_->Commit();
 }
 
 Truth ReadTruthFile(const std::string& path) {
@@ -228,7 +236,7 @@ Truth ReadTruthFile(const std::string& path) {
     ObjectModel object = ObjectFromJson(value, path + ": " + object_path);
     if (object.name != name) {
       r.Fail(JsonPath(object_path, "name"),
-             "object \"" + object.name + "\" is filed under \"" + name + "\"");
+             "object \"" + object.name + "\" is filed under \"" + Excerpt(name) + "\"");
     }
     truth.objects.emplace(name, std::move(object));
   }

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 
 #include "modules/core/network.h"
 #include "modules/core/object.h"
+#include "modules/core/output_file.h"
 #include "modules/core/rigid.h"
 
 namespace retrotrack {
@@ -90,7 +92,8 @@ class TruthWriter {
 
   std::string path_;
   std::string points_path_, faint_path_;
-  std::FILE* file_ = nullptr;
+  std::unique_ptr<OutputFile> out_;  // the truth file, renamed into place by Close()
+  std::FILE* file_ = nullptr;        // out_'s stream
   std::FILE* points_ = nullptr;
   std::FILE* faint_ = nullptr;
   bool first_pose_ = true;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "modules/core/output_file.h"
 #include "modules/core/rigid.h"
 
 namespace retrotrack {
@@ -23,8 +24,8 @@ class TumWriter {
   void Close();
 
  private:
-  std::string path_;
-  std::FILE* file_ = nullptr;
+  OutputFile file_;  // renamed into place by Close()
+  bool closed_ = false;
 };
 
 struct TumPose {
@@ -33,7 +34,8 @@ struct TumPose {
 };
 
 // Reads a TUM file back (comments and blank lines skipped); FormatError
-// naming the file and line for a malformed one.
+// naming the file and line for a malformed one: not exactly 8 finite numbers,
+// a quaternion that is not unit, a line longer than kMaxLineBytes.
 std::vector<TumPose> ReadTumFile(const std::string& path);
 
 }  // namespace retrotrack

@@ -1,4 +1,5 @@
-// Single-channel 8- or 16-bit images, read and written through OpenImageIO.
+// Single-channel 8- or 16-bit images, read and written as PNG (libpng) and
+// TIFF (libtiff).
 // Pixels are stored row-major without padding; a 16-bit image keeps its full
 // range (no rescaling to 8 bits).
 #pragma once
@@ -6,6 +7,8 @@
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include "modules/core/limits.h"
 
 namespace retrotrack {
 
@@ -36,13 +39,14 @@ struct ImageReadLimits {
   int expected_width = 0;
   int expected_height = 0;
   // 2^27 pixels: 128 MP, 256 MB at 16 bits; far above any camera's sensor.
-  int64_t max_pixels = int64_t{1} << 27;
+  // A network's camera may not be larger either (modules/core/limits.h).
+  int64_t max_pixels = kMaxImagePixels;
 };
 
-// Reads a single-channel 8- or 16-bit image (PNG, TIFF, anything OpenImageIO
-// reads). Throws IoError naming the file and the reason (missing, corrupt,
-// truncated, more than one channel, unsupported depth, a size the limits
-// refuse: checked from the header, before anything is allocated). Reuses
+// Reads a single-channel 8- or 16-bit PNG or TIFF image (TIFF: stripped or
+// tiled, any compression libtiff decodes). Throws IoError naming the file and the
+// reason (missing, corrupt, truncated, more than one channel, unsupported depth, a size
+// the limits refuse: checked from the header, before anything is allocated). Reuses
 // `image`'s buffers.
 void ReadImage(const std::string& path, Image* image,
                const ImageReadLimits& limits = ImageReadLimits());

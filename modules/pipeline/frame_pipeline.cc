@@ -6,6 +6,7 @@
 
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/core/interrupt.h"
 #include "modules/core/thread_pool.h"
 #include "modules/image/image.h"
 
@@ -131,6 +132,7 @@ void FramePipeline::Run(const std::function<void(const FrameResult&)>& sink,
   std::vector<Image> images(static_cast<size_t>(batch_frames) * n_cameras);
   std::vector<FrameResult> batch;
   for (int f0 = 0; f0 < n_frames; f0 += batch_frames) {
+    ThrowIfInterrupted();  // between batches: every frame sunk is whole
     const int nb = std::min(batch_frames, n_frames - f0);
     batch.resize(nb);
     for (int f = 0; f < nb; ++f) {

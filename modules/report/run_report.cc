@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "modules/core/errors.h"
+#include "modules/core/output_file.h"
 #include "modules/report/html.h"
 #include "modules/report/report_sections.h"
 
@@ -273,25 +274,7 @@ std::string RenderRunReport(const RunReportInput& input) {
 }
 
 void WriteRunReport(const std::string& path, const RunReportInput& input) {
-  const std::string html = RenderRunReport(input);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-      throw IoError(path + ": cannot create " + tmp + ": " + std::strerror(errno));
-    out.write(html.data(), static_cast<std::streamsize>(html.size()));
-    out.close();
-    if (!out) {
-      const int error = errno;
-      std::remove(tmp.c_str());
-      throw IoError(path + ": cannot write " + tmp + ": " + std::strerror(error));
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int error = errno;
-    std::remove(tmp.c_str());
-    throw IoError(path + ": cannot rename " + tmp + " to it: " + std::strerror(error));
-  }
+  WriteFileAtomically(path, RenderRunReport(input));
 }
 
 }  // namespace retrotrack

@@ -83,8 +83,8 @@ struct RunReportInput {
 // The page, UTF-8. All text from the inputs is escaped.
 std::string RenderRunReport(const RunReportInput& input);
 
-// Writes the page to path + ".tmp" and renames it to path, so a reader never
-// sees half a report. Throws IoError naming the file.
+// Writes the page beside path and renames it into place (WriteFileAtomically), so a
+// reader never sees half a report. Throws IoError naming the file.
 void WriteRunReport(const std::string& path, const RunReportInput& input);
 
 }  // namespace retrotrack

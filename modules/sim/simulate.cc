@@ -11,6 +11,7 @@
 #include "modules/core/check.h"
 #include "modules/core/dataset.h"
 #include "modules/core/errors.h"
+#include "modules/core/interrupt.h"
 #include "modules/core/network.h"
 #include "modules/core/pose_log.h"
 #include "modules/core/thread_pool.h"
@@ -208,6 +209,7 @@ SimulateSummary Simulate(const std::string& out_dir, const SimulateOptions& opti
   std::vector<SceneObject> scene;
   SimulateSummary summary;
   for (const SimFrame& frame : scenario.frames) {
+    ThrowIfInterrupted();
     scene.clear();
     for (const ObjectModel& m : scenario.models) {
       auto it = frame.T_world_object.find(m.name);

@@ -19,9 +19,6 @@ namespace retrotrack {
 
 namespace {
 
-// A bootstrap sigma this many times larger or smaller than the covariance
-// sigma means the residuals are not independent; the report warns.
-constexpr double kMaxBootstrapRatio = 2.0;
 // Fewer successful bootstrap resamples than this give no bootstrap sigma.
 constexpr int kMinBootstrapSamples = 20;
 // Without robot stops the bootstrap resamples this many blocks of
@@ -339,8 +336,8 @@ std::optional<BootstrapSummary> Bootstrap(const std::vector<Rigid3d>& poses,
                                           const std::vector<double>& weights,
                                           const ContactModelFit& fit,
                                           const Eigen::Vector3d& sigma, bool have_stops,
-                                          bool has_reference, const TcpOptions& options,
-                                          std::vector<std::string>* warnings) {
+                                          bool has_reference,
+                                          const TcpOptions& options) {
   std::mt19937_64 rng(options.seed * 7919 + 17);
   std::vector<Eigen::Vector3d> estimates;
   std::vector<Rigid3d> sample_poses;
@@ -381,17 +378,18 @@ std::optional<BootstrapSummary> Bootstrap(const std::vector<Rigid3d>& poses,
   summary.over_stops = have_stops;
   summary.sigma_mm = (var / (estimates.size() - 1.0)).cwiseSqrt();
   summary.ratio_to_covariance = summary.sigma_mm.cwiseQuotient(sigma.cwiseMax(1e-12));
-  const Eigen::Vector3d& ratio = summary.ratio_to_covariance;
-  if (ratio.maxCoeff() > kMaxBootstrapRatio ||
-      ratio.minCoeff() < 1.0 / kMaxBootstrapRatio) {
-    warnings->push_back(
-        "contact: the bootstrap sigma (" + VectorText(summary.sigma_mm, 4) +
-        " mm) differs from the covariance sigma by up to a factor " +
-        Fixed(std::max(ratio.maxCoeff(), 1.0 / ratio.minCoeff()), 1) +
-        ": the residuals are not independent (drift, correlated tracking errors); "
-        "trust the larger");
-  }
   return summary;
+}
+
+// "bootstrap on x, z; covariance on y": which gave each axis its sigma.
+std::string SigmaSources(const Eigen::Vector3d& covariance,
+                         const Eigen::Vector3d& boot) {
+  std::string bootstrap_axes, covariance_axes;
+  for (int i = 0; i < 3; ++i) {
+    std::string& axes = boot[i] > covariance[i] ? bootstrap_axes : covariance_axes;
+    axes += std::string(axes.empty() ? "" : ", ") + "xyz"[i];
+  }
+  return "bootstrap on " + bootstrap_axes + "; covariance on " + covariance_axes;
 }
 
 }  // namespace
@@ -470,7 +468,28 @@ TcpMethodSolution SolveContact(const std::vector<ContactFrame>& frames,
   // 5. Bootstrap over the stops (directions), or frames without tags.
   if (options.bootstrap_samples > 0 && inlier_poses.size() >= min_units + 1) {
     details.bootstrap = Bootstrap(inlier_poses, inlier_weights, fit, *result.sigma_mm,
-                                  have_stops, has_reference, options, &result.warnings);
+                                  have_stops, has_reference, options);
+  }
+  // The headline 1-sigma is the larger per axis of the covariance's and the
+  // bootstrap's: the covariance assumes independent residuals, the bootstrap
+  // over stops also sees errors the frames of a stop share (and is itself
+  // uncertain with few stops), so neither alone is the figure to believe.
+  result.covariance_sigma_mm = result.sigma_mm;
+  result.sigma_from = "covariance";
+  if (details.bootstrap) {
+    const Eigen::Vector3d& boot = details.bootstrap->sigma_mm;
+    std::string from;
+    int from_bootstrap = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (boot[i] > (*result.sigma_mm)[i]) {
+        (*result.sigma_mm)[i] = boot[i];
+        ++from_bootstrap;
+      }
+    }
+    result.sigma_from = from_bootstrap == 3 ? "bootstrap"
+                        : from_bootstrap == 0
+                            ? "covariance"
+                            : SigmaSources(*result.covariance_sigma_mm, boot);
   }
   if (inlier_poses.size() < 6) {
     result.warnings.push_back("contact: only " + std::to_string(inlier_poses.size()) +

@@ -10,6 +10,7 @@
 
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/core/suggest.h"
 #include "modules/tcp/contact_model.h"
 #include "modules/tcp/tcp_methods.h"
 #include "modules/tcp/text_format.h"
@@ -276,9 +277,30 @@ TcpMethodSolutions SolveTcpMethods(const std::vector<ContactFrame>& frames,
   return methods;
 }
 
+// A --group-by tag that no frame carries (a slip: "posiiton") groups nothing:
+// an OptionError naming it, the tags the frames do carry and the nearest.
+void CheckGroupTags(const ContactFrameSet& data,
+                    const std::vector<std::string>& group_by) {
+  std::set<std::string> present;
+  for (const ContactFrame& f : data.frames) {
+    for (const auto& tag : f.tags) present.insert(tag.first);
+  }
+  const std::vector<std::string> known(present.begin(), present.end());
+  for (const std::string& name : group_by) {
+    if (present.count(name)) continue;
+    std::string list;
+    for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+    throw OptionError("--group-by: no frame of " + data.source + " has the tag '" +
+                      name + "' (" +
+                      (list.empty() ? "its frames have no tags" : "its tags: " + list) +
+                      ")" + DidYouMean(name, known));
+  }
+}
+
 TcpCalibration CalibrateTcp(const ContactFrameSet& data, const TcpOptions& options) {
   options.Check(data.has_reference());
   CheckEnoughFrames(data, options);
+  CheckGroupTags(data, options.group_by);
   TcpCalibration calibration;
   calibration.tool = data.tool;
   calibration.reference = data.reference;
@@ -295,7 +317,10 @@ TcpCalibration CalibrateTcp(const ContactFrameSet& data, const TcpOptions& optio
     if (calibration.sphere->used_estimate && options.method == "contact") {
       calibration.method = "contact_sphere";
     }
-    if (!calibration.sphere->file_consistent || !calibration.sphere->conclusive) {
+    // A file's centre the probing contradicts is a warning; one it cannot
+    // test (the usual probing, tilts too small) is the summary's sphere line
+    // and the report's decision, not a warning on every clean run.
+    if (!calibration.sphere->file_consistent) {
       sphere_warnings.push_back(calibration.sphere->decision);
     }
     sphere.known_offset = calibration.sphere->estimate_mm - calibration.sphere->file_mm;
@@ -320,6 +345,8 @@ TcpCalibration CalibrateTcp(const ContactFrameSet& data, const TcpOptions& optio
   const TcpMethodSolution& best = recommended->second;
   calibration.tcp_mm = best.tcp_mm;
   calibration.sigma_mm = best.sigma_mm;
+  calibration.covariance_sigma_mm = best.covariance_sigma_mm;
+  calibration.sigma_from = best.sigma_from;
   if (best.pivot_world_mm) {
     calibration.pivot_world_mm = best.pivot_world_mm;
   } else if (!data.has_reference() && calibration.methods.count("lsq")) {

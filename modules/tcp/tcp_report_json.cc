@@ -49,10 +49,12 @@ json CoverageJson(const CoverageDiagnostics& c) {
 
 json RadiusCheckJson(const RadiusCheck& r) {
   if (!(r.nominal_mm > 0.0)) {
-    return {{"nominal", 0.0}, {"note", "a tip in a divot has no radius to fit"}};
+    return {{"nominal_mm", 0.0}, {"note", "a tip in a divot has no radius to fit"}};
   }
-  if (!r.fitted_mm) return {{"nominal", r.nominal_mm}, {"error", r.error}};
-  return {{"nominal", r.nominal_mm}, {"fitted", *r.fitted_mm}, {"sigma", r.sigma_mm}};
+  if (!r.fitted_mm) return {{"nominal_mm", r.nominal_mm}, {"error", r.error}};
+  return {{"nominal_mm", r.nominal_mm},
+          {"fitted_mm", *r.fitted_mm},
+          {"sigma_mm", r.sigma_mm}};
 }
 
 // The contact method's diagnostics beyond the coverage.
@@ -95,7 +97,7 @@ void AddContactDiagnostics(const ContactDetails& d, json* diagnostics) {
 
 void AddContactKeys(const ContactDetails& d, json* extra) {
   json& j = *extra;
-  j["rms_stops"] = d.rms_stops_mm;
+  j["rms_stops_mm"] = d.rms_stops_mm;
   j["stops"] = d.num_stops;
   j["outlier_test"] =
       "Bonferroni: a frame is rejected when its contact point deviates from its stop's "
@@ -115,11 +117,20 @@ TcpMethodResult MethodResult(const TcpMethodSolution& m) {
   json& j = result.extra;
   if (m.num_used_frames) j["used"] = *m.num_used_frames;
   if (m.num_rejected_frames) j["rejected"] = *m.num_rejected_frames;
-  if (m.rms_mm) j["rms"] = *m.rms_mm;
-  if (m.contact_radius_mm) j["radius"] = *m.contact_radius_mm;
+  // "rms" is spec section 8's name; "rms_mm" the same under the name every
+  // other length RMS has (docs/FORMATS.md, "Key names").
+  if (m.rms_mm) {
+    j["rms"] = *m.rms_mm;
+    j["rms_mm"] = *m.rms_mm;
+  }
+  if (m.covariance_sigma_mm) {
+    j["sigma_from"] = m.sigma_from;
+    j["covariance_sigma"] = Vector3ToJson(*m.covariance_sigma_mm);
+  }
+  if (m.contact_radius_mm) j["radius_mm"] = *m.contact_radius_mm;
   if (m.pivot_world_mm) j["pivot"] = Vector3ToJson(*m.pivot_world_mm);
   if (m.pivot_sigma_mm) j["pivot_sigma"] = Vector3ToJson(*m.pivot_sigma_mm);
-  if (m.rms_per_axis_mm) j["rms_per_axis"] = *m.rms_per_axis_mm;
+  if (m.rms_per_axis_mm) j["rms_per_axis_mm"] = *m.rms_per_axis_mm;
   if (m.sphere_mm) j["sphere"] = Vector3ToJson(*m.sphere_mm);
   if (m.sphere_sigma_mm) j["sphere_sigma"] = Vector3ToJson(*m.sphere_sigma_mm);
   if (m.coverage) {
@@ -131,13 +142,13 @@ TcpMethodResult MethodResult(const TcpMethodSolution& m) {
   if (!m.warnings.empty()) j["warnings"] = m.warnings;
   if (m.contact) AddContactKeys(*m.contact, &j);
   if (m.paper1) {
-    j["scatter"] = m.paper1->scatter_mm;
+    j["scatter_mm"] = m.paper1->scatter_mm;
     j["origin_sphere_centre"] = Vector3ToJson(m.paper1->origin_sphere_centre);
-    j["origin_sphere_radius"] = m.paper1->origin_sphere_radius_mm;
+    j["origin_sphere_radius_mm"] = m.paper1->origin_sphere_radius_mm;
   }
   if (m.paper2) {
-    j["radius"] = m.paper2->fitted_radius_mm;
-    j["radius_nominal"] = m.paper2->nominal_radius_mm;
+    j["fitted_radius_mm"] = m.paper2->fitted_radius_mm;
+    j["nominal_radius_mm"] = m.paper2->nominal_radius_mm;
     j["condition_number"] = m.paper2->condition_number;
   }
   if (!m.note.empty()) j["note"] = m.note;
@@ -180,6 +191,10 @@ TcpReport ToTcpReport(const TcpCalibration& c) {
   // The recommended method's TCP and sigma, and the fixed point.
   report.tcp = c.tcp_mm;
   report.sigma = c.sigma_mm;
+  const auto best = c.methods.find(c.method);
+  if (best != c.methods.end() && best->second.covariance_sigma_mm) {
+    report.extra["sigma_from"] = best->second.sigma_from;
+  }
   report.pivot = c.pivot_world_mm;
   json& extra = report.extra;
   extra["radius_mm"] = c.radius_mm;
@@ -201,7 +216,7 @@ TcpReport ToTcpReport(const TcpCalibration& c) {
       table.push_back({{"group", row.group},
                        {"method", row.method},
                        {"error", Vector3ToJson(row.error_mm)},
-                       {"norm", row.norm_mm}});
+                       {"norm_mm", row.norm_mm}});
     }
     extra["errors"] = table;
   }

@@ -111,7 +111,12 @@ struct Paper2Details {
 
 struct TcpMethodSolution {
   Eigen::Vector3d tcp_mm = Eigen::Vector3d::Zero();
+  // The 1-sigma per axis to believe: for contact (and contact_sphere) the
+  // larger per axis of the covariance's and the bootstrap's, sigma_from
+  // saying which ("covariance", "bootstrap", or per axis).
   std::optional<Eigen::Vector3d> sigma_mm;
+  std::optional<Eigen::Vector3d> covariance_sigma_mm;
+  std::string sigma_from;
   std::optional<int> num_used_frames;
   std::optional<int> num_rejected_frames;
   std::optional<double> rms_mm;
@@ -191,7 +196,9 @@ struct TcpCalibration {
   std::string reference;  // empty without a reference
   std::string method;     // the recommended one
   Eigen::Vector3d tcp_mm = Eigen::Vector3d::Zero();
-  std::optional<Eigen::Vector3d> sigma_mm;
+  std::optional<Eigen::Vector3d> sigma_mm;  // the recommended method's
+  std::optional<Eigen::Vector3d> covariance_sigma_mm;
+  std::string sigma_from;
   std::optional<Eigen::Vector3d> pivot_world_mm;  // fixed point, no reference
   TcpMethodSolutions methods;
   TcpMethodErrors method_errors;

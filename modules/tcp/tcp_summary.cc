@@ -1,4 +1,5 @@
 // FormatTcpSummary (tcp_calibration.h): the calibration as a few lines of text.
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -19,11 +20,13 @@ void PrintMethods(const TcpMethodSolutions& methods, std::ostringstream* out) {
     std::snprintf(line, sizeof(line), "  %-14s %10.4f %10.4f %10.4f", name.c_str(),
                   m.tcp_mm.x(), m.tcp_mm.y(), m.tcp_mm.z());
     *out << line;
-    if (m.rms_mm) *out << "  rms " << Fixed(*m.rms_mm, 4);
+    if (m.rms_mm) *out << "  rms " << Fixed(*m.rms_mm, 4) << " mm";
+    if (m.rms_per_axis_mm) *out << " (" << Fixed(*m.rms_per_axis_mm, 4) << " per axis)";
     if (m.num_rejected_frames && *m.num_rejected_frames > 0) {
       *out << "  rejected " << *m.num_rejected_frames;
     }
-    if (m.paper2) *out << "  fitted radius " << Fixed(m.paper2->fitted_radius_mm, 4);
+    if (m.paper2)
+      *out << "  fitted radius " << Fixed(m.paper2->fitted_radius_mm, 4) << " mm";
     *out << "\n";
   }
 }
@@ -55,6 +58,14 @@ std::string FormatTcpSummary(const TcpCalibration& c) {
   out << "\n";
   out << "TCP (" << c.method << "): " << VectorText(c.tcp_mm, 4) << " mm";
   if (c.sigma_mm) out << "  1-sigma " << VectorText(*c.sigma_mm, 4) << " mm";
+  if (c.sigma_mm && c.covariance_sigma_mm) {
+    // The headline is the larger of the two per axis: say which it is.
+    out << " (" << c.sigma_from;
+    if (c.sigma_from != "covariance") {
+      out << "; the covariance alone: " << VectorText(*c.covariance_sigma_mm, 4);
+    }
+    out << ")";
+  }
   out << "\n";
   if (c.pivot_world_mm) {
     out << "pivot (world): " << VectorText(*c.pivot_world_mm, 4) << " mm\n";
@@ -63,12 +74,16 @@ std::string FormatTcpSummary(const TcpCalibration& c) {
   if (c.sphere) {
     out << "sphere (" << c.reference << " frame): file "
         << VectorText(c.sphere->file_mm, 4) << ", probing "
-        << VectorText(c.sphere->estimate_mm, 4) << " mm: " << c.sphere->decision
+        << VectorText(c.sphere->estimate_mm, 4) << " mm: "
+        << (std::find(c.warnings.begin(), c.warnings.end(), c.sphere->decision) !=
+                    c.warnings.end()
+                ? "see the warning on stderr"
+                : c.sphere->decision)
         << "\n";
   }
   if (c.expected_tcp_mm) PrintErrorTable(*c.expected_tcp_mm, c.errors, &out);
-  for (const std::string& w : c.warnings) out << "warning: " << w << "\n";
-  if (!c.reliable) out << "result flagged UNRELIABLE (see warnings)\n";
+  // The warnings go to stderr (the commands print them whatever --quiet).
+  if (!c.reliable) out << "result flagged UNRELIABLE (see the warnings on stderr)\n";
   return out.str();
 }
 

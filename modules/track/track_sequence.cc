@@ -6,6 +6,7 @@
 
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/core/interrupt.h"
 #include "modules/core/thread_pool.h"
 
 namespace retrotrack {
@@ -159,6 +160,11 @@ TrackTally TrackSequence::RunImages(const Sink& sink, const Progress& progress,
       [&](const FrameResult& frame) {
         for (size_t c = 0; c < frame.images.size(); ++c) {
           const CameraImage& image = frame.images[c];
+          if (image.status == CameraImage::Status::kMissing &&
+              tally.missing_images.size() < kMaxListedMissing) {
+            tally.missing_images.push_back(
+                dataset_.ImagePath(dataset_.cameras[c], frame.frame->frame));
+          }
           if (image.status != CameraImage::Status::kFailed) continue;
           const std::string message = "frame " + std::to_string(frame.frame->frame) +
                                       ", camera " + dataset_.cameras[c] + ": " +
@@ -207,6 +213,7 @@ TrackTally TrackSequence::RunDetections(const std::vector<std::string>& logs,
   std::vector<std::vector<PoseRecord>> rows(batch);
   const int total = static_cast<int>(frames_.size());
   for (int begin = 0; begin < total; begin += batch) {
+    ThrowIfInterrupted();
     const int n = std::min(batch, total - begin);
     for (int i = 0; i < n; ++i) reader.Read(frames_[begin + i]->frame, &images[i]);
     pool.ParallelFor(n, [&](int i, int slot) {

@@ -58,6 +58,9 @@ struct CameraTally {
   double rms_px() const;  // NaN without observations
 };
 
+// Missing images a tally lists by path (the rest are counted).
+constexpr size_t kMaxListedMissing = 5;
+
 // What a run saw, for its summary and exit code.
 struct TrackTally {
   int frames = 0;
@@ -71,6 +74,9 @@ struct TrackTally {
   // Unreadable or wrongly sized images: "frame F, camera C: why" (the first
   // 20; `failed` counts them all).
   std::vector<std::string> failures;
+  // Images that are not there (images path): their paths, the first
+  // kMaxListedMissing; `missing` counts them all.
+  std::vector<std::string> missing_images;
 };
 
 class TrackSequence {

@@ -41,20 +41,11 @@ min_fraction_nonet=${NAMING_MIN_FRACTION_NO_NETWORK:-0.0}
 min_peak=10
 calib="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../calib" && pwd)"
 
-for f in "$renderer" "$scorer" "$calib/cube.json" "$calib/artefact.json"; do
-  if [ ! -f "$f" ]; then
-    echo "run_naming_acceptance.sh: $f not found" >&2
-    exit 2
-  fi
-done
-if [ ! -x "$retrotrack" ]; then
-  echo "run_naming_acceptance.sh: retrotrack binary $retrotrack is not executable" >&2
-  exit 2
-fi
-if [ ! -x "$python" ]; then
-  echo "run_naming_acceptance.sh: Python interpreter $python not found" >&2
-  exit 2
-fi
+me=run_naming_acceptance.sh
+# shellcheck source=render_cache.sh
+source "$(dirname "${BASH_SOURCE[0]}")/render_cache.sh"
+require_inputs "$retrotrack" "$python" "$renderer" "$scorer" "$calib/cube.json" \
+  "$calib/artefact.json"
 
 # Start from a fresh dataset, but only ever delete something that looks like
 # one (or an empty folder).

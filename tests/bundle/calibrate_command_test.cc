@@ -38,7 +38,7 @@ class CalibrateCommand : public ::testing::Test {
               0);
     calibrate_exit_ = RunArgs(RunCalibrate,
                               {"calibrate", Sim(), "--object", kCube, "--out", Out(),
-                               "--opencv", Yaml(), "--colmap", Colmap(), "--quiet"},
+                               "--opencv", Yaml(), "--colmap", Colmap()},
                               &calibrate_stdout_);
   }
   static std::string Out() { return Dir() + "/network.json"; }

@@ -55,7 +55,7 @@ TEST_F(RecalibrateCommand, TheKnockedNodeIsFlaggedAndNoOther) {
   std::string text;
   ASSERT_EQ(RunArgs(RunCalibrate,
                     {"calibrate", Later(), "--object", kCube, "--network", Old(),
-                     "--out", out, "--check", check_path, "--quiet"},
+                     "--out", out, "--check", check_path},
                     &text),
             0)
       << text;
@@ -94,7 +94,7 @@ TEST_F(RecalibrateCommand, FailuresAreNamed) {
                      Dir() + "/c.json", "--quiet"},
                     nullptr, &err),
             2);
-  EXPECT_NE(err.find("--check needs --network"), std::string::npos) << err;
+  EXPECT_NE(err.find("--check requires --network"), std::string::npos) << err;
   EXPECT_EQ(RunArgs(RunCalibrate,
                     {"calibrate", Later(), "--object", kCube, "--out", out, "--network",
                      Old(), "--world", "camera:node1", "--quiet"},

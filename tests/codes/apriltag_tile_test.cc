@@ -17,14 +17,15 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <string>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
 #include "modules/codes/dot4.h"
-#include "modules/naming/identify.h"
 #include "modules/detect/detect.h"
+#include "modules/naming/identify.h"
 
 namespace retrotrack {
 namespace {
@@ -380,6 +381,24 @@ TEST(AprilTagTile, HomographyFollowsPixelAndCornerConventions) {
       ASSERT_TRUE(camera.Project(T * object.targets[k].xyz, &dot));
       EXPECT_LT((readings[0].DotImage(k) - dot).norm(), 0.8) << "dot " << k;
     }
+  }
+}
+
+// Decoders live and die independently: one destroyed while another still
+// decodes (an identifier per camera, renaming rounds) must not take the
+// other's decoding tables with it.
+TEST(AprilTagTile, ADecoderOutlivesAnotherOne) {
+  AprilTagOptions options;
+  options.quad_decimate = 1.0f;
+  auto first = std::make_unique<AprilTagDecoder>(true, true, options);
+  AprilTagDecoder second(true, true, options);
+  first.reset();
+  for (const RenderedView& r : TileRenders()) {
+    SCOPED_TRACE(r.view.label);
+    const std::vector<AprilTagReading> readings = second.Decode(r.image);
+    ASSERT_EQ(readings.size(), 1u);
+    EXPECT_EQ(readings[0].id, kTagId);
+    EXPECT_EQ(readings[0].family, CodeFamily::kApriltag36h11);
   }
 }
 

@@ -1,12 +1,13 @@
 // Round trips and malformed-input checks of the file formats of
 // ../docs/FORMATS.md: object, network, dataset, truth, detections,
-// pose log and TCP report.
+// pose log, TCP report and TUM, and the limits of section 12.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -19,17 +20,29 @@
 #include "modules/core/detections.h"
 #include "modules/core/errors.h"
 #include "modules/core/json_io.h"
+#include "modules/core/limits.h"
 #include "modules/core/network.h"
 #include "modules/core/object.h"
+#include "modules/core/output_file.h"
 #include "modules/core/pose_log.h"
+#include "modules/core/provenance.h"
 #include "modules/core/tcp_report.h"
 #include "modules/core/truth.h"
+#include "modules/core/tum.h"
 
 namespace retrotrack {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+
+// A document as written, less the provenance every JSON output carries
+// (checked, and then left out of comparisons of content).
+json WithoutProvenance(json written) {
+  EXPECT_TRUE(written.contains("provenance"));
+  written.erase("provenance");
+  return written;
+}
 
 // Each test gets a fresh folder, removed afterwards.
 class IoTest : public ::testing::Test {
@@ -318,7 +331,7 @@ TEST_F(IoTest, NetworkRoundTripKeepsExtraKeys) {
   const std::string copy = Path("copy.json");
   WriteNetworkFile(copy, network);
   // The rewrite carries the same content, optional keys included.
-  EXPECT_EQ(ReadJsonFile(copy), NetworkToJson(network));
+  EXPECT_EQ(WithoutProvenance(ReadJsonFile(copy)), NetworkToJson(network));
   const Network again = ReadNetworkFile(copy);
   EXPECT_EQ(again.world, network.world);
   EXPECT_EQ(again.extra, network.extra);
@@ -492,7 +505,8 @@ TEST_F(IoTest, TruthStreamingRoundTrip) {
 TEST_F(IoTest, TruthWithoutPointsOrTcp) {
   const std::string path = Path("truth.json");
   {
-    TruthWriter writer(path, Network(), {}, std::nullopt);
+    TruthWriter writer(path, NetworkFromJson(NetworkJson(), "net.json"), {},
+                       std::nullopt);
     writer.Close();
     writer.Close();  // a second Close does nothing
   }
@@ -502,7 +516,9 @@ TEST_F(IoTest, TruthWithoutPointsOrTcp) {
   EXPECT_FALSE(truth.tcp.has_value());
 }
 
-TEST_F(IoTest, TruthDestructorFinishesTheFile) {
+TEST_F(IoTest, TruthWriterNotClosedKeepsAReadablePartialFile) {
+  // Destroyed unclosed (an interrupted simulation): nothing under the final
+  // name, and the partial file is a whole document with the frames so far.
   const std::string path = Path("truth.json");
   {
     TruthWriter writer(path, NetworkFromJson(NetworkJson(), "net.json"), {},
@@ -514,7 +530,8 @@ TEST_F(IoTest, TruthDestructorFinishesTheFile) {
     writer.AddImagePoints({p});
   }
   EXPECT_FALSE(fs::exists(path + ".points.tmp"));
-  const Truth truth = ReadTruthFile(path);
+  EXPECT_FALSE(fs::exists(path));
+  const Truth truth = ReadTruthFile(PartialPath(path));
   ASSERT_EQ(truth.poses.size(), 1u);
   EXPECT_EQ(truth.poses[0].frame, 4);
   EXPECT_EQ(truth.image_points.size(), 1u);
@@ -522,7 +539,8 @@ TEST_F(IoTest, TruthDestructorFinishesTheFile) {
 
 TEST_F(IoTest, TruthReadsRowsWithOnlyTheSpecValues) {
   const std::string path = Path("truth.json");
-  { TruthWriter writer(path, Network(), {}, std::nullopt); }
+  TruthWriter(path, NetworkFromJson(NetworkJson(), "net.json"), {}, std::nullopt)
+      .Close();
   json j = ReadJsonFile(path);
   j.erase("image_point_columns");
   j["image_points"] =
@@ -764,7 +782,7 @@ TEST_F(IoTest, TcpReportRoundTrip) {
   // Written and read again: the same document.
   const std::string copy = Path("copy.json");
   WriteTcpReport(copy, report);
-  EXPECT_EQ(ReadJsonFile(copy), TcpJson());
+  EXPECT_EQ(WithoutProvenance(ReadJsonFile(copy)), TcpJson());
 
   // Without a reference, with a pivot.
   TcpReport pivot;
@@ -1277,7 +1295,8 @@ TEST_F(IoTest, CsvWriterRejectsComma) {
 
 TEST_F(IoTest, TruthImagePointRowTooShort) {
   const std::string path = Path("truth.json");
-  { TruthWriter writer(path, Network(), {}, std::nullopt); }
+  TruthWriter(path, NetworkFromJson(NetworkJson(), "net.json"), {}, std::nullopt)
+      .Close();
   json j = ReadJsonFile(path);
   j["image_points"] = json::parse(R"([["node1", 0, "cube/T1.1", 1022.4, 733.1]])");
   const std::string bad = WriteJson("truth.json", j);
@@ -1287,7 +1306,8 @@ TEST_F(IoTest, TruthImagePointRowTooShort) {
 
 TEST_F(IoTest, TruthUnknownFormat) {
   const std::string path = Path("truth.json");
-  { TruthWriter writer(path, Network(), {}, std::nullopt); }
+  TruthWriter(path, NetworkFromJson(NetworkJson(), "net.json"), {}, std::nullopt)
+      .Close();
   json j = ReadJsonFile(path);
   j["format"] = "retrotrack.truth/0";
   WriteJson("truth.json", j);
@@ -1300,6 +1320,7 @@ TEST_F(IoTest, TruthNestedNetworkError) {
   {
     TruthWriter writer(path, NetworkFromJson(NetworkJson(), "net.json"), {},
                        std::nullopt);
+    writer.Close();
   }
   json j = ReadJsonFile(path);
   j["network"]["cameras"][1]["fx"] = "x";
@@ -1311,10 +1332,12 @@ TEST_F(IoTest, TruthNestedNetworkError) {
 TEST_F(IoTest, TruthPoseOfUnknownObject) {
   const std::string path = Path("truth.json");
   {
-    TruthWriter writer(path, Network(), {}, std::nullopt);
+    TruthWriter writer(path, NetworkFromJson(NetworkJson(), "net.json"), {},
+                       std::nullopt);
     TruthPose pose;
     pose.T_world_object["ghost"] = Rigid3d();
     writer.AddPose(pose);
+    writer.Close();
   }
   ExpectError<FormatError>([&] { ReadTruthFile(path); },
                            {"truth.json: poses[0].T_world_object.ghost:"});
@@ -1342,6 +1365,375 @@ TEST_F(IoTest, TcpReportUnknownFormat) {
   const std::string path = WriteJson("tcp.json", j);
   ExpectError<FormatError>([&] { ReadTcpReport(path); },
                            {"tcp.json: format:", "retrotrack.tcp/9"});
+}
+
+// ---------------------------------------------------------------- limits
+// The bounds of modules/core/limits.h (docs/FORMATS.md section 12): refused
+// with the file and the key or line, before the content is processed.
+
+TEST_F(IoTest, JsonFolderAndEmptyFile) {
+  fs::create_directories(Path("object.json"));
+  ExpectError<IoError>([&] { ReadObjectFile(Path("object.json")); },
+                       {"object.json: is a directory"});
+  const std::string empty = WriteText("empty.json", " \n\t\n");
+  ExpectError<FormatError>([&] { ReadObjectFile(empty); }, {"empty.json: empty file"});
+}
+
+TEST_F(IoTest, JsonFileLargerThanTheLimitIsRefusedUnread) {
+  const std::string path = WriteText("huge.json", "");
+  // Sparse: nothing is written, and a reader that read it would find zeros
+  // (not JSON) rather than the size.
+  fs::resize_file(path, static_cast<std::uintmax_t>(kMaxJsonFileBytes) + 1);
+  ExpectError<FormatError>([&] { ReadJsonFile(path); },
+                           {"huge.json: 268435457 bytes", "256 MiB"});
+}
+
+TEST_F(IoTest, JsonNestingLimit) {
+  const std::string at_limit =
+      std::string(kMaxJsonDepth, '[') + std::string(kMaxJsonDepth, ']');
+  EXPECT_NO_THROW(ReadJsonFile(WriteText("ok.json", at_limit)));
+  // Brackets inside strings (an escaped quote among them) are not nesting;
+  // the 101st level is refused at its line and column.
+  const std::string text = "{\"s\": \"\\\"" + std::string(200, '[') +
+                           "\",\n \"d\": " + std::string(kMaxJsonDepth, '[') +
+                           std::string(kMaxJsonDepth, ']') + "}";
+  ExpectError<FormatError>([&] { ReadJsonFile(WriteText("deep.json", text)); },
+                           {"deep.json: line 2, column 106:", "deeper than 100"});
+  // A million deep: the dataset reader copies the document it parsed, which
+  // would recurse once per level.
+  fs::create_directories(Path("ds"));
+  WriteText("ds/dataset.json", std::string(1000000, '[') + std::string(1000000, ']'));
+  ExpectError<FormatError>([&] { ReadDataset(Path("ds")); },
+                           {"dataset.json: line 1, column 101:"});
+}
+
+TEST_F(IoTest, JsonNumberBeyondADouble) {
+  json j = CubeJson();
+  const std::string text = std::regex_replace(
+      j.dump(), std::regex("\"diameter\":6\\.0"), "\"diameter\":1e400");
+  ASSERT_NE(text.find("1e400"), std::string::npos);
+  ExpectError<FormatError>([&] { ReadObjectFile(WriteText("cube.json", text)); },
+                           {"cube.json: not valid JSON:", "1e400"});
+}
+
+TEST(JsonIoTest, ExcerptKeepsWholeCharacters) {
+  EXPECT_EQ(Excerpt("short", 64), "short");
+  EXPECT_EQ(Excerpt(std::string(65, 'x'), 64), std::string(64, 'x') + "...");
+  // "a" then e-acute (2 bytes): a cut after 2 bytes would split it.
+  EXPECT_EQ(Excerpt("a\xC3\xA9z", 2), "a...");
+  EXPECT_EQ(Excerpt("a\xC3\xA9z", 3), "a\xC3\xA9...");
+  EXPECT_EQ(JsonExcerpt(json(std::string(100, 'y')), 10), "\"yyyyyyyyy...");
+  const std::string key(1000, 'k');
+  EXPECT_EQ(JsonPath("features", key), "features." + std::string(64, 'k') + "...");
+}
+
+TEST_F(IoTest, NameLengthLimit) {
+  json j = CubeJson();
+  j["name"] = std::string(kMaxNameBytes, 'n');
+  EXPECT_EQ(ObjectFromJson(j, "cube.json").name.size(), kMaxNameBytes);
+  j["name"] = std::string(kMaxNameBytes + 1, 'n');
+  try {
+    ObjectFromJson(j, "cube.json");
+    ADD_FAILURE() << "a name of 256 bytes was read";
+  } catch (const FormatError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("cube.json: name: name \"nnn"), std::string::npos)
+        << message;
+    EXPECT_NE(message.find("of 256 bytes, more than the 255"), std::string::npos);
+    EXPECT_LT(message.size(), 200u);  // the name is shown by its start
+  }
+}
+
+TEST_F(IoTest, NetworkImageSizeLimits) {
+  json j = NetworkJson();
+  // 65536 x 2048 is 2^27 pixels exactly: the largest image there may be.
+  j["cameras"][0]["image_size"] = {kMaxImageSide, 2048};
+  EXPECT_EQ(NetworkFromJson(j, "net.json").cameras[0].camera.width, kMaxImageSide);
+  j["cameras"][0]["image_size"] = {kMaxImageSide + 1, 1};
+  ExpectError<FormatError>([&] { NetworkFromJson(j, "net.json"); },
+                           {"net.json: cameras[0].image_size[0]: 65537 pixels"});
+  j["cameras"][0]["image_size"] = {2448, 1000000000};
+  ExpectError<FormatError>([&] { NetworkFromJson(j, "net.json"); },
+                           {"net.json: cameras[0].image_size[1]: 1000000000 pixels"});
+  j["cameras"][0]["image_size"] = {kMaxImageSide, 2049};
+  ExpectError<FormatError>(
+      [&] { NetworkFromJson(j, "net.json"); },
+      {"net.json: cameras[0].image_size: 65536 x 2049 pixels", "134217728"});
+}
+
+TEST_F(IoTest, NetworkCameraCount) {
+  json j = NetworkJson();
+  j["cameras"] = json::array();
+  ExpectError<FormatError>([&] { NetworkFromJson(j, "net.json"); },
+                           {"net.json: cameras: expected at least one camera"});
+  const json camera = NetworkJson()["cameras"][0];
+  for (int i = 0; i < kMaxCameras; ++i) {
+    j["cameras"].push_back(camera);
+    j["cameras"].back()["id"] = "node" + std::to_string(i);
+  }
+  EXPECT_EQ(NetworkFromJson(j, "net.json").cameras.size(),
+            static_cast<size_t>(kMaxCameras));
+  j["cameras"].push_back(camera);
+  ExpectError<FormatError>([&] { NetworkFromJson(j, "net.json"); },
+                           {"net.json: cameras: 1025 cameras, more than the 1024"});
+}
+
+TEST_F(IoTest, ObjectTargetAndTileCounts) {
+  json j = CubeJson();
+  j.erase("tiles");
+  j["targets"] = json::array();
+  for (int i = 0; i < kMaxTargetsPerObject; ++i) {
+    j["targets"].push_back({{"name", "t" + std::to_string(i)},
+                            {"xyz", {i, 0, 0}},
+                            {"diameter", 6.0},
+                            {"shape", "sphere"}});
+  }
+  EXPECT_EQ(ObjectFromJson(j, "big.json").targets.size(),
+            static_cast<size_t>(kMaxTargetsPerObject));
+  // The count is checked before the targets: the extra one need not even be
+  // a target.
+  j["targets"].push_back(0);
+  ExpectError<FormatError>([&] { ObjectFromJson(j, "big.json"); },
+                           {"big.json: targets: 100001 targets, more than the 100000"});
+  json tiles = CubeJson();
+  tiles["tiles"] = json::array();
+  for (int i = 0; i <= kMaxTilesPerObject; ++i) tiles["tiles"].push_back(0);
+  ExpectError<FormatError>([&] { ObjectFromJson(tiles, "tiles.json"); },
+                           {"tiles.json: tiles: 100001 tiles, more than the 100000"});
+}
+
+TEST_F(IoTest, DatasetFrameAndCameraCounts) {
+  json j = DatasetJson();
+  j["frames"] = json::array();
+  for (int i = 0; i <= kMaxFrames; ++i) j["frames"].push_back(0);
+  ExpectError<FormatError>(
+      [&] { DatasetFromJson(j, "dataset.json"); },
+      {"dataset.json: frames: 1000001 frames, more than the 1000000"});
+  json cameras = DatasetJson();
+  cameras["cameras"] = json::array();
+  for (int i = 0; i <= kMaxCameras; ++i) {
+    cameras["cameras"].push_back("n" + std::to_string(i));
+  }
+  ExpectError<FormatError>([&] { DatasetFromJson(cameras, "dataset.json"); },
+                           {"dataset.json: cameras: 1025 cameras, more than the 1024"});
+}
+
+TEST_F(IoTest, CsvLineAtTheLimitIsRead) {
+  // kMaxLineBytes without the line break (here "\r\n") is still a line.
+  const std::string path =
+      WriteText("one.csv", "a\n" + std::string(kMaxLineBytes, 'x') + "\r\nb\n");
+  CsvReader csv(path);
+  std::vector<std::string> fields;
+  ASSERT_TRUE(csv.Next(&fields));
+  EXPECT_EQ(fields[0].size(), kMaxLineBytes);
+  ASSERT_TRUE(csv.Next(&fields));
+  EXPECT_EQ(fields[0], "b");
+}
+
+TEST_F(IoTest, CsvLongLineIsRefusedUnread) {
+  // 30 MB without a line break: refused at its line after about 1 MiB.
+  const std::string header = "camera,frame\n";
+  const std::string path =
+      WriteText("long.csv", header + "node1," + std::string(30000000, '7'));
+  CsvReader csv(path);
+  std::vector<std::string> fields;
+  ExpectError<FormatError>(
+      [&] { csv.Next(&fields); },
+      {"long.csv: line 2: longer than 1048576 bytes (1 MiB): refused unread"});
+  EXPECT_LT(csv.Tell(), static_cast<long long>(header.size() + kMaxLineBytes + 8192));
+  // One byte over the limit, with its line break, is refused as well.
+  const std::string over =
+      WriteText("over.csv", header + std::string(kMaxLineBytes + 1, 'x') + "\n");
+  CsvReader over_csv(over);
+  ExpectError<FormatError>([&] { over_csv.Next(&fields); },
+                           {"over.csv: line 2: longer than"});
+  // And a header.
+  const std::string long_header = WriteText("header.csv", std::string(2000000, 'h'));
+  ExpectError<FormatError>([&] { CsvReader reader(long_header); },
+                           {"header.csv: line 1: longer than"});
+}
+
+TEST_F(IoTest, CsvFolderJsonAndLongFields) {
+  fs::create_directories(Path("log.csv"));
+  ExpectError<IoError>([&] { CsvReader csv(Path("log.csv")); },
+                       {"log.csv: is a directory"});
+  const std::string report = WriteJson("tcp.json", TcpJson());
+  ExpectError<FormatError>(
+      [&] { ReadPoseLog(report); },
+      {"tcp.json: line 1: starts with '{': this is a TCP report (JSON)"});
+  // A field is shown by its first 64 bytes.
+  const std::string path = WriteText("poses.csv", std::string(kPoseLogHeader) + "0," +
+                                                      std::string(1000, 'z') +
+                                                      ",cube,lost,,,,,,,,,,,0,0,,\n");
+  try {
+    ReadPoseLog(path);
+    ADD_FAILURE() << "a time of 1000 letters was read";
+  } catch (const FormatError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(
+        message.find("poses.csv: line 2: column time: expected a number, got \"zzz"),
+        std::string::npos)
+        << message;
+    EXPECT_NE(message.find("zzz...\""), std::string::npos) << message;
+    EXPECT_LT(message.size(), 200u);
+  }
+}
+
+TEST_F(IoTest, NulBytesAreRefused) {
+  // fgets would have dropped what follows a NUL byte and read the rest of
+  // the row as if it were whole.
+  const std::string csv = WriteText("nul.csv", std::string("a,b\n1,2\nx\0,y\n", 13));
+  CsvReader reader(csv);
+  std::vector<std::string> fields;
+  ASSERT_TRUE(reader.Next(&fields));
+  ExpectError<FormatError>([&] { reader.Next(&fields); },
+                           {"nul.csv: line 3: holds a NUL byte"});
+  const std::string header = WriteText("header.csv", std::string("a\0,b\n", 5));
+  ExpectError<FormatError>([&] { CsvReader bad(header); },
+                           {"header.csv: line 1: holds a NUL byte"});
+  const std::string tum = WriteText("nul.tum", std::string("0 1 2 3 0 0 0 1\0\n", 17));
+  ExpectError<FormatError>([&] { ReadTumFile(tum); },
+                           {"nul.tum: line 1: holds a NUL byte"});
+}
+
+TEST_F(IoTest, TumReadsTheSpecsLines) {
+  const std::string path = WriteText(
+      "cube.tum",
+      "# cube\n\n0.5 0.9 -0.1 0.5 0 0 0.7071067811865476 0.7071067811865476\n");
+  const std::vector<TumPose> poses = ReadTumFile(path);
+  ASSERT_EQ(poses.size(), 1u);
+  EXPECT_EQ(poses[0].time, 0.5);
+  EXPECT_NEAR(poses[0].T_world_object.translation.x(), 900.0, 1e-9);  // m -> mm
+  EXPECT_NEAR(poses[0].T_world_object.rotation.z(), 0.7071067811865476, 1e-12);
+}
+
+TEST_F(IoTest, TumMalformedLines) {
+  const std::pair<std::string, std::string> cases[] = {
+      {"0 1 2 3 0 0 0", "expected 8 numbers"},
+      {"0 1 2 3 0 0 0 1 5", "more than 8 values"},
+      {"0 nan 2 3 0 0 0 1", "expected 8 numbers"},
+      {"0 1 2 3 0 0 0 1e400", "expected 8 numbers"},
+      {"0 1 2 3 0 0 0 2", "quaternion is not unit"},
+      {"0 1 2 3 0 0 0 1x", "more than 8 values"},
+  };
+  for (const auto& [line, what] : cases) {
+    SCOPED_TRACE(line);
+    const std::string path = WriteText("t.tum", "# c\n" + line + "\n");
+    ExpectError<FormatError>([&] { ReadTumFile(path); }, {"t.tum: line 2: " + what});
+  }
+  const std::string long_line = WriteText("long.tum", "0 " + std::string(3000000, '1'));
+  ExpectError<FormatError>([&] { ReadTumFile(long_line); },
+                           {"long.tum: line 1: longer than"});
+  fs::create_directories(Path("dir.tum"));
+  ExpectError<IoError>([&] { ReadTumFile(Path("dir.tum")); },
+                       {"dir.tum: is a directory"});
+}
+
+TEST_F(IoTest, TcpReportSigmasAndSphere) {
+  json j = TcpJson();
+  j["methods"]["contact_sphere"] = {
+      {"tcp", {1, 2, 3}}, {"sphere", {0, 0, 95}}, {"sphere_sigma", {0.01, 0.02, 0.03}}};
+  const TcpReport report = ReadTcpReport(WriteJson("tcp.json", j));
+  // Kept with the method's other keys, as before.
+  EXPECT_EQ(report.methods.at("contact_sphere").extra.at("sphere")[2], 95);
+  const std::pair<std::string, std::string> bad[] = {
+      {"/sigma/1", "bad.json: sigma[1]: a standard deviation must be >= 0"},
+      {"/methods/contact/sigma/0", "bad.json: methods.contact.sigma[0]:"},
+      {"/methods/contact_sphere/sphere_sigma/2",
+       "bad.json: methods.contact_sphere.sphere_sigma[2]:"},
+  };
+  for (const auto& [pointer, what] : bad) {
+    SCOPED_TRACE(pointer);
+    json k = j;
+    k[json::json_pointer(pointer)] = -0.001;
+    ExpectError<FormatError>([&] { ReadTcpReport(WriteJson("bad.json", k)); }, {what});
+  }
+  json k = j;
+  k["methods"]["contact_sphere"]["sphere"] = {0, 95};
+  ExpectError<FormatError>([&] { ReadTcpReport(WriteJson("bad.json", k)); },
+                           {"methods.contact_sphere.sphere: expected an array of 3"});
+}
+
+}  // namespace
+}  // namespace retrotrack
+
+namespace retrotrack {
+namespace {
+
+TEST_F(IoTest, DetectionsFrameReaderTakesRowsInAnyOrder) {
+  // Two nodes' logs one after the other, the second out of frame order, a
+  // blank line inside a run: each frame gathers its rows from every run, in
+  // file order; the index keeps one entry a run.
+  const std::string header = "camera,frame,u,v,name,diameter_px,peak,quality\n";
+  const std::string path = WriteText("two_nodes.csv", header +
+                                                          "node1,0,10,10,a,8,200,1\n"
+                                                          "node1,0,11,10,b,8,200,1\n"
+                                                          "node1,1,12,10,a,8,200,1\n"
+                                                          "node2,1,20,10,a,8,200,1\n"
+                                                          "\n"
+                                                          "node2,1,21,10,b,8,200,1\n"
+                                                          "node2,0,22,10,a,8,200,1\n"
+                                                          "node2,2,23,10,a,8,200,1\n");
+  DetectionsFrameReader reader({path}, {"node1", "node2", "node3"});
+  EXPECT_EQ(reader.Frames(), (std::vector<int>{0, 1, 2}));
+  EXPECT_TRUE(reader.HasFrame(2));
+  EXPECT_FALSE(reader.HasFrame(3));
+  std::vector<CameraDetections> images;
+  reader.Read(0, &images);
+  ASSERT_EQ(images.size(), 3u);
+  ASSERT_EQ(images[0].blobs.size(), 2u);
+  EXPECT_EQ(images[0].blobs[1].u, 11);
+  ASSERT_EQ(images[1].blobs.size(), 1u);
+  EXPECT_EQ(images[1].blobs[0].u, 22);
+  EXPECT_EQ(images[2].status, CameraDetections::Status::kMissing);
+  reader.Read(1, &images);
+  ASSERT_EQ(images[1].blobs.size(), 2u);
+  EXPECT_EQ(images[1].blobs[1].u, 21);
+  EXPECT_EQ(images[0].blobs.size(), 1u);
+  reader.Read(3, &images);
+  EXPECT_EQ(images[0].status, CameraDetections::Status::kMissing);
+}
+
+}  // namespace
+}  // namespace retrotrack
+
+namespace retrotrack {
+namespace {
+
+TEST(Provenance, EveryJsonOutputSaysHowItWasMade) {
+  // SHA-256 test vector (FIPS 180-2, "abc").
+  EXPECT_EQ(Sha256Hex("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  const fs::path dir = fs::temp_directory_path() / "retrotrack_provenance_test";
+  fs::create_directories(dir);
+  const std::string input = (dir / "in.json").string();
+  const std::string text = "{\"format\": \"retrotrack.object/1\", \"x\": 1}\n";
+  std::ofstream(input) << text;
+  char arg0[] = "/usr/bin/retrotrack", arg1[] = "tcp", arg2[] = "--out";
+  char* argv[] = {arg0, arg1, arg2};
+  SetProgram("9.9.9", 3, argv);
+  ReadJsonFile(input);
+  AddProvenanceNote("noise", {{"sigma_mm", 0.01}});
+  const std::string output = (dir / "out.json").string();
+  WriteJsonFile(output, json{{"format", "retrotrack.tcp/1"}});
+  const json p = ReadJsonFile(output).at("provenance");
+  EXPECT_EQ(p.at("version"), "9.9.9");
+  EXPECT_EQ(p.at("command"), json({"retrotrack", "tcp", "--out"}));
+  EXPECT_EQ(p.at("noise").at("sigma_mm"), 0.01);
+  EXPECT_TRUE(std::regex_match(p.at("time").get<std::string>(),
+                               std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ)")));
+  bool found = false;
+  for (const json& in : p.at("inputs")) {
+    if (in.at("path") != input) continue;
+    found = true;
+    EXPECT_EQ(in.at("bytes"), text.size());
+    EXPECT_EQ(in.at("sha256"), Sha256Hex(text));
+  }
+  EXPECT_TRUE(found) << p.dump();
+  // A document without a format (not one of the spec's) is written as given.
+  WriteJsonFile(output, json{{"x", 1}});
+  EXPECT_FALSE(ReadJsonFile(output).contains("provenance"));
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -65,7 +65,10 @@ TEST(NetworkCheckFile, TheSpecExampleReadsAndWritesBackUnchanged) {
   EXPECT_EQ(check.FindCamera("node2"), -1);
   const std::string copy = Write("copy.json", json());
   WriteNetworkCheck(copy, check);
-  EXPECT_EQ(ReadJsonFile(copy), SpecExample());
+  nlohmann::json written = ReadJsonFile(copy);
+  EXPECT_TRUE(written.contains("provenance"));
+  written.erase("provenance");
+  EXPECT_EQ(written, SpecExample());
 }
 
 TEST(NetworkCheckFile, MalformedFilesAreNamedByKey) {

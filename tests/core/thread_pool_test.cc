@@ -3,13 +3,29 @@
 #include <atomic>
 #include <set>
 #include <stdexcept>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "modules/core/check.h"
+#include "modules/core/errors.h"
+#include "modules/core/limits.h"
 
 namespace retrotrack {
 namespace {
+
+TEST(ThreadPool, GlobalCountAboveTheLimitIsRefused) {
+  // Refused before the pool exists or not: 100000 threads would take minutes
+  // to start.
+  try {
+    SetGlobalThreadCount(kMaxThreads + 1);
+    ADD_FAILURE() << "no exception";
+  } catch (const OptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("threads: 1025 worker threads"),
+              std::string::npos)
+        << e.what();
+  }
+}
 
 TEST(ThreadPool, EveryIndexRunsOnceAndSlotsAreExclusive) {
   ThreadPool pool(3);

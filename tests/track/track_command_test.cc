@@ -44,7 +44,7 @@ int Track(const std::string& dataset, const std::string& out,
           std::string* stderr_text = nullptr) {
   std::vector<std::string> args = {"track",    dataset, "--network", Network(),
                                    "--object", kCube,   "--object",  kArtefact,
-                                   "--out",    out,     "--quiet"};
+                                   "--out",    out};
   args.insert(args.end(), extra.begin(), extra.end());
   testing::internal::CaptureStdout();
   testing::internal::CaptureStderr();
