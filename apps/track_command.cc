@@ -15,6 +15,7 @@
 #include "apps/commands.h"
 #include "modules/core/dataset.h"
 #include "modules/core/errors.h"
+#include "modules/core/frame_set.h"
 #include "modules/core/network.h"
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
@@ -141,7 +142,15 @@ int RunTrack(int argc, char** argv) {
       options.relative.push_back({pair.substr(0, colon), pair.substr(colon + 1)});
     }
     SetGlobalThreadCount(threads);
-    const Dataset dataset = ReadDataset(dataset_path);
+    // From logs the frames are streamed from dataset.json as they are
+    // tracked, so that a long run's memory stays flat; images need the list.
+    FrameSet frame_numbers;
+    const Dataset dataset =
+        detection_logs.empty()
+            ? ReadDataset(dataset_path)
+            : ReadDatasetHeader(dataset_path, [&](const FrameInfo& f) {
+                frame_numbers.Add(f.frame);
+              });
     const Network network = ReadNetworkFile(network_path);
     for (const std::string& id : dataset.cameras) {
       if (network.FindCamera(id) < 0) {
@@ -152,6 +161,8 @@ int RunTrack(int argc, char** argv) {
     std::vector<ObjectModel> objects;
     for (const std::string& f : object_files) objects.push_back(ReadObjectFile(f));
     TrackSequence sequence(dataset, objects, object_files, network, options);
+    if (!detection_logs.empty())
+      sequence.StreamFramesFromFile(std::move(frame_numbers));
 
     CreateParent(out_path);
     PoseLogWriter writer(out_path);

@@ -433,6 +433,12 @@ Dataset SequenceDataset(const std::vector<std::string>& cameras, int n) {
     FrameInfo info;
     info.frame = f;
     info.time = f / 30.0;
+    // Tags as a probing run has them (45 frames a direction, 8 directions,
+    // 3 repeats, 2 positions), so that a long run's memory counts them.
+    const int stop = f / 45;
+    info.tags = {{"position", TagValue::Integer(stop / 24 % 2 + 1)},
+                 {"repeat", TagValue::Integer(stop / 8 % 3 + 1)},
+                 {"direction", TagValue::Integer(stop % 8 + 1)}};
     dataset.frames.push_back(info);
   }
   return dataset;

@@ -62,7 +62,7 @@ std::string ReadSpecFile(const std::string& format, const std::string& path) {
     }
     DetectionsFrameReader frames({path}, cameras);
     std::vector<CameraDetections> images;
-    for (int frame : frames.Frames()) frames.Read(frame, &images);
+    for (int frame : frames.frames().Frames()) frames.Read(frame, &images);
     return std::to_string(rows.size()) + " detections";
   }
   if (format == "pose_log") return std::to_string(ReadPoseLog(path).size()) + " rows";

@@ -6,6 +6,7 @@ retrotrack_add_library(retrotrack_core
     dataset.cc
     detections.cc
     file_kind.cc
+    frame_set.cc
     interrupt.cc
     json_io.cc
     network.cc

@@ -1,10 +1,13 @@
 #include "modules/core/dataset.h"
 
+#include <cerrno>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <limits>
+#include <memory>
 #include <unordered_map>
 
 #include <nlohmann/json.hpp>
@@ -215,24 +218,31 @@ std::string ExpandImagePattern(const std::string& pattern, const std::string& ca
 
 namespace {
 
-// frames[i] of a dataset file, appended to `frames` (which hold frames[0..i)).
-void AddFrame(const JsonReader& r, const nlohmann::json& value, size_t i,
-              const std::string& source, std::vector<FrameInfo>* frames) {
+// frames[i] of a dataset file; `previous`: frames[i - 1], or null.
+FrameInfo ParseFrameInfo(const JsonReader& r, const nlohmann::json& value, size_t i,
+                         const std::string& source, const FrameInfo* previous) {
   const std::string path = JsonPath("frames", i);
   const nlohmann::json& f = r.Object(value, path);
   FrameInfo frame;
   const std::string frame_path = JsonPath(path, "frame");
   frame.frame = r.FrameNumber(r.Member(f, path, "frame"), frame_path);
-  if (!frames->empty() && frame.frame <= frames->back().frame) {
+  if (previous != nullptr && frame.frame <= previous->frame) {
     r.Fail(frame_path, "frames must be strictly increasing: frame " +
                            std::to_string(frame.frame) + " after frame " +
-                           std::to_string(frames->back().frame));
+                           std::to_string(previous->frame));
   }
   frame.time = r.Number(r.Member(f, path, "time"), JsonPath(path, "time"));
   if (r.Has(f, "tags")) {
     frame.tags = TagsFromJson(f.at("tags"), source, JsonPath(path, "tags"));
   }
-  frames->push_back(std::move(frame));
+  return frame;
+}
+
+// frames[i] of a dataset file, appended to `frames` (which hold frames[0..i)).
+void AddFrame(const JsonReader& r, const nlohmann::json& value, size_t i,
+              const std::string& source, std::vector<FrameInfo>* frames) {
+  frames->push_back(
+      ParseFrameInfo(r, value, i, source, frames->empty() ? nullptr : &frames->back()));
 }
 
 // The tags of `frame` in the order `in_file` (the frame's object as read, in
@@ -295,31 +305,40 @@ nlohmann::json DatasetToJson(const Dataset& dataset) {
   return DatasetToJsonT<nlohmann::json>(dataset);
 }
 
-Dataset ReadDataset(const std::string& path) {
+namespace {
+
+// The dataset.json of a dataset folder or file, and the folder.
+void DatasetFile(const std::string& path, std::string* file, std::string* root) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  std::string root = path;
-  std::string file;
+  *root = path;
   if (fs::is_directory(path, ec)) {
-    while (root.size() > 1 && root.back() == '/') root.pop_back();
-    file = root == "/" ? "/dataset.json" : root + "/dataset.json";
+    while (root->size() > 1 && root->back() == '/') root->pop_back();
+    *file = *root == "/" ? "/dataset.json" : *root + "/dataset.json";
   } else {
-    file = path;
-    root = fs::path(path).parent_path().string();
-    if (root.empty()) root = ".";
+    *file = path;
+    *root = fs::path(path).parent_path().string();
+    if (root->empty()) *root = ".";
   }
-  // Each element of "frames" becomes a FrameInfo as soon as the parser has
-  // it and is dropped from the document, so that a long dataset never exists
-  // as a JSON tree (about 0.5 kB a frame); the rest is read as before.
-  // Parsed in file order so that each frame's tags keep the order they were
-  // written in.
+}
+
+// The dataset at `path` without its frames, each frame handed to on_frame
+// in file order as soon as the parser has it and dropped from the document,
+// so that a long dataset never exists as a JSON tree (about 0.5 kB a frame).
+// Parsed in file order so that each frame's tags keep the order they were
+// written in.
+Dataset ReadDatasetFrames(const std::string& path,
+                          const std::function<void(FrameInfo&&)>& on_frame) {
+  std::string root, file;
+  DatasetFile(path, &file, &root);
   using Ordered = nlohmann::ordered_json;
   const JsonReader r(file);
-  std::vector<FrameInfo> frames;
+  FrameInfo previous;
   size_t count = 0;   // elements of "frames"
   std::string error;  // the first element's that is wrong
   std::string key;
   bool in_frames = false;
+  int frames_arrays = 0;
   const Ordered::parser_callback_t keep = [&](int depth, Ordered::parse_event_t event,
                                               Ordered& parsed) {
     using Event = Ordered::parse_event_t;
@@ -327,6 +346,11 @@ Dataset ReadDataset(const std::string& path) {
       key = parsed.get<std::string>();
     } else if (depth == 1 && event == Event::array_start) {
       in_frames = key == "frames";
+      // Given twice, the second would be what a JSON reader keeps; refused
+      // so that every reader of the file sees the same frames.
+      if (in_frames && ++frames_arrays > 1 && error.empty()) {
+        error = file + ": frames: given twice";
+      }
     } else if (depth == 1 && event == Event::array_end) {
       in_frames = false;
     } else if (in_frames && depth == 2 &&
@@ -336,8 +360,11 @@ Dataset ReadDataset(const std::string& path) {
       // order; past the first error or the limit they are only counted.
       if (error.empty() && count < static_cast<size_t>(kMaxFrames)) {
         try {
-          AddFrame(r, nlohmann::json(parsed), count, file, &frames);
-          TagsInFileOrder(parsed, &frames.back());
+          FrameInfo frame = ParseFrameInfo(r, nlohmann::json(parsed), count, file,
+                                           count > 0 ? &previous : nullptr);
+          TagsInFileOrder(parsed, &frame);
+          previous.frame = frame.frame;
+          on_frame(std::move(frame));
         } catch (const FormatError& e) {
           error = e.what();
         }
@@ -355,8 +382,160 @@ Dataset ReadDataset(const std::string& path) {
   Dataset dataset = DatasetFromJson(nlohmann::json(rest), file);
   if (!error.empty()) throw FormatError(error);
   dataset.root = root;
+  dataset.file = file;
+  return dataset;
+}
+
+}  // namespace
+
+Dataset ReadDataset(const std::string& path) {
+  std::vector<FrameInfo> frames;
+  Dataset dataset = ReadDatasetFrames(
+      path, [&](FrameInfo&& frame) { frames.push_back(std::move(frame)); });
   dataset.frames = std::move(frames);
   return dataset;
+}
+
+Dataset ReadDatasetHeader(const std::string& path,
+                          const std::function<void(const FrameInfo&)>& on_frame) {
+  return ReadDatasetFrames(path, [&](FrameInfo&& frame) {
+    if (on_frame) on_frame(frame);
+  });
+}
+
+// Reads the top-level object of dataset.json byte by byte (through stdio's
+// buffer) only as far as needed: the keys, skipping their values, up to
+// "frames", then one element of it at a time, each parsed by nlohmann. The
+// file was checked whole by ReadDatasetHeader; what does not fit here is a
+// file that changed since.
+struct DatasetFrameReader::Scanner {
+  std::FILE* file = nullptr;
+  std::string path;
+  int c = 0;  // the current character, EOF at the end
+
+  void Advance() { c = std::getc(file); }
+  void SkipSpace() {
+    while (c == ' ' || c == '\t' || c == '\r' || c == '\n') Advance();
+  }
+  [[noreturn]] void Changed() const {
+    throw IoError(path + ": changed while being read (frames)");
+  }
+  void Expect(char want) {
+    SkipSpace();
+    if (c != want) Changed();
+    Advance();
+  }
+  // One JSON value from the current character, its text appended to *out
+  // (when out is not null).
+  void Value(std::string* out) {
+    SkipSpace();
+    int depth = 0;
+    bool in_string = false;
+    bool escaped = false;
+    do {
+      if (c == EOF) Changed();
+      const char ch = static_cast<char>(c);
+      if (out != nullptr) out->push_back(ch);
+      if (in_string) {
+        if (escaped) {
+          escaped = false;
+        } else if (ch == '\\') {
+          escaped = true;
+        } else if (ch == '"') {
+          in_string = false;
+        }
+      } else if (ch == '"') {
+        in_string = true;
+      } else if (ch == '[' || ch == '{') {
+        ++depth;
+      } else if (ch == ']' || ch == '}') {
+        --depth;
+      }
+      Advance();
+      if (!in_string && depth == 0) {
+        // A scalar runs on to the next delimiter; a string, an array or an
+        // object has ended.
+        const bool closed = ch == '"' || ch == ']' || ch == '}';
+        if (closed || c == ',' || c == ']' || c == '}' || c == ' ' || c == '\t' ||
+            c == '\r' || c == '\n' || c == EOF) {
+          break;
+        }
+      }
+    } while (true);
+  }
+};
+
+DatasetFrameReader::DatasetFrameReader(const std::string& path)
+    : scanner_(std::make_unique<Scanner>()) {
+  std::string root;
+  DatasetFile(path, &file_, &root);
+  reader_ = std::make_unique<JsonReader>(file_);
+  Scanner& s = *scanner_;
+  s.path = file_;
+  s.file = std::fopen(file_.c_str(), "rb");
+  if (s.file == nullptr)
+    throw IoError(file_ + ": cannot open: " + std::strerror(errno));
+  s.Advance();
+  s.Expect('{');
+  std::string text;
+  while (true) {
+    s.SkipSpace();
+    if (s.c == '}') {  // no "frames": an empty sequence
+      done_ = true;
+      return;
+    }
+    text.clear();
+    s.Value(&text);
+    std::string key;
+    try {
+      key = nlohmann::json::parse(text).get<std::string>();
+    } catch (const nlohmann::json::exception&) {
+      s.Changed();
+    }
+    s.Expect(':');
+    s.SkipSpace();
+    if (key == "frames") {
+      s.Expect('[');
+      s.SkipSpace();
+      if (s.c == ']') done_ = true;
+      return;
+    }
+    s.Value(nullptr);
+    s.SkipSpace();
+    if (s.c == ',') s.Advance();
+  }
+}
+
+DatasetFrameReader::~DatasetFrameReader() {
+  if (scanner_ && scanner_->file != nullptr) std::fclose(scanner_->file);
+}
+
+bool DatasetFrameReader::Next(FrameInfo* frame) {
+  if (done_) return false;
+  Scanner& s = *scanner_;
+  text_.clear();
+  s.Value(&text_);
+  nlohmann::ordered_json parsed;
+  try {
+    parsed = nlohmann::ordered_json::parse(text_);
+  } catch (const nlohmann::json::exception&) {
+    s.Changed();
+  }
+  FrameInfo next = ParseFrameInfo(*reader_, nlohmann::json(parsed), count_, file_,
+                                  count_ > 0 ? &previous_ : nullptr);
+  TagsInFileOrder(parsed, &next);
+  previous_.frame = next.frame;
+  *frame = std::move(next);
+  ++count_;
+  s.SkipSpace();
+  if (s.c == ',') {
+    s.Advance();
+  } else if (s.c == ']') {
+    done_ = true;
+  } else {
+    s.Changed();
+  }
+  return true;
 }
 
 void WriteDatasetFile(const std::string& path, const Dataset& dataset) {

@@ -3,6 +3,8 @@
 // modules/image.
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -10,6 +12,8 @@
 #include <nlohmann/json_fwd.hpp>
 
 namespace retrotrack {
+
+class JsonReader;
 
 // A tag value is a string or an integer; both are kept as text with a flag
 // so that a rewrite writes the same JSON type.
@@ -47,6 +51,7 @@ struct FrameInfo {
 
 struct Dataset {
   std::string root;  // folder holding dataset.json (set by the reader)
+  std::string file;  // the dataset.json read (set by the reader)
   std::vector<std::string> cameras;
   std::string images = "{camera}/{frame:06d}.png";
   std::vector<FrameInfo> frames;
@@ -66,6 +71,36 @@ nlohmann::json DatasetToJson(const Dataset& dataset);
 
 // path: a dataset folder or its dataset.json.
 Dataset ReadDataset(const std::string& path);
+// The same without its frames (`frames` empty): each is checked as
+// ReadDataset checks it and handed to on_frame (may be null) in file order
+// instead of kept. With DatasetFrameReader, for runs whose memory must not
+// grow with the number of frames.
+Dataset ReadDatasetHeader(const std::string& path,
+                          const std::function<void(const FrameInfo&)>& on_frame);
+
+// The frames of a dataset one at a time, in file order, never holding more
+// than one: a few kB however long the dataset. Read the file with
+// ReadDatasetHeader first, which checks it whole; a file changed since gives
+// IoError.
+class DatasetFrameReader {
+ public:
+  explicit DatasetFrameReader(const std::string& path);  // folder or dataset.json
+  ~DatasetFrameReader();
+  DatasetFrameReader(const DatasetFrameReader&) = delete;
+  DatasetFrameReader& operator=(const DatasetFrameReader&) = delete;
+
+  bool Next(FrameInfo* frame);  // false after the last frame
+
+ private:
+  struct Scanner;
+  std::unique_ptr<Scanner> scanner_;
+  std::unique_ptr<JsonReader> reader_;
+  std::string file_;
+  std::string text_;  // the current frame's JSON
+  FrameInfo previous_;
+  size_t count_ = 0;
+  bool done_ = false;
+};
 void WriteDatasetFile(const std::string& path, const Dataset& dataset);
 
 }  // namespace retrotrack

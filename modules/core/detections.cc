@@ -140,10 +140,11 @@ std::vector<Detection> ReadDetections(const std::string& path) {
   return detections;
 }
 
-// One log: its reader, its columns and its runs of rows of one frame, in
-// file order: 20 bytes a run (a frame of a node's log), 2 MB for 100,000
-// frames. `order` sorts them by frame (stable: a frame's runs in file order)
-// only when the file is not in frame order.
+// One log: its reader and columns, and where its runs of rows of one frame
+// begin. In frame order (each run's frame above the last's): a checkpoint
+// every kCheckpointRuns-th run and a cursor at the run after the last one
+// read. Out of order: every run, with its rows, and `order` sorting the runs
+// by frame (stable: a frame's runs in file order).
 struct DetectionsFrameReader::File {
   struct Run {
     long long offset;  // of the run's first row
@@ -151,29 +152,31 @@ struct DetectionsFrameReader::File {
     int frame;
   };
   explicit File(const std::string& path)
-      : csv(path, kDetectionsLogKind), columns(csv) {}
+      : csv(path, kDetectionsLogKind),
+        columns(csv),
+        start(csv.Tell()),
+        start_line(csv.line()) {}
   CsvReader csv;
   DetectionColumns columns;
-  std::vector<Run> runs;
-  std::vector<int> rows;   // of each run
-  std::vector<int> order;  // runs by frame; empty: runs are in frame order
+  long long start;  // of the first row
+  int start_line;
+  bool ordered = true;
+  std::vector<Run> runs;   // ordered: the checkpoints; else every run
+  std::vector<int> rows;   // unordered: rows of each run
+  std::vector<int> order;  // unordered: runs by frame
+  Run cursor{0, 0, -1};    // ordered: the next run to read; frame -1: none
+                           // yet, INT_MAX: the end of the file
+  int before = -1;         // ordered: the frame of the run before the cursor
 
-  const Run& ByFrame(size_t k) const { return runs[order.empty() ? k : order[k]]; }
-  // [first, last) of the frame's runs in ByFrame order.
+  // Unordered: [first, last) of the frame's runs in `order`.
   std::pair<size_t, size_t> Find(int frame) const {
-    size_t lo = 0, hi = runs.size();
-    while (lo < hi) {
-      const size_t mid = (lo + hi) / 2;
-      if (ByFrame(mid).frame < frame)
-        lo = mid + 1;
-      else
-        hi = mid;
-    }
-    size_t last = lo;
-    while (last < runs.size() && ByFrame(last).frame == frame) ++last;
-    return {lo, last};
+    const auto lo = std::lower_bound(order.begin(), order.end(), frame,
+                                     [&](int k, int f) { return runs[k].frame < f; });
+    auto hi = lo;
+    while (hi != order.end() && runs[*hi].frame == frame) ++hi;
+    return {static_cast<size_t>(lo - order.begin()),
+            static_cast<size_t>(hi - order.begin())};
   }
-  size_t RunIndex(size_t k) const { return order.empty() ? k : order[k]; }
 };
 
 DetectionsFrameReader::DetectionsFrameReader(const std::vector<std::string>& paths,
@@ -182,24 +185,42 @@ DetectionsFrameReader::DetectionsFrameReader(const std::vector<std::string>& pat
   std::vector<std::string> fields;
   for (const std::string& path : paths) {
     auto file = std::make_unique<File>(path);
-    int run_frame = -1;
-    bool sorted = true;
-    while (true) {
-      const long long offset = file->csv.Tell();
-      const int line = file->csv.line();
-      if (!file->csv.Next(&fields)) break;
-      const int frame = ParseFrame(file->csv, file->columns, fields);
-      if (file->runs.empty() || frame != run_frame) {
-        if (!file->runs.empty() && frame < run_frame) sorted = false;
-        file->runs.push_back(File::Run{offset, line, frame});
-        file->rows.push_back(0);
-        run_frame = frame;
+    // Checkpoints while the frames ascend; at the first that does not, the
+    // file is read again keeping every run.
+    for (int pass = 0; pass < 2; ++pass) {
+      if (pass == 1) {
+        if (file->ordered) break;
+        file->runs.clear();
+        file->csv.Seek(file->start, file->start_line);
       }
-      ++file->rows.back();
+      int run_frame = -1;
+      long long run_count = 0;
+      while (true) {
+        const long long offset = file->csv.Tell();
+        const int line = file->csv.line();
+        if (!file->csv.Next(&fields)) break;
+        const int frame = ParseFrame(file->csv, file->columns, fields);
+        if (run_count == 0 || frame != run_frame) {
+          if (pass == 0) {
+            if (run_count > 0 && frame < run_frame) {
+              file->ordered = false;
+              break;
+            }
+            if (run_count % kCheckpointRuns == 0)
+              file->runs.push_back({offset, line, frame});
+            frames_.Add(frame);
+          } else {
+            file->runs.push_back({offset, line, frame});
+            file->rows.push_back(0);
+          }
+          run_frame = frame;
+          ++run_count;
+        }
+        if (pass == 1) ++file->rows.back();
+      }
     }
-    file->runs.shrink_to_fit();
-    file->rows.shrink_to_fit();
-    if (!sorted) {
+    if (!file->ordered) {
+      for (const File::Run& run : file->runs) frames_.Add(run.frame);
       file->order.resize(file->runs.size());
       for (size_t i = 0; i < file->order.size(); ++i)
         file->order[i] = static_cast<int>(i);
@@ -207,31 +228,40 @@ DetectionsFrameReader::DetectionsFrameReader(const std::vector<std::string>& pat
       std::stable_sort(file->order.begin(), file->order.end(),
                        [&](int a, int b) { return runs[a].frame < runs[b].frame; });
     }
+    file->runs.shrink_to_fit();
+    file->rows.shrink_to_fit();
     files_.push_back(std::move(file));
   }
 }
 
 DetectionsFrameReader::~DetectionsFrameReader() = default;
 
-bool DetectionsFrameReader::HasFrame(int frame) const {
-  for (const auto& file : files_) {
-    const auto [first, last] = file->Find(frame);
-    if (first < last) return true;
-  }
-  return false;
+int DetectionsFrameReader::unordered_files() const {
+  int n = 0;
+  for (const auto& file : files_) n += !file->ordered;
+  return n;
 }
 
-std::vector<int> DetectionsFrameReader::Frames() const {
-  std::vector<int> frames;
-  for (const auto& file : files_) {
-    for (size_t k = 0; k < file->runs.size(); ++k) {
-      const int frame = file->ByFrame(k).frame;
-      if (frames.empty() || frames.back() != frame) frames.push_back(frame);
+void DetectionsFrameReader::AddRow(const Detection& d,
+                                   std::vector<CameraDetections>* images, int* last) {
+  // Rows of one camera come together: look it up once per change.
+  if (*last < 0 || d.camera != cameras_[*last]) {
+    *last = -1;
+    for (size_t c = 0; c < cameras_.size(); ++c) {
+      if (cameras_[c] == d.camera) *last = static_cast<int>(c);
     }
   }
-  std::sort(frames.begin(), frames.end());
-  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
-  return frames;
+  if (*last < 0) {
+    ++unknown_camera_rows_;
+    if (std::find(unknown_cameras_.begin(), unknown_cameras_.end(), d.camera) ==
+        unknown_cameras_.end()) {
+      unknown_cameras_.push_back(d.camera);
+    }
+    return;
+  }
+  CameraDetections& image = (*images)[*last];
+  image.status = CameraDetections::Status::kOk;
+  image.blobs.push_back(d);
 }
 
 void DetectionsFrameReader::Read(int frame, std::vector<CameraDetections>* images) {
@@ -240,40 +270,65 @@ void DetectionsFrameReader::Read(int frame, std::vector<CameraDetections>* image
     image.status = CameraDetections::Status::kMissing;
     image.blobs.clear();
   }
+  if (!frames_.Contains(frame)) return;
   std::vector<std::string> fields;
   Detection d;
+  const auto changed = [](const CsvReader& csv) {
+    return IoError(csv.path() + ": changed while being read (line " +
+                   std::to_string(csv.line()) + ")");
+  };
   for (const auto& file : files_) {
-    const auto [first, end] = file->Find(frame);
-    for (size_t k = first; k < end; ++k) {
-      const File::Run& run = file->ByFrame(k);
-      const int rows = file->rows[file->RunIndex(k)];
-      file->csv.Seek(run.offset, run.line);
-      int last = -1;
-      for (int r = 0; r < rows; ++r) {
-        if (!file->csv.Next(&fields)) {
-          throw IoError(file->csv.path() + ": changed while being read (line " +
-                        std::to_string(file->csv.line()) + ")");
+    int last = -1;
+    if (!file->ordered) {
+      const auto [first, end] = file->Find(frame);
+      for (size_t k = first; k < end; ++k) {
+        const size_t run_index = static_cast<size_t>(file->order[k]);
+        const File::Run& run = file->runs[run_index];
+        file->csv.Seek(run.offset, run.line);
+        for (int r = 0; r < file->rows[run_index]; ++r) {
+          if (!file->csv.Next(&fields)) throw changed(file->csv);
+          ParseDetection(file->csv, file->columns, fields, &d);
+          AddRow(d, images, &last);
         }
-        ParseDetection(file->csv, file->columns, fields, &d);
-        // Rows of one camera come together: look it up once per change.
-        if (last < 0 || d.camera != cameras_[last]) {
-          last = -1;
-          for (size_t c = 0; c < cameras_.size(); ++c) {
-            if (cameras_[c] == d.camera) last = static_cast<int>(c);
-          }
-        }
-        if (last < 0) {
-          ++unknown_camera_rows_;
-          if (std::find(unknown_cameras_.begin(), unknown_cameras_.end(), d.camera) ==
-              unknown_cameras_.end()) {
-            unknown_cameras_.push_back(d.camera);
-          }
-          continue;
-        }
-        CameraDetections& image = (*images)[last];
-        image.status = CameraDetections::Status::kOk;
-        image.blobs.push_back(d);
       }
+      continue;
+    }
+    // In frame order: from the cursor when it is at or before the frame and
+    // no checkpoint lies between, else from the last checkpoint at or before.
+    const auto& runs = file->runs;
+    auto after =
+        std::upper_bound(runs.begin(), runs.end(), frame,
+                         [](int f, const File::Run& r) { return f < r.frame; });
+    if (after == runs.begin()) continue;  // the file starts after the frame
+    const File::Run& checkpoint = *std::prev(after);
+    File::Run& cursor = file->cursor;
+    // Between the run before the cursor and the cursor: the file has no
+    // rows of the frame (a node that dropped out, or past its end).
+    if (file->before < frame && frame < cursor.frame) continue;
+    if (cursor.frame >= checkpoint.frame && cursor.frame <= frame) {
+      if (file->csv.Tell() != cursor.offset) file->csv.Seek(cursor.offset, cursor.line);
+    } else {
+      file->csv.Seek(checkpoint.offset, checkpoint.line);
+    }
+    int seen = -1;  // the frame of the last row read
+    while (true) {
+      const long long offset = file->csv.Tell();
+      const int line = file->csv.line();
+      if (!file->csv.Next(&fields)) {
+        cursor = {offset, line, std::numeric_limits<int>::max()};
+        file->before = seen;
+        break;
+      }
+      const int f = ParseFrame(file->csv, file->columns, fields);
+      if (f > frame) {
+        cursor = {offset, line, f};
+        file->before = seen;
+        break;
+      }
+      seen = f;
+      if (f < frame) continue;
+      ParseDetection(file->csv, file->columns, fields, &d);
+      AddRow(d, images, &last);
     }
   }
 }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "modules/core/csv.h"
+#include "modules/core/frame_set.h"
 
 namespace retrotrack {
 
@@ -55,12 +56,17 @@ class DetectionsWriter {
 std::vector<Detection> ReadDetections(const std::string& path);
 
 // Detections logs read frame by frame without holding them: a first pass
-// indexes each file's runs of rows of one frame (rows in any order, so a
-// node's log or several nodes' logs one after the other all work), then
-// Read() gathers a frame's rows from every file. Memory holds the index (a
-// few words per run) and one frame.
+// checks each file's frame column and notes where its runs of rows of one
+// frame begin, then Read() gathers a frame's rows from every file. A file
+// in frame order (a node's log) keeps a checkpoint every kCheckpointRuns
+// runs and a cursor, so reading its frames in order streams it and its
+// memory does not grow with its length; a file out of frame order (logs
+// joined one after the other) keeps every run (about 20 bytes each), so
+// rows in any order still work.
 class DetectionsFrameReader {
  public:
+  static constexpr int kCheckpointRuns = 64;
+
   // paths: one or more logs; cameras: the dataset's, in its order. Rows of a
   // camera not in `cameras` are counted (unknown_camera_rows) and skipped.
   DetectionsFrameReader(const std::vector<std::string>& paths,
@@ -72,15 +78,20 @@ class DetectionsFrameReader {
   // line for a malformed row.
   void Read(int frame, std::vector<CameraDetections>* images);
 
-  bool HasFrame(int frame) const;
-  std::vector<int> Frames() const;  // every frame with rows, ascending
+  bool HasFrame(int frame) const { return frames_.Contains(frame); }
+  const FrameSet& frames() const { return frames_; }  // every frame with rows
   long long unknown_camera_rows() const { return unknown_camera_rows_; }
   const std::vector<std::string>& unknown_cameras() const { return unknown_cameras_; }
+  // Files kept whole in the index because their rows are not in frame order.
+  int unordered_files() const;
 
  private:
   struct File;
+  void AddRow(const Detection& d, std::vector<CameraDetections>* images, int* last);
+
   std::vector<std::unique_ptr<File>> files_;
   std::vector<std::string> cameras_;
+  FrameSet frames_;
   long long unknown_camera_rows_ = 0;
   std::vector<std::string> unknown_cameras_;
 };

@@ -1,5 +1,6 @@
 #include "modules/core/json_io.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -8,6 +9,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <vector>
 
 #include "modules/core/errors.h"
 #include "modules/core/file_kind.h"
@@ -37,9 +39,17 @@ std::string StripExceptionId(const char* what) {
   return end != nullptr && what[0] == '[' ? std::string(end + 2) : std::string(what);
 }
 
-// The text of a JSON file, refused unread when it is a folder or larger
-// than kMaxJsonFileBytes.
-std::string ReadJsonText(const std::string& path) {
+// Checks a JSON file in one pass over it, chunk by chunk, before it is
+// parsed: refused unread when it is a folder or larger than
+// kMaxJsonFileBytes, refused when it is empty or nests arrays and objects
+// deeper than kMaxJsonDepth (nlohmann's parser copes with any depth, but
+// copying, comparing or printing a document recurses once per level, and a
+// file of "[[[[..." a million deep would overflow the stack). Returns the
+// file's first kFileKindBytes, to say what it is when it is not JSON. The
+// file is never held whole: a long dataset is parsed from the stream.
+// Hashes what it reads into *sha (the provenance of the outputs).
+std::string CheckJsonFile(const std::string& path, Sha256* sha,
+                          std::int64_t* bytes_read) {
   std::error_code error;
   if (std::filesystem::is_directory(path, error)) {
     throw IoError(path + ": is a directory, expected a JSON file");
@@ -57,73 +67,77 @@ std::string ReadJsonText(const std::string& path) {
   }
   // Read in chunks up to the limit: a pipe or a file that grows has no
   // size to trust.
-  std::string text;
-  if (!error) text.reserve(static_cast<size_t>(size));
-  char chunk[1 << 16];
-  while (in.read(chunk, sizeof(chunk)) || in.gcount() > 0) {
-    text.append(chunk, static_cast<size_t>(in.gcount()));
-    if (static_cast<std::int64_t>(text.size()) > kMaxJsonFileBytes) {
-      throw too_large(static_cast<std::int64_t>(text.size()));
-    }
-  }
-  if (in.bad()) throw IoError(path + ": cannot read: " + std::strerror(errno));
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos) {
-    throw FormatError(path + ": empty file, expected a JSON document");
-  }
-  return text;
-}
-
-// Refuses arrays and objects nested deeper than kMaxJsonDepth before the
-// text is parsed: nlohmann's parser copes with any depth, but copying,
-// comparing or printing a document recurses once per level, and a file of
-// "[[[[..." a million deep would overflow the stack.
-void CheckJsonDepth(const std::string& text, const std::string& path) {
+  std::string head;
+  std::int64_t bytes = 0;
+  bool blank = true;
   int depth = 0;
   int line = 1;
-  size_t line_start = 0;
+  std::int64_t line_start = 0;  // offset of the line's first byte
   bool in_string = false;
-  for (size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (in_string) {
-      if (c == '\\') {
-        ++i;
-      } else if (c == '"') {
-        in_string = false;
-      }
-      continue;
+  bool escaped = false;
+  std::vector<char> chunk(1 << 16);
+  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) ||
+         in.gcount() > 0) {
+    const size_t n = static_cast<size_t>(in.gcount());
+    sha->Update(chunk.data(), n);
+    if (head.size() < kFileKindBytes) {
+      head.append(chunk.data(), std::min(n, kFileKindBytes - head.size()));
     }
-    if (c == '"') {
-      in_string = true;
-    } else if (c == '[' || c == '{') {
-      if (++depth > kMaxJsonDepth) {
-        throw FormatError(path + ": line " + std::to_string(line) + ", column " +
-                          std::to_string(i - line_start + 1) +
-                          ": arrays and objects nested deeper than " +
-                          std::to_string(kMaxJsonDepth));
+    for (size_t k = 0; k < n; ++k) {
+      const char c = chunk[k];
+      const std::int64_t i = bytes + static_cast<std::int64_t>(k);
+      if (c != ' ' && c != '\t' && c != '\r' && c != '\n') blank = false;
+      if (in_string) {
+        if (escaped) {
+          escaped = false;
+        } else if (c == '\\') {
+          escaped = true;
+        } else if (c == '"') {
+          in_string = false;
+        }
+        continue;
       }
-    } else if (c == ']' || c == '}') {
-      --depth;
-    } else if (c == '\n') {
-      ++line;
-      line_start = i + 1;
+      if (c == '"') {
+        in_string = true;
+      } else if (c == '[' || c == '{') {
+        if (++depth > kMaxJsonDepth) {
+          throw FormatError(path + ": line " + std::to_string(line) + ", column " +
+                            std::to_string(i - line_start + 1) +
+                            ": arrays and objects nested deeper than " +
+                            std::to_string(kMaxJsonDepth));
+        }
+      } else if (c == ']' || c == '}') {
+        --depth;
+      } else if (c == '\n') {
+        ++line;
+        line_start = i + 1;
+      }
     }
+    bytes += static_cast<std::int64_t>(n);
+    if (bytes > kMaxJsonFileBytes) throw too_large(bytes);
   }
+  if (in.bad()) throw IoError(path + ": cannot read: " + std::strerror(errno));
+  if (blank) throw FormatError(path + ": empty file, expected a JSON document");
+  *bytes_read = bytes;
+  return head;
 }
 
 template <typename Json>
 Json ReadJson(const std::string& path,
               const typename Json::parser_callback_t& callback = nullptr) {
-  const std::string text = ReadJsonText(path);
-  RecordInput(path, text);
-  CheckJsonDepth(text, path);
+  Sha256 sha;
+  std::int64_t bytes = 0;
+  const std::string head = CheckJsonFile(path, &sha, &bytes);
+  RecordInput(path, bytes, sha.Hex());
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path + ": cannot open: " + std::strerror(errno));
   try {
-    return Json::parse(text, callback);
+    return Json::parse(in, callback);
   } catch (const nlohmann::json::exception& e) {
     // parse_error, and out_of_range for a number beyond a double (1e400).
     // A CSV log or an image given for a JSON file: say what it is rather
     // than where its first bytes stop parsing.
-    const std::string kind =
-        FileKindOfText(std::string_view(text).substr(0, kFileKindBytes));
+    const std::string kind = FileKindOfText(head);
     if (!kind.empty() && kind.find("JSON") == std::string::npos) {
       throw FormatError(path + ": not valid JSON: this is " + kind);
     }

@@ -36,37 +36,6 @@ Registry& TheRegistry() {
   return registry;
 }
 
-struct DigestFree {
-  void operator()(EVP_MD_CTX* c) const { EVP_MD_CTX_free(c); }
-};
-
-class Sha256 {
- public:
-  Sha256() : context_(EVP_MD_CTX_new()) {
-    if (!context_ || EVP_DigestInit_ex(context_.get(), EVP_sha256(), nullptr) != 1) {
-      throw IoError("SHA-256: cannot initialise OpenSSL's digest");
-    }
-  }
-  void Update(const void* data, size_t size) {
-    EVP_DigestUpdate(context_.get(), data, size);
-  }
-  std::string Hex() {
-    unsigned char digest[EVP_MAX_MD_SIZE];
-    unsigned int size = 0;
-    EVP_DigestFinal_ex(context_.get(), digest, &size);
-    static const char kHex[] = "0123456789abcdef";
-    std::string hex;
-    for (unsigned int i = 0; i < size; ++i) {
-      hex += kHex[digest[i] >> 4];
-      hex += kHex[digest[i] & 15];
-    }
-    return hex;
-  }
-
- private:
-  std::unique_ptr<EVP_MD_CTX, DigestFree> context_;
-};
-
 Input* FindOrAdd(Registry& r, const std::string& path) {
   for (Input& input : r.inputs) {
     if (input.path == path) return &input;
@@ -76,6 +45,36 @@ Input* FindOrAdd(Registry& r, const std::string& path) {
 }
 
 }  // namespace
+
+struct Sha256::Context {
+  EVP_MD_CTX* md;
+};
+
+Sha256::Sha256() : context_(new Context{EVP_MD_CTX_new()}) {
+  if (!context_->md || EVP_DigestInit_ex(context_->md, EVP_sha256(), nullptr) != 1) {
+    EVP_MD_CTX_free(context_->md);
+    throw IoError("SHA-256: cannot initialise OpenSSL's digest");
+  }
+}
+
+Sha256::~Sha256() { EVP_MD_CTX_free(context_->md); }
+
+void Sha256::Update(const void* data, size_t size) {
+  EVP_DigestUpdate(context_->md, data, size);
+}
+
+std::string Sha256::Hex() {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int size = 0;
+  EVP_DigestFinal_ex(context_->md, digest, &size);
+  static const char kHex[] = "0123456789abcdef";
+  std::string hex;
+  for (unsigned int i = 0; i < size; ++i) {
+    hex += kHex[digest[i] >> 4];
+    hex += kHex[digest[i] & 15];
+  }
+  return hex;
+}
 
 std::string UtcNow() {
   const std::time_t now = std::time(nullptr);
@@ -101,12 +100,15 @@ void RecordInput(const std::string& path) {
 }
 
 void RecordInput(const std::string& path, const std::string& text) {
-  const std::string hash = Sha256Hex(text);
+  RecordInput(path, static_cast<long long>(text.size()), Sha256Hex(text));
+}
+
+void RecordInput(const std::string& path, long long bytes, const std::string& sha256) {
   Registry& r = TheRegistry();
   std::lock_guard<std::mutex> lock(r.mutex);
   Input* input = FindOrAdd(r, path);
-  input->bytes = static_cast<long long>(text.size());
-  input->sha256 = hash;
+  input->bytes = bytes;
+  input->sha256 = sha256;
 }
 
 void AddProvenanceNote(const std::string& key, const nlohmann::json& value) {

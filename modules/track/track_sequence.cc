@@ -60,11 +60,16 @@ TrackSequence::TrackSequence(const Dataset& dataset,
       throw InputError("network: camera '" + id + "' of the dataset is missing");
     }
   }
-  for (const FrameInfo& f : dataset.frames) {
-    if (f.frame >= options_.first_frame && f.frame <= options_.last_frame) {
-      frames_.push_back(&f);
-    }
-  }
+  // Frames are strictly increasing (the dataset reader checks it): the
+  // range is a slice.
+  const auto& frames = dataset.frames;
+  const auto before = [](const FrameInfo& f, int n) { return f.frame < n; };
+  first_ = static_cast<size_t>(
+      std::lower_bound(frames.begin(), frames.end(), options_.first_frame, before) -
+      frames.begin());
+  end_ = first_;
+  while (end_ < frames.size() && frames[end_].frame <= options_.last_frame) ++end_;
+  for (const FrameInfo& f : frames) dataset_frames_.Add(f.frame);
   const auto find = [&](const std::string& name) {
     for (size_t o = 0; o < objects_.size(); ++o) {
       if (objects_[o].name == name) return static_cast<int>(o);
@@ -144,11 +149,56 @@ double CameraTally::rms_px() const {
                           : std::numeric_limits<double>::quiet_NaN();
 }
 
+void TrackSequence::StreamFramesFromFile(FrameSet frames) {
+  if (dataset_.file.empty()) {
+    throw InputError("streamed frames: the dataset has no file to read them from");
+  }
+  dataset_frames_ = std::move(frames);
+  stream_ = true;
+}
+
+// The frames in range in order: a slice of dataset.frames, or the file's
+// frames read one at a time.
+class TrackSequence::Frames {
+ public:
+  explicit Frames(const TrackSequence& s) : s_(s), next_(s.first_) {
+    if (s.stream_) file_ = std::make_unique<DatasetFrameReader>(s.dataset_.file);
+  }
+  int total() const {
+    return s_.stream_ ? static_cast<int>(s_.dataset_frames_.CountIn(
+                            s_.options_.first_frame, s_.options_.last_frame))
+                      : static_cast<int>(s_.end_ - s_.first_);
+  }
+  // The next frame in range into *frame; false after the last.
+  bool Next(FrameInfo* frame) {
+    if (!s_.stream_) {
+      if (next_ >= s_.end_) return false;
+      *frame = s_.dataset_.frames[next_++];
+      return true;
+    }
+    while (file_->Next(frame)) {
+      if (frame->frame < s_.options_.first_frame) continue;
+      if (frame->frame > s_.options_.last_frame) break;
+      return true;
+    }
+    return false;
+  }
+
+ private:
+  const TrackSequence& s_;
+  size_t next_;
+  std::unique_ptr<DatasetFrameReader> file_;
+};
+
 TrackTally TrackSequence::RunImages(const Sink& sink, const Progress& progress,
                                     const Warn& warn) {
   Dataset range = dataset_;
   range.frames.clear();
-  for (const FrameInfo* f : frames_) range.frames.push_back(*f);
+  {
+    Frames frames(*this);
+    FrameInfo f;
+    while (frames.Next(&f)) range.frames.push_back(f);
+  }
   FramePipeline pipeline(range, objects_, object_sources_, &network_,
                          options_.pipeline);
   FrameTracker tracker(objects_, network_, dataset_.cameras, options_.track);
@@ -188,19 +238,10 @@ TrackTally TrackSequence::RunDetections(const std::vector<std::string>& logs,
                                         const Warn& warn) {
   DetectionsFrameReader reader(logs, dataset_.cameras);
   TrackTally tally;
-  {
-    // Frames in the logs that the dataset does not have: a log of another
-    // dataset, or of a longer run. Said once, not tracked.
-    std::vector<int> dataset_frames;
-    for (const FrameInfo& f : dataset_.frames) dataset_frames.push_back(f.frame);
-    std::sort(dataset_frames.begin(), dataset_frames.end());
-    for (int f : reader.Frames()) {
-      if (!std::binary_search(dataset_frames.begin(), dataset_frames.end(), f) &&
-          tally.log_frames_not_in_dataset.size() < kMaxListedFrames) {
-        tally.log_frames_not_in_dataset.push_back(f);
-      }
-    }
-  }
+  // Frames in the logs that the dataset does not have: a log of another
+  // dataset, or of a longer run. Said once, not tracked.
+  tally.log_frames_not_in_dataset =
+      reader.frames().FirstNotIn(dataset_frames_, kMaxListedFrames);
   ThreadPool& pool = GlobalThreadPool();
   std::vector<std::unique_ptr<FrameTracker>> trackers;
   for (int s = 0; s < pool.num_threads(); ++s) {
@@ -211,19 +252,24 @@ TrackTally TrackSequence::RunDetections(const std::vector<std::string>& logs,
   std::vector<std::vector<CameraDetections>> images(batch);
   std::vector<FrameTrack> tracks(batch);
   std::vector<std::vector<PoseRecord>> rows(batch);
-  const int total = static_cast<int>(frames_.size());
-  for (int begin = 0; begin < total; begin += batch) {
+  std::vector<FrameInfo> infos(batch);
+  Frames frames(*this);
+  const int total = frames.total();
+  int done = 0;
+  while (true) {
     ThrowIfInterrupted();
-    const int n = std::min(batch, total - begin);
-    for (int i = 0; i < n; ++i) reader.Read(frames_[begin + i]->frame, &images[i]);
+    int n = 0;
+    while (n < batch && frames.Next(&infos[n])) ++n;
+    if (n == 0) break;
+    for (int i = 0; i < n; ++i) reader.Read(infos[i].frame, &images[i]);
     pool.ParallelFor(n, [&](int i, int slot) {
       trackers[slot]->Track(images[i], &tracks[i]);
-      Rows(*frames_[begin + i], tracks[i], &rows[i]);
+      Rows(infos[i], tracks[i], &rows[i]);
     });
     for (int i = 0; i < n; ++i) {
       Count(images[i], tracks[i], rows[i], &tally);
-      sink(*frames_[begin + i], rows[i]);
-      if (progress) progress(begin + i + 1, total);
+      sink(infos[i], rows[i]);
+      if (progress) progress(++done, total);
     }
   }
   tally.unknown_camera_rows = reader.unknown_camera_rows();

@@ -5,7 +5,8 @@
 // then the relative rows asked for. `retrotrack track` and `retrotrack run`
 // run on it.
 //
-// Memory holds a batch of frames. From logs, frames are tracked in parallel
+// Memory holds a batch of frames (and, from logs with the dataset streamed,
+// nothing that grows with their number). From logs, frames are tracked in parallel
 // on the global thread pool (one tracker per slot); from images, detection
 // runs in parallel and tracking on the calling thread. A frame's rows do not
 // depend on the other frames, so a range (first_frame, last_frame) gives the
@@ -26,6 +27,7 @@
 #include <vector>
 
 #include "modules/core/dataset.h"
+#include "modules/core/frame_set.h"
 #include "modules/core/network.h"
 #include "modules/core/object.h"
 #include "modules/core/pose_log.h"
@@ -92,6 +94,13 @@ class TrackSequence {
   // Called for each image that could not be used, as it is found.
   using Warn = std::function<void(const std::string& message)>;
 
+  // Frames read from the dataset's file (dataset.file) as they are tracked
+  // rather than taken from dataset.frames, which is then empty (the dataset
+  // read with ReadDatasetHeader): memory then does not grow with the number
+  // of frames. `frames`: the numbers of the file's frames, as
+  // ReadDatasetHeader's on_frame saw them.
+  void StreamFramesFromFile(FrameSet frames);
+
   TrackTally RunImages(const Sink& sink, const Progress& progress = nullptr,
                        const Warn& warn = nullptr);
   TrackTally RunDetections(const std::vector<std::string>& logs, const Sink& sink,
@@ -110,8 +119,15 @@ class TrackSequence {
   std::vector<std::string> object_sources_;
   const Network& network_;
   TrackSequenceOptions options_;
-  std::vector<const FrameInfo*> frames_;       // in range, in order
+  // The dataset's frames: dataset_.frames[first_, end_) are in range, or,
+  // streamed, those of dataset_.file in range.
+  FrameSet dataset_frames_;
+  bool stream_ = false;
+  size_t first_ = 0, end_ = 0;
   std::vector<std::pair<int, int>> relative_;  // (tool, reference) object indices
+
+  // The frames in range, in order, from either source.
+  class Frames;
 };
 
 }  // namespace retrotrack

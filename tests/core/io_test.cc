@@ -19,6 +19,7 @@
 #include "modules/core/dataset.h"
 #include "modules/core/detections.h"
 #include "modules/core/errors.h"
+#include "modules/core/frame_set.h"
 #include "modules/core/json_io.h"
 #include "modules/core/limits.h"
 #include "modules/core/network.h"
@@ -1675,7 +1676,8 @@ TEST_F(IoTest, DetectionsFrameReaderTakesRowsInAnyOrder) {
                                                           "node2,0,22,10,a,8,200,1\n"
                                                           "node2,2,23,10,a,8,200,1\n");
   DetectionsFrameReader reader({path}, {"node1", "node2", "node3"});
-  EXPECT_EQ(reader.Frames(), (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(reader.frames().Frames(), (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(reader.unordered_files(), 1);
   EXPECT_TRUE(reader.HasFrame(2));
   EXPECT_FALSE(reader.HasFrame(3));
   std::vector<CameraDetections> images;
@@ -1734,6 +1736,156 @@ TEST(Provenance, EveryJsonOutputSaysHowItWasMade) {
   WriteJsonFile(output, json{{"x", 1}});
   EXPECT_FALSE(ReadJsonFile(output).contains("provenance"));
   fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace retrotrack
+
+namespace retrotrack {
+namespace {
+
+// The frames of a dataset as DatasetFrameReader streams them.
+std::vector<FrameInfo> StreamedFrames(const std::string& path) {
+  DatasetFrameReader reader(path);
+  std::vector<FrameInfo> frames;
+  FrameInfo f;
+  while (reader.Next(&f)) frames.push_back(f);
+  return frames;
+}
+
+TEST_F(IoTest, DatasetFramesStreamAsReadDatasetReadsThem) {
+  // "frames" between other keys, a string holding brackets, quotes and an
+  // escaped "frames", nested objects before it, odd white space, tags in a
+  // non-alphabetical order: the stream gives what ReadDataset gives.
+  const std::string text =
+      "{ \"format\" : \"retrotrack.dataset/1\",\n"
+      "  \"note\": {\"a\": [1, {\"b\": \"]}\\\"frames\\\"[{\"}], \"c\": -1.5e-3},\n"
+      "  \"cameras\":[\"node1\",\"node2\"],\"frames\":\t[\n"
+      "   {\"frame\":0,\"time\":0.0,\"tags\":{\"z\":1,\"a\":\"x]\"}} ,\r\n"
+      "   {\"time\": 0.5, \"frame\": 3},{\"frame\":7,\"time\":1e1}\n"
+      "  ],\n"
+      "  \"images\": \"{camera}/{frame:06d}.png\" }\n";
+  const std::string path = WriteText("dataset.json", text);
+  const Dataset whole = ReadDataset(path);
+  std::vector<int> seen;
+  const Dataset header =
+      ReadDatasetHeader(path, [&](const FrameInfo& f) { seen.push_back(f.frame); });
+  EXPECT_TRUE(header.frames.empty());
+  EXPECT_EQ(header.file, path);
+  EXPECT_EQ(header.cameras, whole.cameras);
+  EXPECT_EQ(seen, (std::vector<int>{0, 3, 7}));
+  const std::vector<FrameInfo> streamed = StreamedFrames(path);
+  ASSERT_EQ(streamed.size(), whole.frames.size());
+  for (size_t i = 0; i < streamed.size(); ++i) {
+    EXPECT_EQ(streamed[i].frame, whole.frames[i].frame);
+    EXPECT_EQ(streamed[i].time, whole.frames[i].time);
+    EXPECT_EQ(streamed[i].tags, whole.frames[i].tags);
+  }
+  EXPECT_EQ(TagsToString(streamed[0].tags), "z=1;a=x]");
+
+  // No frames, and an empty list.
+  EXPECT_TRUE(
+      StreamedFrames(
+          WriteText("none.json",
+                    "{\"format\":\"retrotrack.dataset/1\",\"cameras\":[\"a\"]}"))
+          .empty());
+  EXPECT_TRUE(
+      StreamedFrames(WriteText("empty.json",
+                               "{\"format\":\"retrotrack.dataset/1\",\"frames\":[ "
+                               "],\"cameras\":[\"a\"]}"))
+          .empty());
+  // Given twice, refused by the header (a reader would keep either).
+  const std::string twice =
+      WriteText("twice.json",
+                "{\"format\":\"retrotrack.dataset/"
+                "1\",\"cameras\":[\"a\"],\"frames\":[{\"frame\":0,"
+                "\"time\":0}],\"frames\":[{\"frame\":1,\"time\":0}]}");
+  EXPECT_THROW(
+      {
+        try {
+          ReadDatasetHeader(twice, nullptr);
+        } catch (const FormatError& e) {
+          EXPECT_NE(std::string(e.what()).find("frames: given twice"),
+                    std::string::npos)
+              << e.what();
+          throw;
+        }
+      },
+      FormatError);
+  // A file cut short since its header was read: IoError, not a crash.
+  DatasetFrameReader reader(
+      WriteText("cut.json", text.substr(0, text.find("{\"time\""))));
+  FrameInfo f;
+  EXPECT_THROW(
+      {
+        while (reader.Next(&f)) {
+        }
+      },
+      IoError);
+}
+
+TEST_F(IoTest, FrameSetKeepsRanges) {
+  FrameSet set;
+  for (int f = 0; f < 100000; ++f) set.Add(f);
+  for (int f = 200000; f < 200010; f += 2) set.Add(f);
+  EXPECT_EQ(set.ranges().size(), 6u);
+  EXPECT_EQ(set.size(), 100005);
+  EXPECT_TRUE(set.Contains(99999));
+  EXPECT_FALSE(set.Contains(100000));
+  EXPECT_TRUE(set.Contains(200008));
+  EXPECT_FALSE(set.Contains(200009));
+  EXPECT_EQ(set.CountIn(99990, 200004), 10 + 3);
+  // Out of order and repeated, merged into the same ranges.
+  FrameSet shuffled;
+  for (int f : {5, 3, 4, 9, 3, 0, 1, 2, 7, std::numeric_limits<int>::max()})
+    shuffled.Add(f);
+  EXPECT_EQ(shuffled.ranges(),
+            (std::vector<std::pair<int, int>>{
+                {0, 5},
+                {7, 7},
+                {9, 9},
+                {std::numeric_limits<int>::max(), std::numeric_limits<int>::max()}}));
+  FrameSet other;
+  other.AddRange(0, 4);
+  other.AddRange(9, 20);
+  EXPECT_EQ(shuffled.FirstNotIn(other, 10),
+            (std::vector<int>{5, 7, std::numeric_limits<int>::max()}));
+  EXPECT_EQ(shuffled.FirstNotIn(other, 1), (std::vector<int>{5}));
+  EXPECT_TRUE(other.FirstNotIn(other, 10).empty());
+}
+
+TEST_F(IoTest, DetectionsFrameReaderStreamsALogInFrameOrder) {
+  // 300 frames, 2 rows each but none for frames 100-149 (the node dropped
+  // out) and the log ends at 299: in order, backwards, repeated and missing
+  // frames all give the rows of the file, from checkpoints every 64 runs.
+  std::string text = "camera,frame,u,v,name,diameter_px,peak,quality\n";
+  for (int f = 0; f < 300; ++f) {
+    if (f >= 100 && f < 150) continue;
+    for (int k = 0; k < 2; ++k) {
+      text += "node1," + std::to_string(f) + "," + std::to_string(f) + "." +
+              std::to_string(k) + ",1,a,8,200,1\n";
+    }
+  }
+  const std::string path = WriteText("node1.csv", text);
+  DetectionsFrameReader reader({path}, {"node1"});
+  EXPECT_EQ(reader.unordered_files(), 0);
+  EXPECT_EQ(reader.frames().ranges(),
+            (std::vector<std::pair<int, int>>{{0, 99}, {150, 299}}));
+  std::vector<CameraDetections> images;
+  const auto check = [&](int f) {
+    reader.Read(f, &images);
+    ASSERT_EQ(images.size(), 1u);
+    if (f < 0 || (f >= 100 && f < 150) || f >= 300) {
+      EXPECT_EQ(images[0].status, CameraDetections::Status::kMissing) << f;
+      return;
+    }
+    ASSERT_EQ(images[0].blobs.size(), 2u) << f;
+    EXPECT_DOUBLE_EQ(images[0].blobs[1].u, f + 0.1) << f;
+    EXPECT_EQ(images[0].blobs[0].frame, f);
+  };
+  for (int f = 0; f < 320; ++f) check(f);
+  for (int f = 319; f >= 0; f -= 7) check(f);
+  for (int f : {5, 5, 299, 0, 64, 63, 65, 128, 160, 299, 301}) check(f);
 }
 
 }  // namespace
