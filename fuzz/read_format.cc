@@ -46,6 +46,24 @@ std::string ReadSpecFile(const std::string& format, const std::string& path) {
     for (const FrameInfo& f : dataset.frames) {
       for (const std::string& c : dataset.cameras) (void)dataset.ImagePath(c, f.frame);
     }
+    // Streamed, as `track --detections` reads it: the same frames, or a
+    // finding.
+    size_t seen = 0;
+    (void)ReadDatasetHeader(path, [&](const FrameInfo&) { ++seen; });
+    DatasetFrameReader frames(path);
+    FrameInfo f;
+    size_t k = 0;
+    while (frames.Next(&f)) {
+      if (k >= dataset.frames.size() || f.frame != dataset.frames[k].frame ||
+          !(f.time == dataset.frames[k].time) || !(f.tags == dataset.frames[k].tags)) {
+        throw std::logic_error("streamed frame " + std::to_string(k) + " differs");
+      }
+      ++k;
+    }
+    if (k != dataset.frames.size() || seen != k) {
+      throw std::logic_error("streamed " + std::to_string(k) + " frames of " +
+                             std::to_string(dataset.frames.size()));
+    }
     return std::to_string(dataset.frames.size()) + " frames";
   }
   if (format == "truth") {

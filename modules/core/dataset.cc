@@ -476,6 +476,14 @@ DatasetFrameReader::DatasetFrameReader(const std::string& path)
   if (s.file == nullptr)
     throw IoError(file_ + ": cannot open: " + std::strerror(errno));
   s.Advance();
+  // A UTF-8 byte order mark, which nlohmann's parser skips too.
+  if (s.c == 0xEF) {
+    s.Advance();
+    if (s.c != 0xBB) s.Changed();
+    s.Advance();
+    if (s.c != 0xBF) s.Changed();
+    s.Advance();
+  }
   s.Expect('{');
   std::string text;
   while (true) {
