@@ -7,6 +7,8 @@
 
 #include <Eigen/LU>
 
+#include "modules/core/check.h"
+
 extern "C" {
 #include "apriltag.h"
 #include "common/matd.h"
@@ -30,7 +32,7 @@ constexpr double kAprilDotClearance = 0.3;
 // table it builds on the family itself, and apriltag_detector_destroy frees
 // it, so two detectors sharing a family would leave the one destroyed later
 // decoding through a freed (NULL) table. Each AprilTagDecoder has its own.
-apriltag_family_t* Family(CodeFamily family) {
+apriltag_family_t* SharedFamily(CodeFamily family) {
   static apriltag_family_t* tag36h11 = tag36h11_create();
   static apriltag_family_t* tag41h12 = tagStandard41h12_create();
   return family == CodeFamily::kApriltag41h12 ? tag41h12 : tag36h11;
@@ -176,8 +178,356 @@ std::vector<AprilTagReading> AprilTagDecoder::Decode(const Image& image) {
   return readings;
 }
 
+void AprilTileReadOptions::Check() const {
+  CHECK_OPTION("AprilTileReadOptions", max_hamming,
+               max_hamming >= 0 && max_hamming <= 3);
+  CHECK_OPTION("AprilTileReadOptions", max_border_errors, max_border_errors >= 0);
+  CHECK_OPTION("AprilTileReadOptions", min_relative_margin,
+               min_relative_margin >= 0 && min_relative_margin < 0.5);
+  CHECK_OPTION("AprilTileReadOptions", min_contrast_noise, min_contrast_noise >= 0);
+  CHECK_OPTION("AprilTileReadOptions", max_size_ratio, max_size_ratio >= 1);
+  CHECK_OPTION("AprilTileReadOptions", max_corner_offset,
+               max_corner_offset > 0 && max_corner_offset < 0.5);
+}
+
+namespace {
+
+// A grid of n x n cells as bits (cell r * n + c), white = 1.
+using CellBits = std::array<uint64_t, 2>;
+
+void SetCell(CellBits* bits, int i) { (*bits)[i >> 6] |= uint64_t{1} << (i & 63); }
+bool Cell(const CellBits& bits, int i) { return (bits[i >> 6] >> (i & 63)) & 1; }
+int Count(const CellBits& a) {
+  return __builtin_popcountll(a[0]) + __builtin_popcountll(a[1]);
+}
+CellBits And(const CellBits& a, const CellBits& b) {
+  return {a[0] & b[0], a[1] & b[1]};
+}
+CellBits Xor(const CellBits& a, const CellBits& b) {
+  return {a[0] ^ b[0], a[1] ^ b[1]};
+}
+
+// The grid turned by 90 degrees: cell (r, c) takes cell (n - 1 - c, r).
+CellBits Rotate(const CellBits& bits, int n) {
+  CellBits out{0, 0};
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      if (Cell(bits, (n - 1 - c) * n + r)) SetCell(&out, r * n + c);
+    }
+  }
+  return out;
+}
+
+// The homography taking src[k] to dst[k] (four points, no three collinear);
+// false when degenerate.
+bool Homography4(const std::array<Eigen::Vector2d, 4>& src,
+                 const std::array<Eigen::Vector2d, 4>& dst, Eigen::Matrix3d* H) {
+  Eigen::Matrix<double, 8, 8> A;
+  Eigen::Matrix<double, 8, 1> b;
+  for (int k = 0; k < 4; ++k) {
+    const double x = src[k].x(), y = src[k].y(), u = dst[k].x(), v = dst[k].y();
+    A.row(2 * k) << x, y, 1, 0, 0, 0, -u * x, -u * y;
+    A.row(2 * k + 1) << 0, 0, 0, x, y, 1, -v * x, -v * y;
+    b(2 * k) = u;
+    b(2 * k + 1) = v;
+  }
+  const Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
+  if (!lu.isInvertible()) return false;
+  const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
+  *H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
+  return H->allFinite();
+}
+
+// Bilinear value at (u, v), pixel centres at integers; false outside.
+bool Sample(const Image& image, double u, double v, double* value) {
+  if (!(u >= 0 && v >= 0 && u <= image.width - 1 && v <= image.height - 1))
+    return false;
+  const int x0 = std::min(static_cast<int>(u), image.width - 2);
+  const int y0 = std::min(static_cast<int>(v), image.height - 2);
+  const double fx = u - x0, fy = v - y0;
+  const size_t i = static_cast<size_t>(y0) * image.width + x0;
+  const size_t w = static_cast<size_t>(image.width);
+  double p00, p10, p01, p11;
+  if (image.bits == 8) {
+    const uint8_t* d = image.data8.data();
+    p00 = d[i], p10 = d[i + 1], p01 = d[i + w], p11 = d[i + w + 1];
+  } else {
+    const uint16_t* d = image.data16.data();
+    p00 = d[i], p10 = d[i + 1], p01 = d[i + w], p11 = d[i + w + 1];
+  }
+  *value = (1 - fy) * ((1 - fx) * p00 + fx * p10) + fy * ((1 - fx) * p01 + fx * p11);
+  return true;
+}
+
+}  // namespace
+
+// A family's grid and its tags: each tag's cells in the four rotations, and
+// the cells every tag has white (the white border) or black (the black one).
+struct AprilTileReader::Family {
+  CodeFamily family = CodeFamily::kApriltag36h11;
+  int n = 0;     // cells a side
+  double b = 0;  // tag coordinate of the grid's edge: n / width_at_border
+  int ncodes = 0;
+  std::vector<CellBits> codes;  // codes[4 * id + r]: tag id turned r times
+  CellBits white{0, 0}, black{0, 0}, data{0, 0};
+  int num_white = 0, num_black = 0;
+
+  // Tag coordinates of sample s (0..4) of cell i.
+  Eigen::Vector2d SamplePoint(int i, int s) const {
+    static constexpr double kOffsets[5][2] = {
+        {0, 0}, {-0.22, 0}, {0.22, 0}, {0, -0.22}, {0, 0.22}};
+    const double cell = 2 * b / n;
+    const int r = i / n, c = i % n;
+    return Eigen::Vector2d(-b + cell * (c + 0.5 + kOffsets[s][0]),
+                           -b + cell * (r + 0.5 + kOffsets[s][1]));
+  }
+};
+
+AprilTileReader::AprilTileReader(bool tag36h11, bool tag41h12,
+                                 const AprilTileReadOptions& options)
+    : options_(options) {
+  options_.Check();
+  for (const CodeFamily f : {CodeFamily::kApriltag36h11, CodeFamily::kApriltag41h12}) {
+    if (f == CodeFamily::kApriltag36h11 ? !tag36h11 : !tag41h12) continue;
+    auto family = std::make_unique<Family>();
+    family->family = f;
+    family->ncodes = static_cast<int>(SharedFamily(f)->ncodes);
+    CellBits all_white{~uint64_t{0}, ~uint64_t{0}}, all_black = all_white;
+    for (int id = 0; id < family->ncodes; ++id) {
+      int n = 0, w_border = 0;
+      const std::vector<uint8_t> cells = AprilTagCells(f, id, &n, &w_border);
+      family->n = n;
+      family->b = static_cast<double>(n) / w_border;
+      CellBits bits{0, 0};
+      for (int i = 0; i < n * n; ++i) {
+        if (cells[i] > 127) SetCell(&bits, i);
+      }
+      all_white = And(all_white, bits);
+      all_black = And(all_black, {~bits[0], ~bits[1]});
+      for (int r = 0; r < 4; ++r) {
+        family->codes.push_back(bits);
+        bits = Rotate(bits, n);
+      }
+    }
+    const int cells = family->n * family->n;
+    for (int i = 0; i < cells; ++i) {
+      if (Cell(all_white, i)) {
+        SetCell(&family->white, i);
+        ++family->num_white;
+      } else if (Cell(all_black, i)) {
+        SetCell(&family->black, i);
+        ++family->num_black;
+      } else {
+        SetCell(&family->data, i);
+      }
+    }
+    families_.push_back(std::move(family));
+  }
+}
+
+AprilTileReader::~AprilTileReader() = default;
+
+bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
+                               const std::array<Eigen::Vector2d, 4>& dots, double noise,
+                               AprilTagReading* reading) const {
+  std::array<Eigen::Vector2d, 4> tag;
+  for (int k = 0; k < 4; ++k) tag[k] = AprilTileDotTag(family.family, k);
+  // The tag's grid as seen through the homography of the dots in the given
+  // order (dot k <- dots[k]); the order's rotation is found below.
+  const auto sample_grid = [&](const Eigen::Matrix3d& H, std::vector<double>* values) {
+    const int cells = family.n * family.n;
+    values->resize(cells);
+    for (int i = 0; i < cells; ++i) {
+      double sum = 0;
+      for (int s = 0; s < 5; ++s) {
+        const Eigen::Vector2d t = family.SamplePoint(i, s);
+        const Eigen::Vector3d p = H * Eigen::Vector3d(t.x(), t.y(), 1.0);
+        double v = 0;
+        if (!(p.z() > 0) || !Sample(image, p.x() / p.z(), p.y() / p.z(), &v))
+          return false;
+        sum += v;
+      }
+      (*values)[i] = sum / 5;
+    }
+    return true;
+  };
+  Eigen::Matrix3d H;
+  if (!Homography4(tag, dots, &H)) return false;
+  std::vector<double> values;
+  if (!sample_grid(H, &values)) return false;
+  const int cells = family.n * family.n;
+  double white = 0, black = 0;
+  for (int i = 0; i < cells; ++i) {
+    if (Cell(family.white, i)) white += values[i];
+    if (Cell(family.black, i)) black += values[i];
+  }
+  white /= std::max(1, family.num_white);
+  black /= std::max(1, family.num_black);
+  const double contrast = white - black;
+  if (!(contrast > options_.min_contrast_noise * noise) || !(contrast > 0))
+    return false;
+  const double threshold = 0.5 * (white + black);
+  CellBits grid{0, 0};
+  for (int i = 0; i < cells; ++i) {
+    if (values[i] > threshold) SetCell(&grid, i);
+  }
+  const int border_errors = Count(Xor(And(grid, family.white), family.white)) +
+                            Count(And(grid, family.black));
+  if (border_errors > options_.max_border_errors) return false;
+  int best = -1, best_hamming = options_.max_hamming + 1;
+  for (size_t k = 0; k < family.codes.size(); ++k) {
+    const int h = Count(And(Xor(grid, family.codes[k]), family.data));
+    if (h < best_hamming) {
+      best_hamming = h;
+      best = static_cast<int>(k);
+    }
+  }
+  if (best < 0) return false;
+  double margin = 0.5;
+  for (int i = 0; i < cells; ++i) {
+    if (Cell(family.data, i))
+      margin = std::min(margin, std::abs(values[i] - threshold) / contrast);
+  }
+  if (margin < options_.min_relative_margin) return false;
+  // The grid matched tag `id` turned `turns` times: the dots, taken in that
+  // many steps of the order, give the tag's own homography.
+  const int id = best / 4;
+  for (int o = 0; o < 4; ++o) {
+    std::array<Eigen::Vector2d, 4> turned;
+    for (int k = 0; k < 4; ++k) turned[k] = dots[(k + o) % 4];
+    Eigen::Matrix3d Ho;
+    if (!Homography4(tag, turned, &Ho) || !sample_grid(Ho, &values)) continue;
+    CellBits g{0, 0};
+    for (int i = 0; i < cells; ++i) {
+      if (values[i] > threshold) SetCell(&g, i);
+    }
+    if (Count(And(Xor(g, family.codes[4 * id]), family.data)) != best_hamming) continue;
+    reading->family = family.family;
+    reading->id = id;
+    reading->hamming = best_hamming;
+    reading->decision_margin = margin;
+    reading->H_image_tag = Ho;
+    return true;
+  }
+  return false;
+}
+
+std::vector<AprilTagReading> AprilTileReader::Read(const Image& image,
+                                                   const std::vector<Blob>& blobs,
+                                                   const std::vector<char>& usable,
+                                                   double min_side_over_dot,
+                                                   double max_side_over_dot) const {
+  std::vector<AprilTagReading> readings;
+  candidates_ = 0;
+  if (image.empty() || families_.empty()) return readings;
+  const int n = static_cast<int>(std::min(blobs.size(), usable.size()));
+  const auto at = [&](int i) { return Eigen::Vector2d(blobs[i].u, blobs[i].v); };
+  const auto size = [&](int i) {
+    return std::max(1.0,
+                    blobs[i].major_px > 0 ? blobs[i].major_px : blobs[i].diameter_px);
+  };
+  // Usable blobs sorted by u: neighbours and fourth corners in a window.
+  std::vector<int> by_u;
+  for (int i = 0; i < n; ++i) {
+    if (usable[i] && std::isfinite(blobs[i].u) && std::isfinite(blobs[i].v))
+      by_u.push_back(i);
+  }
+  std::sort(by_u.begin(), by_u.end(),
+            [&](int a, int b) { return blobs[a].u < blobs[b].u; });
+  std::vector<double> sorted_u(by_u.size());
+  for (size_t k = 0; k < by_u.size(); ++k) sorted_u[k] = blobs[by_u[k]].u;
+  const auto window = [&](double u, double r) {
+    const size_t lo = static_cast<size_t>(
+        std::lower_bound(sorted_u.begin(), sorted_u.end(), u - r) - sorted_u.begin());
+    const size_t hi = static_cast<size_t>(
+        std::upper_bound(sorted_u.begin(), sorted_u.end(), u + r) - sorted_u.begin());
+    return std::make_pair(lo, hi);
+  };
+  std::vector<std::array<int, 4>> tried;
+  std::vector<int> near;
+  for (int i : by_u) {
+    // A tile's neighbouring dots: one side of its square away, its side
+    // between min and max_side_over_dot dot sizes (the major axis, which
+    // a tilt does not shorten), the side itself shortened by a tilt to 60
+    // degrees down to half.
+    const double si = size(i);
+    const double lo = 0.45 * min_side_over_dot * si;
+    const double hi = 1.15 * max_side_over_dot * si;
+    near.clear();
+    const auto [w0, w1] = window(blobs[i].u, hi);
+    for (size_t k = w0; k < w1; ++k) {
+      const int j = by_u[k];
+      if (j == i) continue;
+      const double d = (at(j) - at(i)).norm();
+      const double sj = size(j);
+      if (d < lo || d > hi || sj > options_.max_size_ratio * si ||
+          si > options_.max_size_ratio * sj) {
+        continue;
+      }
+      near.push_back(j);
+    }
+    const int m = static_cast<int>(near.size());
+    for (int a = 0; a < m; ++a) {
+      for (int b = a + 1; b < m; ++b) {
+        const int ja = near[a], jb = near[b];
+        const Eigen::Vector2d ea = at(ja) - at(i), eb = at(jb) - at(i);
+        // Two sides of a parallelogram from blob i, between 30 and 150
+        // degrees apart; the fourth corner opposite i.
+        const double cos_ab = ea.dot(eb) / (ea.norm() * eb.norm());
+        if (!(std::abs(cos_ab) < 0.866)) continue;
+        const Eigen::Vector2d fourth = at(i) + ea + eb;
+        const double diagonal = (ea + eb).norm();
+        const double tolerance = options_.max_corner_offset * diagonal;
+        int jc = -1;
+        double best = tolerance;
+        const auto [v0, v1] = window(fourth.x(), tolerance);
+        for (size_t k = v0; k < v1; ++k) {
+          const int j = by_u[k];
+          if (j == i || j == ja || j == jb) continue;
+          const double d = (at(j) - fourth).norm();
+          if (d <= best) {
+            best = d;
+            jc = j;
+          }
+        }
+        if (jc < 0) continue;
+        std::array<int, 4> key = {i, ja, jb, jc};
+        std::sort(key.begin(), key.end());
+        if (std::find(tried.begin(), tried.end(), key) != tried.end()) continue;
+        tried.push_back(key);
+        // The four by decreasing angle about their centre: tag corners
+        // k = 0..3 run that way in the image (y is down in both).
+        const Eigen::Vector2d centre = 0.25 * (at(i) + at(ja) + at(jb) + at(jc));
+        std::array<std::pair<double, int>, 4> q;
+        int k = 0;
+        for (int j : {i, ja, jb, jc}) {
+          const Eigen::Vector2d e = at(j) - centre;
+          q[k++] = {std::atan2(e.y(), e.x()), j};
+        }
+        std::sort(q.begin(), q.end(),
+                  [](const auto& x, const auto& y) { return x.first > y.first; });
+        std::array<Eigen::Vector2d, 4> dots;
+        double noise = 0;
+        for (int j = 0; j < 4; ++j) {
+          dots[j] = at(q[j].second);
+          noise = std::max(noise, blobs[q[j].second].noise);
+        }
+        ++candidates_;
+        for (const auto& family : families_) {
+          AprilTagReading r;
+          if (ReadQuad(image, *family, dots, std::max(noise, 0.5), &r)) {
+            readings.push_back(r);
+            break;
+          }
+        }
+      }
+    }
+  }
+  return readings;
+}
+
 std::vector<uint8_t> AprilTagCells(CodeFamily family, int id, int* n, int* w_border) {
-  apriltag_family_t* fam = Family(family);
+  apriltag_family_t* fam = SharedFamily(family);
   image_u8_t* im = apriltag_to_image(fam, id);
   *n = im->width;
   *w_border = fam->width_at_border;

@@ -26,6 +26,7 @@
 #include <Eigen/Core>
 
 #include "modules/codes/codebook.h"
+#include "modules/detect/blob.h"
 #include "modules/image/image.h"
 
 namespace retrotrack {
@@ -82,6 +83,64 @@ class AprilTagDecoder {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+// Reading tags where the blobs say a tile can be, at full resolution
+// (issue 17), instead of libapriltag's search of the whole image (about 150
+// times the detection's time, and blind to tags of a few pixels per cell
+// after its decimation). A candidate is four usable blobs of similar size
+// that form a parallelogram (a tile's dots, under a perspective mild over a
+// tile), its sides between the code book's ratios of dot square side to dot
+// diameter times the blobs' size. The homography of the dots (tag
+// coordinates s * corner k -> their centres) places the tag's cells in the
+// image; each cell is sampled (five points inside it, bilinear) and
+// thresholded halfway between the cells every tag of the family has white
+// and those it has black, and the grid is looked up in the family's table in
+// its four rotations. A reading needs its data cells within max_hamming of
+// a tag, at most max_border_errors of the fixed cells wrong, a contrast of
+// min_contrast_noise times the blobs' noise and a decision margin (the
+// least distance of a data cell from the threshold over the white-black
+// contrast, 0.5 at best) of min_relative_margin: relative, so that dim film
+// far away reads as well as bright film close by.
+struct AprilTileReadOptions {
+  int max_hamming = 1;
+  int max_border_errors = 2;
+  double min_relative_margin = 0.12;
+  double min_contrast_noise = 5.0;
+  double max_size_ratio = 1.8;  // of the four blobs' sizes
+  double max_corner_offset =
+      0.2;  // of the fourth dot from the parallelogram's, per diagonal
+
+  void Check() const;
+};
+
+class AprilTileReader {
+ public:
+  AprilTileReader(bool tag36h11, bool tag41h12, const AprilTileReadOptions& options);
+  ~AprilTileReader();
+  AprilTileReader(const AprilTileReader&) = delete;
+  AprilTileReader& operator=(const AprilTileReader&) = delete;
+
+  // usable: the blobs naming may use as dots (aligned with blobs). The side
+  // of a tile's dot square over its dots' diameter lies in [min, max]
+  // (the code book's tiles). The readings' homographies map the tile's
+  // dots onto the blobs they were read from.
+  std::vector<AprilTagReading> Read(const Image& image, const std::vector<Blob>& blobs,
+                                    const std::vector<char>& usable,
+                                    double min_side_over_dot,
+                                    double max_side_over_dot) const;
+  // How many four-dot candidates the last Read sampled.
+  int candidates() const { return candidates_; }
+
+ private:
+  struct Family;
+  bool ReadQuad(const Image& image, const Family& family,
+                const std::array<Eigen::Vector2d, 4>& dots, double noise,
+                AprilTagReading* reading) const;
+
+  std::vector<std::unique_ptr<Family>> families_;
+  AprilTileReadOptions options_;
+  mutable int candidates_ = 0;
 };
 
 // Image of tag `id` of a family as cells (0 black, 255 white), row-major,

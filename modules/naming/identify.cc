@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "modules/codes/dot4.h"
@@ -101,6 +102,7 @@ void IdentifyOptions::Check() const {
   accept.Check("IdentifyOptions.accept");
   split.Check("IdentifyOptions.split");
   focal.Check("IdentifyOptions.focal");
+  apriltag_read.Check();
 }
 
 struct TargetIdentifier::Work {
@@ -126,8 +128,28 @@ TargetIdentifier::TargetIdentifier(const std::vector<ObjectModel>& objects,
     }
   }
   if (codebook_.has_apriltag36h11 || codebook_.has_apriltag41h12) {
-    apriltag_.reset(new AprilTagDecoder(
-        codebook_.has_apriltag36h11, codebook_.has_apriltag41h12, options_.apriltag));
+    apriltag_reader_ = std::make_unique<AprilTileReader>(codebook_.has_apriltag36h11,
+                                                         codebook_.has_apriltag41h12,
+                                                         options_.apriltag_read);
+    // The AprilTag tiles' dot squares: mean side over dot diameter.
+    april_side_over_dot_ = {std::numeric_limits<double>::infinity(), 0.0};
+    for (const CodedTile& tile : codebook_.tiles) {
+      if (tile.family == CodeFamily::kDot4 || !(tile.dot_diameter_mm > 0)) continue;
+      const ObjectModel& object = objects_[tile.object];
+      double side = 0;
+      for (int k = 0; k < 4; ++k) {
+        side += 0.25 * (object.targets[tile.targets[k]].xyz -
+                        object.targets[tile.targets[(k + 1) % 4]].xyz)
+                           .norm();
+      }
+      const double ratio = side / tile.dot_diameter_mm;
+      april_side_over_dot_.first = std::min(april_side_over_dot_.first, ratio);
+      april_side_over_dot_.second = std::max(april_side_over_dot_.second, ratio);
+    }
+    if (options_.apriltag_whole_image) {
+      apriltag_ = std::make_unique<AprilTagDecoder>(
+          codebook_.has_apriltag36h11, codebook_.has_apriltag41h12, options_.apriltag);
+    }
   }
 }
 
@@ -454,8 +476,16 @@ void TargetIdentifier::ReadTiles(const Image& image, const Camera& camera,
   }
   const Clock::time_point t_april = Clock::now();
   stats->tiles_ms = Ms(t_dot4, t_april);
-  if (apriltag_ && options_.decode_apriltags && !image.empty()) {
-    for (const AprilTagReading& r : apriltag_->Decode(image)) {
+  if (apriltag_reader_ && options_.decode_apriltags && !image.empty()) {
+    std::vector<AprilTagReading> readings =
+        apriltag_reader_->Read(image, *w.blobs.blobs, w.blobs.usable,
+                               april_side_over_dot_.first, april_side_over_dot_.second);
+    stats->apriltag_candidates = apriltag_reader_->candidates();
+    if (apriltag_) {
+      const std::vector<AprilTagReading> whole = apriltag_->Decode(image);
+      readings.insert(readings.end(), whole.begin(), whole.end());
+    }
+    for (const AprilTagReading& r : readings) {
       const int tile = codebook_.Find(r.family, r.id);
       if (tile < 0) continue;
       ++stats->apriltag_readings;

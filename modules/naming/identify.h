@@ -187,8 +187,13 @@ struct FocalSearchOptions {
 struct IdentifyOptions {
   Dot4DecodeOptions dot4;
   AprilTagOptions apriltag;
-  // Read AprilTag tiles when objects carry them and an image is given.
+  AprilTileReadOptions apriltag_read;
+  // Read AprilTag tiles when objects carry them and an image is given: at
+  // the blobs (AprilTileReader), and with libapriltag on the whole image
+  // when apriltag_whole_image is set (the earlier reader: about 150 times
+  // the detection's time, and blind to small tags after its decimation).
   bool decode_apriltags = true;
+  bool apriltag_whole_image = false;
   double min_blob_quality = 0.0;
   // Blobs whose peak rises less than this above their background (8-bit DN;
   // times 256 for 16-bit images) are not named: film near its entrance-angle
@@ -218,7 +223,8 @@ struct ObjectSighting {
 struct IdentifyStats {
   int blobs = 0;
   int usable_blobs = 0;
-  int dot4_candidates = 0;  // quadruples reading as a code of the objects
+  int dot4_candidates = 0;      // quadruples reading as a code of the objects
+  int apriltag_candidates = 0;  // four blobs about a film blob, sampled as a tag
   int apriltag_readings = 0;
   int seeds = 0;            // tile readings with four blobs
   int tiles_confirmed = 0;  // readings whose four blobs got their names from the pose
@@ -277,8 +283,10 @@ class TargetIdentifier {
   std::vector<ObjectModel> objects_;
   IdentifyOptions options_;
   CodeBook codebook_;
-  std::vector<double> dot4_diameter_mm_;  // by dot4 id, 0 when not used
-  std::unique_ptr<AprilTagDecoder> apriltag_;
+  std::vector<double> dot4_diameter_mm_;       // by dot4 id, 0 when not used
+  std::unique_ptr<AprilTagDecoder> apriltag_;  // apriltag_whole_image only
+  std::unique_ptr<AprilTileReader> apriltag_reader_;
+  std::pair<double, double> april_side_over_dot_{0, 0};  // min, max over the tiles
   std::unique_ptr<Work> work_;
   std::unique_ptr<naming::FocalHistory> focal_history_;  // without intrinsics
 };

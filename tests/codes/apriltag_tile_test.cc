@@ -297,10 +297,14 @@ std::vector<View> TileViews() {
 }
 
 // The blobs the identifier gets: DetectBlobs on the full image (dots, and
-// the tags' white cells and border pieces the detector reports as clutter).
+// the tags' white cells and border pieces the detector reports as clutter),
+// the rejected ones too as the frame pipeline gives them (the tag's film is
+// one: AprilTileReader looks for dots about it).
 std::vector<Blob> NamingBlobs(const Image& full, DetectWorkspace* workspace) {
   std::vector<Blob> blobs;
-  DetectBlobs(full, DetectOptions(), workspace, &blobs);
+  DetectOptions options;
+  options.keep_rejected = true;
+  DetectBlobs(full, options, workspace, &blobs);
   return blobs;
 }
 
