@@ -449,9 +449,9 @@ std::vector<AprilTagReading> AprilTileReader::Read(const Image& image,
     // A tile's neighbouring dots: one side of its square away, its side
     // between min and max_side_over_dot dot sizes (the major axis, which
     // a tilt does not shorten), the side itself shortened by a tilt to 60
-    // degrees down to half.
+    // degrees down to half, and small dots' images grown by the blur.
     const double si = size(i);
-    const double lo = 0.45 * min_side_over_dot * si;
+    const double lo = 0.3 * min_side_over_dot * si;
     const double hi = 1.15 * max_side_over_dot * si;
     near.clear();
     const auto [w0, w1] = window(blobs[i].u, hi);

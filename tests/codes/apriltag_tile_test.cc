@@ -15,9 +15,11 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <random>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -476,6 +478,115 @@ TEST(AprilTagTile, NamesTheTileDotsAndUncodedTargets) {
     EXPECT_EQ(stats.tiles_confirmed, 1);
     ExpectAllNamed(object, camera, r.view.T_camera_object, r.blobs, names, stats);
   }
+}
+
+// The camera's image as a cell's 5 MP cameras form it, blurred and noisy:
+// a Gaussian PSF of sigma 0.8 px, the film dimmed to half (far from the
+// flash: film 104 DN, dots 129, ink 16, plate 9), read noise of 2 DN and
+// shot noise of 4 e-/DN, from a fixed seed.
+Image CellImage(const Image& sharp, uint64_t seed) {
+  const double sigma = 0.8;
+  const int radius = 3;
+  std::vector<double> kernel(2 * radius + 1);
+  double sum = 0;
+  for (int k = -radius; k <= radius; ++k)
+    sum += kernel[k + radius] = std::exp(-0.5 * k * k / (sigma * sigma));
+  for (double& k : kernel) k /= sum;
+  const int w = sharp.width, h = sharp.height;
+  std::vector<double> a(static_cast<size_t>(w) * h), b(a.size());
+  for (size_t i = 0; i < a.size(); ++i)
+    a[i] = kBackground + 0.5 * (sharp.data8[i] - kBackground);
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      double v = 0;
+      for (int k = -radius; k <= radius; ++k)
+        v += kernel[k + radius] * a[r * w + std::clamp(c + k, 0, w - 1)];
+      b[r * w + c] = v;
+    }
+  }
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  Image out = sharp;
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      double v = 0;
+      for (int k = -radius; k <= radius; ++k)
+        v += kernel[k + radius] * b[std::clamp(r + k, 0, h - 1) * w + c];
+      v += unit(rng) * std::sqrt(4.0 + v / 4.0);
+      out.data8[static_cast<size_t>(r) * w + c] =
+          static_cast<uint8_t>(std::clamp(v + 0.5, 0.0, 255.0));
+    }
+  }
+  return out;
+}
+
+// At the cell's distances: a 40 mm tag of 40 to 60 px (its cells 5 to 7.5
+// px, fewer along a tilt) through a camera of a 5 MP cell's focal length
+// (3200 px; the image cut to 800 x 600 about the tile), tilted to 60
+// degrees about three axes and turned in its plane, blurred and noisy.
+// Every view's tag is read at its dots and every target named.
+TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
+  const ObjectModel object = TileObject();
+  const Scene scene = SceneOf(object, Eigen::Vector2d(60, 60));
+  Camera camera = TestCamera();
+  camera.fx = camera.fy = 3200;
+  IdentifyOptions options;
+  TargetIdentifier identifier({object}, options);
+  DetectWorkspace workspace;
+  int views = 0, read = 0;
+  double detect_ms = 0, april_ms = 0;
+  std::printf("tags read at their dots (tag px x tilt deg):\n");
+  for (const int tag_px : {40, 50, 60}) {
+    const double z = camera.fx * 2 * kHalfBorderMm / tag_px;
+    std::printf("  %2d px:", tag_px);
+    for (const int tilt : {0, 30, 45, 60}) {
+      int here = 0, n = 0;
+      for (const Eigen::Vector3d& axis : std::vector<Eigen::Vector3d>{
+               Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+               Eigen::Vector3d(1, 1, 0)}) {
+        for (const int turn : {0, 70, 160, 250}) {
+          const View view =
+              Facing(std::to_string(tag_px) + " px, tilt " + std::to_string(tilt) +
+                         ", turn " + std::to_string(turn),
+                     tilt, axis, Eigen::Vector3d(3, -2, z));
+          const Eigen::Matrix3d spin =
+              Eigen::AngleAxisd(turn * M_PI / 180, Eigen::Vector3d::UnitZ())
+                  .toRotationMatrix();
+          Rigid3d T = view.T_camera_object;
+          T = Rigid3d::FromRotationTranslation(T.RotationMatrix() * spin,
+                                               T.translation);
+          SCOPED_TRACE(view.label);
+          const Image image =
+              CellImage(RenderScene(scene, camera, T),
+                        static_cast<uint64_t>(1000 * tag_px + 10 * tilt + turn));
+          const auto t0 = std::chrono::steady_clock::now();
+          const std::vector<Blob> blobs = NamingBlobs(image, &workspace);
+          detect_ms += std::chrono::duration<double, std::milli>(
+                           std::chrono::steady_clock::now() - t0)
+                           .count();
+          IdentifyStats stats;
+          const std::vector<std::string> names =
+              identifier.Identify(image, blobs, &camera, &stats);
+          april_ms += stats.apriltag_ms;
+          ++n;
+          ++views;
+          if (stats.apriltag_readings == 1) {
+            ++here;
+            ++read;
+          }
+          EXPECT_EQ(stats.apriltag_readings, 1);
+          ExpectAllNamed(object, camera, T, blobs, names, stats);
+        }
+      }
+      std::printf("  %2d deg %2d/%2d", tilt, here, n);
+    }
+    std::printf("\n");
+  }
+  // The cost is measured on whole 5 MP images by `retrotrack bench codes`.
+  std::printf(
+      "  %d of %d views read; reading %.3f ms per image, detection %.3f ms "
+      "(800 x 600)\n",
+      read, views, april_ms / views, detect_ms / views);
 }
 
 // The seed itself: the four dot blobs in the tile's order, found among the
