@@ -188,6 +188,7 @@ void AprilTileReadOptions::Check() const {
   CHECK_OPTION("AprilTileReadOptions", max_size_ratio, max_size_ratio >= 1);
   CHECK_OPTION("AprilTileReadOptions", max_corner_offset,
                max_corner_offset > 0 && max_corner_offset < 0.5);
+  CHECK_OPTION("AprilTileReadOptions", perspective_offset, perspective_offset >= 0);
 }
 
 namespace {
@@ -271,6 +272,7 @@ struct AprilTileReader::Family {
   std::vector<CellBits> codes;  // codes[4 * id + r]: tag id turned r times
   CellBits white{0, 0}, black{0, 0}, data{0, 0};
   int num_white = 0, num_black = 0;
+  std::vector<int> probe;  // four white and four black cells, spread round
 
   // Tag coordinates of sample s (0..4) of cell i.
   Eigen::Vector2d SamplePoint(int i, int s) const {
@@ -321,6 +323,14 @@ AprilTileReader::AprilTileReader(bool tag36h11, bool tag41h12,
         SetCell(&family->data, i);
       }
     }
+    for (const CellBits* set : {&family->white, &family->black}) {
+      std::vector<int> members;
+      for (int i = 0; i < cells; ++i) {
+        if (Cell(*set, i)) members.push_back(i);
+      }
+      for (size_t k = 0; k < 4 && !members.empty(); ++k)
+        family->probe.push_back(members[(k * members.size()) / 4 + members.size() / 8]);
+    }
     families_.push_back(std::move(family));
   }
 }
@@ -353,6 +363,24 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
   };
   Eigen::Matrix3d H;
   if (!Homography4(tag, dots, &H)) return false;
+  // A first look at a few cells: every white one of the probe brighter
+  // than every black one, or four blobs that are no tile's dots.
+  {
+    double darkest_white = std::numeric_limits<double>::infinity();
+    double brightest_black = -darkest_white;
+    for (const int i : family.probe) {
+      const Eigen::Vector2d t = family.SamplePoint(i, 0);
+      const Eigen::Vector3d p = H * Eigen::Vector3d(t.x(), t.y(), 1.0);
+      double v = 0;
+      if (!(p.z() > 0) || !Sample(image, p.x() / p.z(), p.y() / p.z(), &v))
+        return false;
+      if (Cell(family.white, i))
+        darkest_white = std::min(darkest_white, v);
+      else
+        brightest_black = std::max(brightest_black, v);
+    }
+    if (!(darkest_white > brightest_black)) return false;
+  }
   std::vector<double> values;
   if (!sample_grid(H, &values)) return false;
   const int cells = family.n * family.n;
@@ -477,7 +505,12 @@ std::vector<AprilTagReading> AprilTileReader::Read(const Image& image,
         if (!(std::abs(cos_ab) < 0.866)) continue;
         const Eigen::Vector2d fourth = at(i) + ea + eb;
         const double diagonal = (ea + eb).norm();
-        const double tolerance = options_.max_corner_offset * diagonal;
+        // Off the parallelogram by the perspective across the tile, about
+        // the tile's angular size (its image over the focal length, here
+        // the image's width) times its image, and by the centres' noise.
+        const double tolerance = std::max(
+            2.0, options_.max_corner_offset * diagonal +
+                     options_.perspective_offset * diagonal * diagonal / image.width);
         int jc = -1;
         double best = tolerance;
         const auto [v0, v1] = window(fourth.x(), tolerance);

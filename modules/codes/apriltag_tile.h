@@ -108,8 +108,11 @@ struct AprilTileReadOptions {
   double min_relative_margin = 0.12;
   double min_contrast_noise = 5.0;
   double max_size_ratio = 1.8;  // of the four blobs' sizes
-  double max_corner_offset =
-      0.2;  // of the fourth dot from the parallelogram's, per diagonal
+  // The fourth dot within max_corner_offset diagonals of the parallelogram
+  // of the other three, plus perspective_offset times the diagonal's image
+  // over the image's width (the perspective across a tile).
+  double max_corner_offset = 0.04;
+  double perspective_offset = 1.0;
 
   void Check() const;
 };
