@@ -5,6 +5,7 @@
 
 #include "apps/command.h"
 #include "apps/commands.h"
+#include "bench/apriltag_bench.h"
 #include "bench/calibrate_bench.h"
 #include "bench/codes_bench.h"
 #include "bench/detect_bench.h"
@@ -172,7 +173,8 @@ int RunBench(int argc, char** argv) {
       std::strcmp(argv[1], "-h") == 0) {
     std::fprintf(
         argc < 2 ? stderr : stdout,
-        "usage: retrotrack bench <detect|render|tcp|codes|track|calibrate|run> "
+        "usage: retrotrack bench "
+        "<detect|render|tcp|codes|apriltag|track|calibrate|run> "
         "[--json] "
         "[options]\n"
         "  detect  detector accuracy (against truth and the Cramér-Rao bound) and "
@@ -182,6 +184,8 @@ int RunBench(int argc, char** argv) {
         "  render  images rendered per second per core by the simulator\n"
         "  tcp     Monte Carlo of the TCP methods against noise, cone and frames\n"
         "  codes   target naming on rendered views: rates, wrong names, time\n"
+        "  apriltag  AprilTag tiles on a dataset's images: the reader at the blobs\n"
+        "          against libapriltag on the whole image, time against detection\n"
         "  track   tracking (issue 12) on rendered frame sets of the cube and the\n"
         "          artefact: FrameTracker's time against detection + naming, frame\n"
         "          sets/s from a detections log (reading and tracking, one thread),\n"
@@ -214,6 +218,29 @@ int RunBench(int argc, char** argv) {
     return RunCommand(app, argc - 1, argv + 1, [&] { return RunTcpBench(o); });
   }
   if (which == "codes") return RunBenchCodes(argc - 1, argv + 1);
+  if (which == "apriltag") {
+    CLI::App app(
+        "AprilTag tiles on a dataset's images: AprilTileReader at the blobs against "
+        "libapriltag on the whole image, time per image against detection, tags read",
+        "retrotrack bench apriltag");
+    AprilTagBenchOptions o;
+    app.add_option("DATASET", o.dataset, "dataset folder (or its dataset.json)")
+        ->required();
+    app.add_option("--object", o.objects, "object file (repeatable)")->required();
+    app.add_option("--images", o.max_images, "images timed (the dataset's first)")
+        ->capture_default_str();
+    app.add_option("--repeats", o.repeats, "timings per image, the median kept")
+        ->capture_default_str();
+    bool reader_only = false;
+    app.add_flag("--reader-only", reader_only, "skip libapriltag on the whole image");
+    app.add_flag("--json", o.json, "last line: one JSON object");
+    SetHelpFooter(app, {"retrotrack bench apriltag plate_run --object plate.json "
+                        "--object calib/cube.json"});
+    return RunCommand(app, argc - 1, argv + 1, [&] {
+      o.whole_image = !reader_only;
+      return RunAprilTagBench(o);
+    });
+  }
   if (which == "track") return RunBenchTrack(argc - 1, argv + 1);
   if (which == "calibrate") return RunBenchCalibrate(argc - 1, argv + 1);
   if (which == "run") return RunBenchRun(argc - 1, argv + 1);
@@ -246,8 +273,8 @@ int RunBench(int argc, char** argv) {
     return RunCommand(app, argc - 1, argv + 1, [&] { return RunRenderBench(o); });
   }
   std::fprintf(stderr, "retrotrack bench: unknown benchmark '%s'%s\n", which.c_str(),
-               DidYouMean(which, {"detect", "render", "tcp", "codes", "track",
-                                  "calibrate", "run"})
+               DidYouMean(which, {"detect", "render", "tcp", "codes", "apriltag",
+                                  "track", "calibrate", "run"})
                    .c_str());
   return kExitUsage;
 }

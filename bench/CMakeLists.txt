@@ -5,6 +5,7 @@ retrotrack_add_library(retrotrack_bench
     render_bench.cc
     opencv_peers.cc
     codes_bench.cc
+    apriltag_bench.cc
     track_bench.cc
     calibrate_bench.cc
     run_bench.cc

@@ -232,8 +232,8 @@ bool Homography4(const std::array<Eigen::Vector2d, 4>& src,
     b(2 * k) = u;
     b(2 * k + 1) = v;
   }
-  const Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
-  if (!lu.isInvertible()) return false;
+  const Eigen::PartialPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
+  if (!(std::abs(lu.determinant()) > 1e-12)) return false;
   const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
   *H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
   return H->allFinite();
@@ -343,13 +343,17 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
   std::array<Eigen::Vector2d, 4> tag;
   for (int k = 0; k < 4; ++k) tag[k] = AprilTileDotTag(family.family, k);
   // The tag's grid as seen through the homography of the dots in the given
-  // order (dot k <- dots[k]); the order's rotation is found below.
-  const auto sample_grid = [&](const Eigen::Matrix3d& H, std::vector<double>* values) {
+  // order (dot k <- dots[k]); the order's rotation is found below. Data
+  // cells take `data_samples` samples (1 or 5), the fixed ones, which set
+  // the white and black levels together, one each.
+  const auto sample_grid = [&](const Eigen::Matrix3d& H, int data_samples,
+                               std::vector<double>* values) {
     const int cells = family.n * family.n;
     values->resize(cells);
     for (int i = 0; i < cells; ++i) {
+      const int samples = Cell(family.data, i) ? data_samples : 1;
       double sum = 0;
-      for (int s = 0; s < 5; ++s) {
+      for (int s = 0; s < samples; ++s) {
         const Eigen::Vector2d t = family.SamplePoint(i, s);
         const Eigen::Vector3d p = H * Eigen::Vector3d(t.x(), t.y(), 1.0);
         double v = 0;
@@ -357,7 +361,7 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
           return false;
         sum += v;
       }
-      (*values)[i] = sum / 5;
+      (*values)[i] = sum / samples;
     }
     return true;
   };
@@ -382,7 +386,7 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
     if (!(darkest_white > brightest_black)) return false;
   }
   std::vector<double> values;
-  if (!sample_grid(H, &values)) return false;
+  if (!sample_grid(H, 5, &values)) return false;
   const int cells = family.n * family.n;
   double white = 0, black = 0;
   for (int i = 0; i < cells; ++i) {
@@ -420,16 +424,21 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
   // The grid matched tag `id` turned `turns` times: the dots, taken in that
   // many steps of the order, give the tag's own homography.
   const int id = best / 4;
-  for (int o = 0; o < 4; ++o) {
+  // Taking the dots one step on turns the sampled grid by a quarter, so the
+  // tag's own order is `turns` steps one way or the other; checked on the
+  // cells' centres.
+  const int turns = best % 4;
+  for (const int o : {(4 - turns) % 4, turns, (turns + 1) % 4, (turns + 3) % 4}) {
     std::array<Eigen::Vector2d, 4> turned;
     for (int k = 0; k < 4; ++k) turned[k] = dots[(k + o) % 4];
     Eigen::Matrix3d Ho;
-    if (!Homography4(tag, turned, &Ho) || !sample_grid(Ho, &values)) continue;
+    if (!Homography4(tag, turned, &Ho) || !sample_grid(Ho, 1, &values)) continue;
     CellBits g{0, 0};
     for (int i = 0; i < cells; ++i) {
       if (values[i] > threshold) SetCell(&g, i);
     }
-    if (Count(And(Xor(g, family.codes[4 * id]), family.data)) != best_hamming) continue;
+    if (Count(And(Xor(g, family.codes[4 * id]), family.data)) > options_.max_hamming)
+      continue;
     reading->family = family.family;
     reading->id = id;
     reading->hamming = best_hamming;
