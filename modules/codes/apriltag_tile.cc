@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <set>
 
 #include <Eigen/LU>
 
@@ -69,6 +70,10 @@ bool MatchAprilTileDots(const AprilTagReading& reading,
   const Eigen::Matrix3d H_tag_image = reading.H_image_tag.inverse();
   const size_t n = std::min(blob_uv.size(), usable.size());
   for (int k = 0; k < 4; ++k) {
+    if (k == reading.missing_dot) {
+      (*blobs)[k] = -1;
+      continue;
+    }
     double d1 = std::numeric_limits<double>::infinity(), d2 = d1;
     int best = -1;
     for (size_t b = 0; b < n; ++b) {
@@ -219,23 +224,31 @@ CellBits Rotate(const CellBits& bits, int n) {
   return out;
 }
 
-// The homography taking src[k] to dst[k] (four points, no three collinear);
-// false when degenerate.
-bool Homography4(const std::array<Eigen::Vector2d, 4>& src,
-                 const std::array<Eigen::Vector2d, 4>& dst, Eigen::Matrix3d* H) {
-  Eigen::Matrix<double, 8, 8> A;
-  Eigen::Matrix<double, 8, 1> b;
-  for (int k = 0; k < 4; ++k) {
-    const double x = src[k].x(), y = src[k].y(), u = dst[k].x(), v = dst[k].y();
-    A.row(2 * k) << x, y, 1, 0, 0, 0, -u * x, -u * y;
-    A.row(2 * k + 1) << 0, 0, 0, x, y, 1, -v * x, -v * y;
-    b(2 * k) = u;
-    b(2 * k + 1) = v;
-  }
-  const Eigen::PartialPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
-  if (!(std::abs(lu.determinant()) > 1e-12)) return false;
-  const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
-  *H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
+// The homography taking a tile's dot k, at s * corner k in tag
+// coordinates, to dots[k]; false when degenerate. In closed form through
+// the unit square (Heckbert's square-to-quad mapping): a few dozen
+// operations, as it is computed for every candidate.
+bool TileHomography(const std::array<Eigen::Vector2d, 4>& dots, double s,
+                    Eigen::Matrix3d* H) {
+  // Unit square (0,0), (1,0), (1,1), (0,1) -> dots 0..3.
+  const double x0 = dots[0].x(), y0 = dots[0].y(), x1 = dots[1].x(), y1 = dots[1].y();
+  const double x2 = dots[2].x(), y2 = dots[2].y(), x3 = dots[3].x(), y3 = dots[3].y();
+  const double dx1 = x1 - x2, dx2 = x3 - x2, dx3 = x0 - x1 + x2 - x3;
+  const double dy1 = y1 - y2, dy2 = y3 - y2, dy3 = y0 - y1 + y2 - y3;
+  const double det = dx1 * dy2 - dx2 * dy1;
+  if (!(std::abs(det) > 1e-12)) return false;
+  const double g = (dx3 * dy2 - dx2 * dy3) / det;
+  const double h = (dx1 * dy3 - dx3 * dy1) / det;
+  Eigen::Matrix3d Q;
+  Q << x1 - x0 + g * x1, x3 - x0 + h * x3, x0,  //
+      y1 - y0 + g * y1, y3 - y0 + h * y3, y0,   //
+      g, h, 1.0;
+  // Tag coordinates -> unit square: (-s, s) -> (0, 0), (s, -s) -> (1, 1).
+  Eigen::Matrix3d S;
+  S << 0.5 / s, 0, 0.5,  //
+      0, -0.5 / s, 0.5,  //
+      0, 0, 1;
+  *H = Q * S;
   return H->allFinite();
 }
 
@@ -337,11 +350,10 @@ AprilTileReader::AprilTileReader(bool tag36h11, bool tag41h12,
 
 AprilTileReader::~AprilTileReader() = default;
 
-bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
-                               const std::array<Eigen::Vector2d, 4>& dots, double noise,
-                               AprilTagReading* reading) const {
-  std::array<Eigen::Vector2d, 4> tag;
-  for (int k = 0; k < 4; ++k) tag[k] = AprilTileDotTag(family.family, k);
+AprilTileReader::Quad AprilTileReader::ReadQuad(
+    const Image& image, const Family& family,
+    const std::array<Eigen::Vector2d, 4>& dots, double noise,
+    AprilTagReading* reading) const {
   // The tag's grid as seen through the homography of the dots in the given
   // order (dot k <- dots[k]); the order's rotation is found below. Data
   // cells take `data_samples` samples (1 or 5), the fixed ones, which set
@@ -366,7 +378,7 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
     return true;
   };
   Eigen::Matrix3d H;
-  if (!Homography4(tag, dots, &H)) return false;
+  if (!TileHomography(dots, AprilTileDotScale(family.family), &H)) return Quad::kNoTag;
   // A first look at a few cells: every white one of the probe brighter
   // than every black one, or four blobs that are no tile's dots.
   {
@@ -377,16 +389,16 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
       const Eigen::Vector3d p = H * Eigen::Vector3d(t.x(), t.y(), 1.0);
       double v = 0;
       if (!(p.z() > 0) || !Sample(image, p.x() / p.z(), p.y() / p.z(), &v))
-        return false;
+        return Quad::kNoTag;
       if (Cell(family.white, i))
         darkest_white = std::min(darkest_white, v);
       else
         brightest_black = std::max(brightest_black, v);
     }
-    if (!(darkest_white > brightest_black)) return false;
+    if (!(darkest_white > brightest_black)) return Quad::kNoTag;
   }
   std::vector<double> values;
-  if (!sample_grid(H, 5, &values)) return false;
+  if (!sample_grid(H, 5, &values)) return Quad::kNoTag;
   const int cells = family.n * family.n;
   double white = 0, black = 0;
   for (int i = 0; i < cells; ++i) {
@@ -397,7 +409,7 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
   black /= std::max(1, family.num_black);
   const double contrast = white - black;
   if (!(contrast > options_.min_contrast_noise * noise) || !(contrast > 0))
-    return false;
+    return Quad::kNoTag;
   const double threshold = 0.5 * (white + black);
   CellBits grid{0, 0};
   for (int i = 0; i < cells; ++i) {
@@ -405,7 +417,7 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
   }
   const int border_errors = Count(Xor(And(grid, family.white), family.white)) +
                             Count(And(grid, family.black));
-  if (border_errors > options_.max_border_errors) return false;
+  if (border_errors > options_.max_border_errors) return Quad::kNoTag;
   int best = -1, best_hamming = options_.max_hamming + 1;
   for (size_t k = 0; k < family.codes.size(); ++k) {
     const int h = Count(And(Xor(grid, family.codes[k]), family.data));
@@ -414,13 +426,13 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
       best = static_cast<int>(k);
     }
   }
-  if (best < 0) return false;
+  if (best < 0) return Quad::kTagLike;
   double margin = 0.5;
   for (int i = 0; i < cells; ++i) {
     if (Cell(family.data, i))
       margin = std::min(margin, std::abs(values[i] - threshold) / contrast);
   }
-  if (margin < options_.min_relative_margin) return false;
+  if (margin < options_.min_relative_margin) return Quad::kTagLike;
   // The grid matched tag `id` turned `turns` times: the dots, taken in that
   // many steps of the order, give the tag's own homography.
   const int id = best / 4;
@@ -432,7 +444,10 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
     std::array<Eigen::Vector2d, 4> turned;
     for (int k = 0; k < 4; ++k) turned[k] = dots[(k + o) % 4];
     Eigen::Matrix3d Ho;
-    if (!Homography4(tag, turned, &Ho) || !sample_grid(Ho, 1, &values)) continue;
+    if (!TileHomography(turned, AprilTileDotScale(family.family), &Ho) ||
+        !sample_grid(Ho, 1, &values)) {
+      continue;
+    }
     CellBits g{0, 0};
     for (int i = 0; i < cells; ++i) {
       if (values[i] > threshold) SetCell(&g, i);
@@ -444,16 +459,15 @@ bool AprilTileReader::ReadQuad(const Image& image, const Family& family,
     reading->hamming = best_hamming;
     reading->decision_margin = margin;
     reading->H_image_tag = Ho;
-    return true;
+    return Quad::kRead;
   }
-  return false;
+  return Quad::kTagLike;
 }
 
-std::vector<AprilTagReading> AprilTileReader::Read(const Image& image,
-                                                   const std::vector<Blob>& blobs,
-                                                   const std::vector<char>& usable,
-                                                   double min_side_over_dot,
-                                                   double max_side_over_dot) const {
+std::vector<AprilTagReading> AprilTileReader::Read(
+    const Image& image, const std::vector<Blob>& blobs, const std::vector<char>& usable,
+    double min_side_over_dot, double max_side_over_dot,
+    std::vector<std::array<int, 4>>* unread) const {
   std::vector<AprilTagReading> readings;
   candidates_ = 0;
   if (image.empty() || families_.empty()) return readings;
@@ -480,86 +494,130 @@ std::vector<AprilTagReading> AprilTileReader::Read(const Image& image,
         std::upper_bound(sorted_u.begin(), sorted_u.end(), u + r) - sorted_u.begin());
     return std::make_pair(lo, hi);
   };
-  std::vector<std::array<int, 4>> tried;
+  std::set<std::array<int, 4>> tried;
   std::vector<int> near;
-  for (int i : by_u) {
-    // A tile's neighbouring dots: one side of its square away, its side
-    // between min and max_side_over_dot dot sizes (the major axis, which
-    // a tilt does not shorten), the side itself shortened by a tilt to 60
-    // degrees down to half, and small dots' images grown by the blur.
-    const double si = size(i);
-    const double lo = 0.3 * min_side_over_dot * si;
-    const double hi = 1.15 * max_side_over_dot * si;
-    near.clear();
-    const auto [w0, w1] = window(blobs[i].u, hi);
-    for (size_t k = w0; k < w1; ++k) {
-      const int j = by_u[k];
-      if (j == i) continue;
-      const double d = (at(j) - at(i)).norm();
-      const double sj = size(j);
-      if (d < lo || d > hi || sj > options_.max_size_ratio * si ||
-          si > options_.max_size_ratio * sj) {
-        continue;
+  // Four dots first; then, from blobs no reading took, three dots and
+  // the fourth corner predicted.
+  std::vector<char> used(blobs.size(), 0);
+  for (int pass = 0; pass < (options_.read_three_dots ? 2 : 1); ++pass) {
+    for (int i : by_u) {
+      if (pass == 1 && used[i]) continue;
+      // A tile's neighbouring dots: one side of its square away, its side
+      // between min and max_side_over_dot dot sizes (the major axis, which
+      // a tilt does not shorten), the side itself shortened by a tilt to 60
+      // degrees down to half, and small dots' images grown by the blur.
+      const double si = size(i);
+      const double lo = 0.3 * min_side_over_dot * si;
+      const double hi = 1.15 * max_side_over_dot * si;
+      near.clear();
+      const auto [w0, w1] = window(blobs[i].u, hi);
+      for (size_t k = w0; k < w1; ++k) {
+        const int j = by_u[k];
+        if (j == i) continue;
+        const double d = (at(j) - at(i)).norm();
+        const double sj = size(j);
+        if (d < lo || d > hi || sj > options_.max_size_ratio * si ||
+            si > options_.max_size_ratio * sj) {
+          continue;
+        }
+        near.push_back(j);
       }
-      near.push_back(j);
-    }
-    const int m = static_cast<int>(near.size());
-    for (int a = 0; a < m; ++a) {
-      for (int b = a + 1; b < m; ++b) {
-        const int ja = near[a], jb = near[b];
-        const Eigen::Vector2d ea = at(ja) - at(i), eb = at(jb) - at(i);
-        // Two sides of a parallelogram from blob i, between 30 and 150
-        // degrees apart; the fourth corner opposite i.
-        const double cos_ab = ea.dot(eb) / (ea.norm() * eb.norm());
-        if (!(std::abs(cos_ab) < 0.866)) continue;
-        const Eigen::Vector2d fourth = at(i) + ea + eb;
-        const double diagonal = (ea + eb).norm();
-        // Off the parallelogram by the perspective across the tile, about
-        // the tile's angular size (its image over the focal length, here
-        // the image's width) times its image, and by the centres' noise.
-        const double tolerance = std::max(
-            2.0, options_.max_corner_offset * diagonal +
-                     options_.perspective_offset * diagonal * diagonal / image.width);
-        int jc = -1;
-        double best = tolerance;
-        const auto [v0, v1] = window(fourth.x(), tolerance);
-        for (size_t k = v0; k < v1; ++k) {
-          const int j = by_u[k];
-          if (j == i || j == ja || j == jb) continue;
-          const double d = (at(j) - fourth).norm();
-          if (d <= best) {
-            best = d;
-            jc = j;
+      const int m = static_cast<int>(near.size());
+      for (int a = 0; a < m; ++a) {
+        for (int b = a + 1; b < m; ++b) {
+          const int ja = near[a], jb = near[b];
+          const Eigen::Vector2d ea = at(ja) - at(i), eb = at(jb) - at(i);
+          // Two sides of a parallelogram from blob i, between 30 and 150
+          // degrees apart; the fourth corner opposite i.
+          const double cos_ab = ea.dot(eb) / (ea.norm() * eb.norm());
+          if (!(std::abs(cos_ab) < 0.866)) continue;
+          const Eigen::Vector2d fourth = at(i) + ea + eb;
+          const double diagonal = (ea + eb).norm();
+          // Off the parallelogram by the perspective across the tile, about
+          // the tile's angular size (its image over the focal length, here
+          // the image's width) times its image, and by the centres' noise.
+          const double tolerance = std::max(
+              2.0, options_.max_corner_offset * diagonal +
+                       options_.perspective_offset * diagonal * diagonal / image.width);
+          int jc = -1;
+          double best = tolerance;
+          const auto [v0, v1] = window(fourth.x(), tolerance);
+          for (size_t k = v0; k < v1; ++k) {
+            const int j = by_u[k];
+            if (j == i || j == ja || j == jb) continue;
+            const double d = (at(j) - fourth).norm();
+            if (d <= best) {
+              best = d;
+              jc = j;
+            }
           }
-        }
-        if (jc < 0) continue;
-        std::array<int, 4> key = {i, ja, jb, jc};
-        std::sort(key.begin(), key.end());
-        if (std::find(tried.begin(), tried.end(), key) != tried.end()) continue;
-        tried.push_back(key);
-        // The four by decreasing angle about their centre: tag corners
-        // k = 0..3 run that way in the image (y is down in both).
-        const Eigen::Vector2d centre = 0.25 * (at(i) + at(ja) + at(jb) + at(jc));
-        std::array<std::pair<double, int>, 4> q;
-        int k = 0;
-        for (int j : {i, ja, jb, jc}) {
-          const Eigen::Vector2d e = at(j) - centre;
-          q[k++] = {std::atan2(e.y(), e.x()), j};
-        }
-        std::sort(q.begin(), q.end(),
-                  [](const auto& x, const auto& y) { return x.first > y.first; });
-        std::array<Eigen::Vector2d, 4> dots;
-        double noise = 0;
-        for (int j = 0; j < 4; ++j) {
-          dots[j] = at(q[j].second);
-          noise = std::max(noise, blobs[q[j].second].noise);
-        }
-        ++candidates_;
-        for (const auto& family : families_) {
-          AprilTagReading r;
-          if (ReadQuad(image, *family, dots, std::max(noise, 0.5), &r)) {
-            readings.push_back(r);
-            break;
+          // No blob there: the fourth dot too faint, or merged with the
+          // tag's film; the tag may still read with that corner predicted,
+          // when the other three are about a tile's square (sides within a
+          // factor 3, as a tilt to 70 degrees leaves them).
+          const bool predicted = jc < 0;
+          if (predicted != (pass == 1)) continue;
+          if (predicted) {
+            // The longer side keeps 0.79 of a side under a tilt to 60
+            // degrees about any axis; blur grows a dot's image by a third
+            // at most: a dot4 tile's dots (closer) do not pass.
+            const double ratio = ea.norm() / eb.norm();
+            if (used[ja] || used[jb] || ratio < 1.0 / 3 || ratio > 3 ||
+                std::max(ea.norm(), eb.norm()) < 0.6 * min_side_over_dot * si) {
+              continue;
+            }
+          }
+          std::array<int, 4> key = {i, ja, jb, jc};
+          std::sort(key.begin(), key.end());
+          if (!tried.insert(key).second) continue;
+          // The four by decreasing angle about their centre: tag corners
+          // k = 0..3 run that way in the image (y is down in both).
+          const auto corner = [&](int j) { return j >= 0 ? at(j) : fourth; };
+          const Eigen::Vector2d centre = 0.25 * (at(i) + at(ja) + at(jb) + corner(jc));
+          std::array<std::pair<double, int>, 4> q;
+          int k = 0;
+          for (int j : {i, ja, jb, jc}) {
+            const Eigen::Vector2d e = corner(j) - centre;
+            q[k++] = {std::atan2(e.y(), e.x()), j};
+          }
+          std::sort(q.begin(), q.end(),
+                    [](const auto& x, const auto& y) { return x.first > y.first; });
+          std::array<Eigen::Vector2d, 4> dots;
+          double noise = 0;
+          for (int j = 0; j < 4; ++j) {
+            dots[j] = corner(q[j].second);
+            if (q[j].second >= 0) noise = std::max(noise, blobs[q[j].second].noise);
+          }
+          ++candidates_;
+          bool tag_like = false;
+          for (const auto& family : families_) {
+            AprilTagReading r;
+            const Quad quad = ReadQuad(image, *family, dots, std::max(noise, 0.5), &r);
+            if (quad == Quad::kRead) {
+              if (predicted) {
+                // The dot whose predicted image is the corner without a blob.
+                double nearest = std::numeric_limits<double>::infinity();
+                for (int d = 0; d < 4; ++d) {
+                  const double e = (r.DotImage(d) - fourth).norm();
+                  if (e < nearest) {
+                    nearest = e;
+                    r.missing_dot = d;
+                  }
+                }
+              }
+              readings.push_back(r);
+              for (int j = 0; j < 4; ++j) {
+                if (q[j].second >= 0) used[q[j].second] = 1;
+              }
+              tag_like = false;
+              break;
+            }
+            tag_like = tag_like || quad == Quad::kTagLike;
+          }
+          if (tag_like && !predicted && unread != nullptr) {
+            std::array<int, 4> order;
+            for (int j = 0; j < 4; ++j) order[j] = q[j].second;
+            unread->push_back(order);
           }
         }
       }

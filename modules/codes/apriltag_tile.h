@@ -41,7 +41,11 @@ struct AprilTagReading {
   int hamming = 0;
   double decision_margin = 0;
   Eigen::Matrix3d H_image_tag = Eigen::Matrix3d::Identity();  // tag coords -> pixels
-  Eigen::Vector2d DotImage(int k) const;                      // predicted dot k
+  // AprilTileReader: the dot (0..3) read from no blob, its image the
+  // parallelogram's fourth corner (too faint, or merged with the film); -1
+  // when all four were blobs.
+  int missing_dot = -1;
+  Eigen::Vector2d DotImage(int k) const;  // predicted dot k
 };
 
 struct AprilTagOptions {
@@ -62,7 +66,8 @@ struct AprilTagOptions {
 // parts of the border can be blobs) do not compete: blobs whose tag
 // coordinates lie inside the dots' square shrunk by 0.3 (tag36h11's white
 // border ends 0.35 inside it, tagStandard41h12's outer data ring 0.4).
-// Returns true, with four distinct blobs, when every dot is found; *blobs is
+// Returns true, with four distinct blobs, when every dot is found (the
+// reading's missing_dot, if any, left out: its blob is -1); *blobs is
 // undefined otherwise.
 bool MatchAprilTileDots(const AprilTagReading& reading,
                         const std::vector<Eigen::Vector2d>& blob_uv,
@@ -113,6 +118,9 @@ struct AprilTileReadOptions {
   // over the image's width (the perspective across a tile).
   double max_corner_offset = 0.04;
   double perspective_offset = 1.0;
+  // Read a tag from three dots and the fourth corner their parallelogram
+  // predicts, when no blob is there (AprilTagReading::missing_dot).
+  bool read_three_dots = true;
 
   void Check() const;
 };
@@ -128,16 +136,24 @@ class AprilTileReader {
   // of a tile's dot square over its dots' diameter lies in [min, max]
   // (the code book's tiles). The readings' homographies map the tile's
   // dots onto the blobs they were read from.
-  std::vector<AprilTagReading> Read(const Image& image, const std::vector<Blob>& blobs,
-                                    const std::vector<char>& usable,
-                                    double min_side_over_dot,
-                                    double max_side_over_dot) const;
+  // unread (may be null): the four blobs of each candidate that looks like
+  // a tag (its fixed cells right, its contrast enough) but gave no code,
+  // in the order of tag corners k = 0..3 up to a rotation: a tile whose tag
+  // is too small or too oblique to read, for naming to try as any tile.
+  std::vector<AprilTagReading> Read(
+      const Image& image, const std::vector<Blob>& blobs,
+      const std::vector<char>& usable, double min_side_over_dot,
+      double max_side_over_dot,
+      std::vector<std::array<int, 4>>* unread = nullptr) const;
   // How many four-dot candidates the last Read sampled.
   int candidates() const { return candidates_; }
 
  private:
   struct Family;
-  bool ReadQuad(const Image& image, const Family& family,
+  // kNoTag: not a tag's image; kTagLike: its fixed cells and contrast are a
+  // tag's but no code reads; kRead: *reading set.
+  enum class Quad { kNoTag, kTagLike, kRead };
+  Quad ReadQuad(const Image& image, const Family& family,
                 const std::array<Eigen::Vector2d, 4>& dots, double noise,
                 AprilTagReading* reading) const;
 

@@ -10,8 +10,8 @@
 // the tolerance to every other code) and when the affine map that carries the
 // code's dots onto the blobs predicts dot images of the size measured.
 // Readings are candidates: sets may share blobs, and a reading can still be
-// a chance arrangement of dots from two tiles; the object stage (modules/naming/identify.h)
-// decides with the pose.
+// a chance arrangement of dots from two tiles; the object stage
+// (modules/naming/identify.h) decides with the pose.
 #pragma once
 
 #include <array>

@@ -346,7 +346,8 @@ void CountSightings(const NamingModel& model, const std::vector<PoseResult>& res
     bool confirmed = results.size() > static_cast<size_t>(tile.object) &&
                      results[tile.object].count > 0;
     for (int k = 0; k < 4 && confirmed; ++k) {
-      confirmed = results[tile.object].blob_of_target[tile.targets[k]] == seed.blobs[k];
+      confirmed = seed.blobs[k] < 0 ||
+                  results[tile.object].blob_of_target[tile.targets[k]] == seed.blobs[k];
     }
     if (confirmed) {
       ++stats->tiles_confirmed;
@@ -477,9 +478,11 @@ void TargetIdentifier::ReadTiles(const Image& image, const Camera& camera,
   const Clock::time_point t_april = Clock::now();
   stats->tiles_ms = Ms(t_dot4, t_april);
   if (apriltag_reader_ && options_.decode_apriltags && !image.empty()) {
+    std::vector<std::array<int, 4>> unread;
     std::vector<AprilTagReading> readings =
         apriltag_reader_->Read(image, *w.blobs.blobs, w.blobs.usable,
-                               april_side_over_dot_.first, april_side_over_dot_.second);
+                               april_side_over_dot_.first, april_side_over_dot_.second,
+                               options_.name_unread_apriltags ? &unread : nullptr);
     stats->apriltag_candidates = apriltag_reader_->candidates();
     if (apriltag_) {
       const std::vector<AprilTagReading> whole = apriltag_->Decode(image);
@@ -493,8 +496,24 @@ void TargetIdentifier::ReadTiles(const Image& image, const Camera& camera,
       // gated, unrivalled, blobs on the tag itself left out).
       Seed s;
       s.tile = tile;
+      if (r.missing_dot >= 0) s.missing_uv = r.DotImage(r.missing_dot);
       if (MatchAprilTileDots(r, w.blobs.uv, w.blobs.usable, &s.blobs))
         w.seeds.push_back(s);
+    }
+    // Tiles that look like one but whose tag did not read: each AprilTag
+    // tile of the code book in each rotation.
+    stats->apriltag_unread = static_cast<int>(unread.size());
+    for (const std::array<int, 4>& quad : unread) {
+      for (size_t t = 0; t < codebook_.tiles.size(); ++t) {
+        if (codebook_.tiles[t].family == CodeFamily::kDot4) continue;
+        for (int turn = 0; turn < 4; ++turn) {
+          Seed s;
+          s.tile = static_cast<int>(t);
+          s.coded = false;
+          for (int k = 0; k < 4; ++k) s.blobs[k] = quad[(k + turn) % 4];
+          w.seeds.push_back(s);
+        }
+      }
     }
   }
   stats->apriltag_ms = Ms(t_april, Clock::now());

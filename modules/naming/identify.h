@@ -194,6 +194,11 @@ struct IdentifyOptions {
   // the detection's time, and blind to small tags after its decimation).
   bool decode_apriltags = true;
   bool apriltag_whole_image = false;
+  // Four blobs that look like an AprilTag tile whose tag does not read (too
+  // small, too oblique) seed every AprilTag tile in each rotation; such a
+  // pose is accepted only with a second agreeing tile reading, besides the
+  // confirmation and coverage every pose needs.
+  bool name_unread_apriltags = true;
   double min_blob_quality = 0.0;
   // Blobs whose peak rises less than this above their background (8-bit DN;
   // times 256 for 16-bit images) are not named: film near its entrance-angle
@@ -226,6 +231,7 @@ struct IdentifyStats {
   int dot4_candidates = 0;      // quadruples reading as a code of the objects
   int apriltag_candidates = 0;  // four blobs about a film blob, sampled as a tag
   int apriltag_readings = 0;
+  int apriltag_unread = 0;  // candidates that look like a tile but read no code
   int seeds = 0;            // tile readings with four blobs
   int tiles_confirmed = 0;  // readings whose four blobs got their names from the pose
   int tiles_dropped = 0;    // readings the pose disagreed with

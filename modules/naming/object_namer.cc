@@ -87,7 +87,8 @@ std::vector<Rigid3d> ObjectNamer::SeedPoses(const Seed& seed) const {
   std::array<Eigen::Vector2d, 4> xn;
   for (int k = 0; k < 4; ++k) {
     xyz[k] = object.targets[tile.targets[k]].xyz;
-    xn[k] = xn_[seed.blobs[k]];
+    xn[k] = seed.blobs[k] >= 0 ? xn_[seed.blobs[k]]
+                               : setup_.camera.ImageToNormalized(seed.missing_uv);
   }
   return PlanarPoses(xyz, xn, setup_.camera.fx, kIppeAlternativePx, kIppeFailurePx);
 }
@@ -227,6 +228,7 @@ bool ObjectNamer::Evaluate(const Seed& seed, const Rigid3d& T0,
   result->T_camera_object = T;
   result->rms_px = Residuals(object, T, match);
   result->seed_tile = seed.tile;
+  result->coded_seed = seed.coded;
   result->blob_of_target = std::move(match);
   result->confirming = Confirming(*result);
   // Targets in view, weighted by how surely they would be detected (see
@@ -269,6 +271,9 @@ bool ObjectNamer::Accepted(const PoseResult& r) const {
   const PoseAcceptOptions& o = model_.options.accept;
   if (!(r.rms_px <= setup_.max_rms_px && r.count >= o.min_coverage * r.sought))
     return false;
+  // Grown from a tile whose tag was not read: only the geometry says which
+  // tile and rotation it is, so another reading must agree.
+  if (!r.coded_seed && r.tiles < 2) return false;
   if (o.name_unconfirmed_tiles) return true;
   if (!setup_.intrinsics) {
     // Without intrinsics the focal length is fitted to the same matches
@@ -290,7 +295,7 @@ int ObjectNamer::TilesAgreeing(int object_index, const std::vector<Seed>& seeds,
     if (tile.object != object_index) continue;
     bool same = true;
     for (int k = 0; k < 4 && same; ++k)
-      same = blob_of_target[tile.targets[k]] == seed.blobs[k];
+      same = seed.blobs[k] < 0 || blob_of_target[tile.targets[k]] == seed.blobs[k];
     agreeing += same;
   }
   return agreeing;
@@ -309,8 +314,9 @@ bool ObjectNamer::NameObject(int object_index, const std::vector<Seed>& seeds,
           [](const PoseResult& a, const PoseResult& b) { return a.count < b.count; });
       bool explained = true;
       for (int k = 0; k < 4 && explained; ++k) {
-        explained = top.blob_of_target[model_.book.tiles[seed.tile].targets[k]] ==
-                    seed.blobs[k];
+        explained = seed.blobs[k] < 0 ||
+                    top.blob_of_target[model_.book.tiles[seed.tile].targets[k]] ==
+                        seed.blobs[k];
       }
       if (explained) continue;
     }

@@ -26,6 +26,13 @@ namespace naming {
 struct Seed {
   int tile = 0;
   std::array<int, 4> blobs{};
+  // False: four blobs that look like an AprilTag tile whose tag could not be
+  // read, tried as this tile in this rotation (one seed per tile and
+  // rotation); a pose grown from it needs a second agreeing reading.
+  bool coded = true;
+  // An AprilTag tile read from three dots: blobs[k] is -1 for the fourth,
+  // whose image (pixels) the tag's homography predicts here.
+  Eigen::Vector2d missing_uv = Eigen::Vector2d::Zero();
 };
 
 // A pose of one object and the matches it makes.
@@ -33,8 +40,9 @@ struct PoseResult {
   Rigid3d T_camera_object;
   std::vector<int> blob_of_target;  // -1: not matched
   int count = 0;
-  int confirming = 0;  // matched targets outside the seed tile
-  int seed_tile = -1;  // the tile reading the pose was grown from
+  int confirming = 0;      // matched targets outside the seed tile
+  int seed_tile = -1;      // the tile reading the pose was grown from
+  bool coded_seed = true;  // that reading's code was read (Seed::coded)
   // Another pose names the matched blobs alike but predicts other targets
   // elsewhere (a face seen nearly frontally); only the agreed names remain.
   std::vector<char> disputed;  // per target; empty when no rival disputes any
