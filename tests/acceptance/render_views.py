@@ -12,9 +12,9 @@ quirks does not pass here for free.
 usage: render_views.py OUT_DIR [--scenes N] [--cameras 4] [--seed S]
                        [--objects DIR] [--jobs J] [--rig ring|mixed]
                        [--max-tilt-deg T] [--min-cameras M]
-                       [--scenario objects|calibration|probing] [--hard-lenses]
+                       [--scenario objects|calibration|probing|plate] [--hard-lenses]
                        [--target-error-mm E] [--positions P] [--repeats R]
-                       [--frames-per-direction F]
+                       [--frames-per-direction F] [--distance-mm LO HI] [--no-cube]
 
 Without the options from --rig on (the defaults: --rig ring, uniform random
 rotations, every camera, --scenario objects) the output for a seed is the
@@ -200,6 +200,53 @@ motion's code is in probing_motion.py):
   draws were made again. --scenes does not apply (frames: positions x
   repeats x 8 x frames per direction); --max-tilt-deg and --rig neither.
 
+Opt-in model (AprilTag tiles at a cell's distances, issue 17; the plate's
+code is in plate_scene.py):
+- --scenario plate: a plate (OUT_DIR/plate.json, written by this script)
+  beside the cube (cube.json of --objects), seen by five cameras (--cameras)
+  of the default ring's lens draw (2448 x 2048, fx 3000-3400 px, the same
+  distortion) placed on one side of the volume: azimuths evenly over a
+  60 degree arc (+-5 degrees jitter), elevations 5-45 degrees one camera
+  per 8 degree slice in a shuffled order, distance uniform in 2500-3500 mm
+  from the volume centre (--distance-mm LO HI), looking at the centre
+  (20 mm jitter), roll +-3 degrees. The flash is set for the distance
+  (peak_1500 is the peak at the camera's distance, as for the calibration
+  scenario: 150-250 DN face-on at the volume centre).
+- The plate: 220 x 220 mm, its body box z in [-6, 0], targets on z = 0
+  facing +z. Four tag36h11 tiles 2 x 2, ids 3, 17 (top row, x = -55 and
+  +55 mm, y = +55), 42, 99 (y = -55), in the project's tile geometry
+  (docs/TARGETS.md): tag coordinates +-1 at the black border's outer edge,
+  a 40 mm tag (+-1 = +-20 mm), dot k (P<id>.<k+1>) at 1.6 x corner k,
+  corners (-1, 1), (1, 1), (1, -1), (-1, -1), tag (x, y) at (cx, cy) +
+  (x, -y) * 20 mm (y down as printed). The film is cut at the white border
+  (+-1.25, +-25 mm): white cells and the white ring are film, black cells
+  ink on the film at 8-12% of its brightness (one draw per render), the
+  plate outside the film dark (the background, like every body here).
+  Cells from OpenCV's aruco DICT_APRILTAG_36h11 marker turned by 180
+  degrees (libapriltag's apriltag_to_image orientation; all 587 ids
+  compared with libapriltag). Eight uncoded dots U1..U8 at (2, 3), (-4,
+  98), (98, 6), (3, -100), (-100, -4), (1, 52), (100, -98), (-98, 100) mm.
+  Every dot 6 mm. The film is rendered like a disc: each of 8 x 8
+  sub-samples per pixel meets the film's plane through the lens, is looked
+  up in the cells and tested against the other bodies, blurred by the PSF,
+  scaled by film(angle), range and vignetting at the tag's centre; glints
+  keep clear of it.
+- Per frame: the plate's origin uniform in +-(250, 250, 150) mm, its normal
+  uniform over the cone of half-angle 45 degrees (--max-tilt-deg) around
+  the direction from its origin to the cameras' centroid, a uniform roll
+  about it; the cube 270-330 mm beside it (the horizontal perpendicular to
+  that direction, either side), +-50 mm in height, at a uniform random
+  rotation; resampled until both are in view of every camera (--min-cameras)
+  as in the other scenarios. --no-cube leaves the cube out.
+- OUT_DIR/plate_tiles.json: per image and tile the tag's size in pixels (the
+  mean side of its projected +-1 square), its tilt (the film's normal
+  against the ray from the tile's centre to the camera), range, whether
+  the film is in front and inside the image and how many of its 4 corners
+  and centre a body hides. truth.json's "render" adds "scenario",
+  "max_tilt_deg", "distance_mm", "ink_fraction", "plate_tilt_deg" (per
+  frame, from the centroid's direction), "cameras_centroid" and per camera
+  "peak_ref_mm".
+
 Truth rows (image_point_columns): camera, frame, target, u, v, diameter_px
 (f * diameter / depth), centroid_du, centroid_dv (noise-free intensity centroid
 of the target's own image minus (u, v)), peak_dn (noise-free peak above the
@@ -222,6 +269,7 @@ import cv2
 import numpy as np
 
 import calib_lenses
+import plate_scene
 import probing_motion
 
 W, H = 2448, 2048
@@ -365,8 +413,9 @@ def camera_dict(rng, idx, W, H, K, dist, pose, r_corner):
     }
 
 
-def make_camera(rng, idx, n_cams):
-    """A camera of the default ring (identical 2448 x 2048 cameras)."""
+def make_camera(rng, idx, n_cams, pose_fn=None):
+    """A camera of the default ring (identical 2448 x 2048 cameras), or with
+    the same lens draw placed by pose_fn(rng) when given (--scenario plate)."""
     while True:
         k1 = rng.uniform(-0.11, -0.06)
         k2 = rng.uniform(-0.02, 0.08)
@@ -383,7 +432,10 @@ def make_camera(rng, idx, n_cams):
         disp = np.linalg.norm(proj.reshape(-1, 2) - corners, axis=1).max()
         if 20.0 <= disp <= 40.0:
             break
-    pose = ring_pose(rng, idx, n_cams, (18, 32), (1550, 1800), 3)
+    if pose_fn is None:
+        pose = ring_pose(rng, idx, n_cams, (18, 32), (1550, 1800), 3)
+    else:
+        pose = pose_fn(rng)
     r_corner = math.hypot(max(cx + 0.5, W - 0.5 - cx) / fx, max(cy + 0.5, H - 0.5 - cy) / fy)
     return camera_dict(rng, idx, W, H, K, dist, pose, r_corner)
 
@@ -482,7 +534,7 @@ class Objects:
     def __init__(self, files):
         self.objs = []
         for f in files:
-            o = json.load(open(f))
+            o = json.load(open(f)) if isinstance(f, str) else f
             body = o.get("body")
             tg = o["targets"]
             self.objs.append({
@@ -494,6 +546,7 @@ class Objects:
                 "diam": np.array([t["diameter"] for t in tg], float),
                 "bmin": np.array(body["box_min"], float) if body else None,
                 "bmax": np.array(body["box_max"], float) if body else None,
+                "tags": plate_scene.tag_patches(o),
             })
 
 
@@ -555,19 +608,23 @@ def listed(c, g):
 
 
 def sample_scene(rng, objs, cams, max_tries=2000, rotation=random_rotation, min_cams=None,
-                 half=(300.0, 300.0, 200.0)):
-    """Object poses, origins uniform in +-half (mm); each object in view of
-    every camera (min_cams None) or of at least min_cams cameras: its body
-    centre projects 30 px inside the image and it has a listed target there."""
+                 half=(300.0, 300.0, 200.0), draw_poses=None):
+    """Object poses, origins uniform in +-half (mm), or drawn by
+    draw_poses(rng) when given; each object in view of every camera
+    (min_cams None) or of at least min_cams cameras: its body centre
+    projects 30 px inside the image and it has a listed target there."""
     hi = np.array(half, float)
     lo = -hi
     need = len(cams) if min_cams is None else min(min_cams, len(cams))
     for _ in range(max_tries):
-        t = [rng.uniform(lo, hi) for _ in objs.objs]
-        if any(np.linalg.norm(t[a] - t[b]) < 260.0
-               for a in range(len(t)) for b in range(a + 1, len(t))):
-            continue
-        poses = [(rotation(rng), ti) for ti in t]
+        if draw_poses is not None:
+            poses = draw_poses(rng)
+        else:
+            t = [rng.uniform(lo, hi) for _ in objs.objs]
+            if any(np.linalg.norm(t[a] - t[b]) < 260.0
+                   for a in range(len(t)) for b in range(a + 1, len(t))):
+                continue
+            poses = [(rotation(rng), ti) for ti in t]
         wt = world_targets(objs, poses)
         seen = np.zeros(len(objs.objs), int)
         for ci, c in enumerate(cams):
@@ -682,6 +739,61 @@ def render_target(c, g, objs, wt):
     return x0, y0, patch, full_area / float(SS * SS)
 
 
+def render_tag(c, k, tag, objs, wt, ink):
+    """Noise-free image of one AprilTag's film (plate_scene.tag_patches) of
+    object k, before brightness: white film 1, black cells `ink`, off the
+    film 0, 8 x 8 sub-samples per pixel, each sub-sample's ray meeting the
+    film's plane and tested against the other bodies, blurred by the PSF.
+    Returns (x0, y0, patch, u, v, angle, range, radius_px) or None; (u, v)
+    is the film centre's projection, radius_px the farthest film corner's
+    distance from it."""
+    W, H = c["W"], c["H"]
+    R, t = wt[k]["R"], wt[k]["t"]
+    centre = R @ tag["centre"] + t
+    xa, ya, n = R @ tag["x_axis"], R @ tag["y_axis"], R @ tag["normal"]
+    ray = c["C"] - centre
+    rng_mm = float(np.linalg.norm(ray))
+    angle = math.degrees(math.acos(float(np.clip(n @ ray / rng_mm, -1, 1))))
+    if angle >= 90.0:
+        return None
+    b = plate_scene.FILM_HALF
+    film = np.array([centre + b * (x * xa + y * ya) for x, y in plate_scene.CORNERS])
+    zc = (film @ c["R"].T + c["t"])[:, 2]
+    pc = c["R"] @ centre + c["t"]
+    if (zc <= 1.0).any() or math.hypot(pc[0] / pc[2], pc[1] / pc[2]) >= 1.2 * c["r_corner"]:
+        return None
+    poly = project(c, film)
+    u, v = project(c, centre[None])[0]
+    margin = 3.5 * c["psf"] + 2
+    x0 = int(math.floor(poly[:, 0].min() - margin))
+    x1 = int(math.ceil(poly[:, 0].max() + margin))
+    y0 = int(math.floor(poly[:, 1].min() - margin))
+    y1 = int(math.ceil(poly[:, 1].max() + margin))
+    if x1 < 0 or y1 < 0 or x0 >= W or y0 >= H or (x1 - x0) > 600 or (y1 - y0) > 600:
+        return None
+    w, h = x1 - x0 + 1, y1 - y0 + 1
+    sub = (np.arange(SS) + 0.5) / SS - 0.5
+    us = (np.arange(x0, x1 + 1)[:, None] + sub[None, :]).ravel()
+    vs = (np.arange(y0, y1 + 1)[:, None] + sub[None, :]).ravel()
+    uu, vv = np.meshgrid(us, vs)
+    pts = np.stack([uu.ravel(), vv.ravel()], axis=-1).reshape(-1, 1, 2)
+    xn = cv2.undistortPointsIter(pts, c["K"], c["dist"], None, None,
+                                 (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-10))
+    d = np.c_[xn.reshape(-1, 2), np.ones(len(pts))] @ c["R"]     # camera -> world directions
+    X = c["C"] + (((centre - c["C"]) @ n) / (d @ n))[:, None] * d
+    p = X - centre
+    val = plate_scene.cell_values(tag, (p @ xa) / (xa @ xa), (p @ ya) / (ya @ ya), ink)
+    on = np.nonzero(val > 0)[0]
+    if len(on) == 0:
+        return None
+    hid = hidden_mask(objs, wt, c["C"], X[on], np.full(len(on), k))
+    val[on[hid]] = 0.0
+    cov = val.reshape(h, SS, w, SS).mean(axis=(1, 3)).astype(np.float32)
+    patch = cv2.GaussianBlur(cov, (0, 0), c["psf"], borderType=cv2.BORDER_CONSTANT)
+    radius = float(np.hypot(poly[:, 0] - u, poly[:, 1] - v).max())
+    return x0, y0, patch, float(u), float(v), angle, rng_mm, radius
+
+
 def add_patch(img, x0, y0, patch):
     H, W = img.shape[:2]
     h, w = patch.shape
@@ -751,6 +863,18 @@ def render_view(frame, ci):
                      round(f * g["diam"] / g["z"], 3), round(cu - u, 6), round(cv - v, 6),
                      round(float(patch.max()), 2), round(float(g["angle"]), 3),
                      round(float(g["range"]), 2), round(min(1.0, vis_frac), 4)])
+    # AprilTag films (objects with apriltag36h11 tiles only), as bright as
+    # the discs' film at their angle and range; glints keep clear of them.
+    for k, o in enumerate(objs.objs):
+        for tag in o["tags"]:
+            r = render_tag(c, k, tag, objs, wt, G["ink"])
+            if r is None:
+                continue
+            x0, y0, patch, u, v, angle, rng_mm, radius = r
+            amp = (c["peak_1500"] * (c.get("peak_ref_mm", 1500.0) / rng_mm) ** 2
+                   * float(film(angle)) * float(vignetting(c, u, v)))
+            add_patch(signal, x0, y0, patch * np.float32(amp))
+            centres.append((u, v, radius))
     # Distractors.
     sig = c["psf"]
     obj_boxes = []
@@ -873,6 +997,67 @@ def probing_scenes(rng, objs, cams, a):
     return [f["poses"] for f in m.frames], frames, tcp, render
 
 
+def plate_render(a, objs, cams, scenes, centroid, distance):
+    """truth.json's "render" additions of --scenario plate; writes the
+    plate's object file (OUT_DIR/plate.json) and the tiles' views
+    (OUT_DIR/plate_tiles.json)."""
+    PLATE = G["plate"]            # the plate's index in the objects (after the cube)
+    o = objs.objs[PLATE]
+    nominal = plate_scene.plate_object()
+    json.dump(nominal, open(os.path.join(a.out, "plate.json"), "w"), indent=1)
+    tilts = []
+    for poses in scenes:
+        R, t = poses[PLATE]
+        d = centroid - t
+        tilts.append(round(math.degrees(math.acos(float(np.clip(
+            R[:, 2] @ d / np.linalg.norm(d), -1, 1)))), 3))
+    rows = []
+    for f, poses in enumerate(scenes):
+        wt = world_targets(objs, poses)
+        R, t = poses[PLATE]
+        hidden = (lambda wt_: lambda c, X: hidden_mask(objs, wt_, c["C"], X,
+                                                       np.full(len(X), PLATE)))(wt)
+        for r in plate_scene.tile_views(o["tags"], R, t, cams, project, hidden,
+                                        lambda c: (c["W"], c["H"])):
+            r["frame"] = f
+            rows.append(r)
+    cols = ["camera", "frame", "code", "targets", "size_px", "tilt_deg", "range_mm",
+            "facing", "in_image", "hidden_points"]
+    json.dump({"format": "render_views.plate_tiles/1",
+               "object": o["name"], "tag_border_mm": plate_scene.TAG_BORDER_MM,
+               "about": "per image and tile: size_px = mean side of the projected tag "
+                        "(+-1 square, the black border's outer edge), tilt_deg = film "
+                        "normal vs the ray from the tile centre to the camera, in_image = "
+                        "the film's corners in front and inside the image, hidden_points = "
+                        "of the film's 4 corners and centre, how many a body hides",
+               "columns": cols, "rows": [[r[k] for k in cols] for r in rows]},
+              open(os.path.join(a.out, "plate_tiles.json"), "w"))
+    return {"scenario": "plate", "max_tilt_deg": max_tilt_of(a), "distance_mm": list(distance),
+            "ink_fraction": G["ink"], "plate_tilt_deg": tilts,
+            "cameras_centroid": [float(v) for v in centroid]}
+
+
+def max_tilt_of(a):
+    return plate_scene.MAX_TILT_DEG if a.max_tilt_deg is None else a.max_tilt_deg
+
+
+def print_plate_summary(out, objs, cams, scenes):
+    """The tags' sizes and tilts over the images where a tile is in view."""
+    pt = json.load(open(os.path.join(out, "plate_tiles.json")))
+    cols = pt["columns"]
+    rows = [dict(zip(cols, r)) for r in pt["rows"]]
+    seen = [r for r in rows if r["facing"] and r["in_image"] and r["hidden_points"] == 0]
+    if not seen:
+        print("  plate: no tile in view")
+        return
+    size = np.percentile([r["size_px"] for r in seen], [0, 50, 100])
+    tilt = np.percentile([r["tilt_deg"] for r in seen], [0, 50, 100])
+    print("  plate: %d of %d tile views in view and unhidden; tag %.1f / %.1f / %.1f px, "
+          "tilt %.1f / %.1f / %.1f deg (min / median / max); cameras at %s mm"
+          % (len(seen), len(rows), size[0], size[1], size[2], tilt[0], tilt[1], tilt[2],
+             ", ".join("%.0f" % np.linalg.norm(c["C"]) for c in cams)))
+
+
 def _job(args):
     return args, render_view(*args)
 
@@ -884,7 +1069,8 @@ def main(argv):
     ap.add_argument("--scenes", type=int, default=None,
                     help="number of frames (default 20; not for --scenario probing)")
     ap.add_argument("--cameras", type=int, default=None,
-                    help="number of cameras (default 4; 5 for --scenario calibration and probing)")
+                    help="number of cameras (default 4; 5 for --scenario calibration, probing "
+                         "and plate)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--objects", default=os.path.normpath(os.path.join(here, "..", "..", "calib")),
                     help="folder with cube.json and artefact.json")
@@ -894,16 +1080,25 @@ def main(argv):
                          "mixed: five sensor sizes and lenses, see the module docstring")
     ap.add_argument("--max-tilt-deg", type=float, default=None,
                     help="objects at Rz(yaw) * a tilt of at most this many degrees "
-                         "(default: uniform random rotations)")
+                         "(default: uniform random rotations); --scenario plate: the plate's "
+                         "normal within this of the direction to the cameras' centroid "
+                         "(default 45)")
     ap.add_argument("--min-cameras", type=int, default=None,
                     help="each object in view of at least this many cameras "
                          "(default: every camera; 2 for --scenario calibration; all but one, "
                          "seen well, for --scenario probing)")
-    ap.add_argument("--scenario", choices=("objects", "calibration", "probing"),
+    ap.add_argument("--scenario", choices=("objects", "calibration", "probing", "plate"),
                     default="objects",
                     help="objects: the cube and the artefact (default); calibration: the "
                          "cube alone through the calibration volume; probing: the TCP "
-                         "protocol seen by the calibration rig; see the module docstring")
+                         "protocol seen by the calibration rig; plate: a plate of four "
+                         "AprilTag tiles beside the cube, cameras at 2.5-3.5 m; see the "
+                         "module docstring")
+    ap.add_argument("--no-cube", action="store_true",
+                    help="plate: the plate alone, without the cube")
+    ap.add_argument("--distance-mm", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="plate: the cameras' distance from the volume centre, uniform in "
+                         "[LO, HI] mm (default 2500 3500)")
     ap.add_argument("--hard-lenses", action="store_true",
                     help="calibration, probing: lenses with rational and thin-prism terms "
                          "(12 coefficients)")
@@ -919,9 +1114,18 @@ def main(argv):
     a = ap.parse_args(argv[1:])
     calibration = a.scenario == "calibration"
     probing = a.scenario == "probing"
+    plate = a.scenario == "plate"
     calib_rig = calibration or probing
     if calib_rig and a.rig is not None:
         ap.error("--rig does not apply to --scenario %s (the calibration rig)" % a.scenario)
+    if plate and a.rig is not None:
+        ap.error("--rig does not apply to --scenario plate (its own rig)")
+    if a.distance_mm is not None and not plate:
+        ap.error("--distance-mm needs --scenario plate")
+    if a.no_cube and not plate:
+        ap.error("--no-cube needs --scenario plate")
+    if a.distance_mm is not None and not 0 < a.distance_mm[0] <= a.distance_mm[1]:
+        ap.error("--distance-mm needs 0 < LO <= HI")
     if a.hard_lenses and not calib_rig:
         ap.error("--hard-lenses needs --scenario calibration or probing")
     if a.target_error_mm is not None and not a.target_error_mm >= 0.0:
@@ -945,18 +1149,22 @@ def main(argv):
         if a.scenes is None:
             a.scenes = 20
     if a.cameras is None:
-        a.cameras = 5 if calib_rig else 4
+        a.cameras = 5 if calib_rig or plate else 4
     if a.rig is None:
         a.rig = "ring"
     if a.cameras < 1 or (not probing and a.scenes < 1):
         ap.error("--scenes and --cameras must be positive")
     if a.max_tilt_deg is not None and not 0.0 <= a.max_tilt_deg <= 180.0:
         ap.error("--max-tilt-deg must be in [0, 180]")
+    if plate and a.max_tilt_deg is not None and not a.max_tilt_deg < 90.0:
+        ap.error("--max-tilt-deg must be below 90 for --scenario plate")
     if a.min_cameras is not None and not 1 <= a.min_cameras <= a.cameras:
         ap.error("--min-cameras must be in [1, --cameras]")
     t0 = time.time()
-    files = [os.path.join(a.objects, "cube.json")]
-    if not calibration:
+    files = [] if a.no_cube else [os.path.join(a.objects, "cube.json")]
+    if plate:
+        files.append(plate_scene.plate_object())
+    elif not calibration:
         files.append(os.path.join(a.objects, "artefact.json"))
     objs = Objects(files)
     if a.target_error_mm is not None:
@@ -964,7 +1172,26 @@ def main(argv):
     rng = np.random.default_rng(a.seed)
     scene_opts = {}
     max_tilt, min_cams = a.max_tilt_deg, a.min_cameras
-    if calib_rig:
+    G["ink"] = None
+    if plate:
+        # Cameras on one side of the volume, elevations one per slice in a
+        # shuffled order, the flash set for each camera's distance.
+        distance = tuple(a.distance_mm) if a.distance_mm else plate_scene.DISTANCE_MM
+        slots = rng.permutation(a.cameras)
+
+        def plate_pose(i):
+            return lambda r: plate_scene.camera_pose(r, i, a.cameras, int(slots[i]), distance)
+        cams = [make_camera(rng, i, a.cameras, plate_pose(i)) for i in range(a.cameras)]
+        for c in cams:
+            c["peak_ref_mm"] = float(np.linalg.norm(c["C"]))
+        G["ink"] = float(rng.uniform(*plate_scene.INK_FRACTION))
+        max_tilt = plate_scene.MAX_TILT_DEG if max_tilt is None else max_tilt
+        centroid = np.mean([c["C"] for c in cams], axis=0)
+        G["plate"] = len(objs.objs) - 1
+        scene_opts["draw_poses"] = plate_scene.pose_drawer(
+            centroid, max_tilt, random_rotation, plate_index=G["plate"],
+            cube_index=None if a.no_cube else 0)
+    elif calib_rig:
         # The probing scenario draws its cameras exactly as the calibration
         # scenario does (the same streams, in the same order): the same rig.
         hard_rng = np.random.default_rng([a.seed, HARD_LENS_SEED]) if a.hard_lenses else None
@@ -976,7 +1203,7 @@ def main(argv):
         max_tilt = CALIB_MAX_TILT_DEG if max_tilt is None else max_tilt
         min_cams = min(CALIB_MIN_CAMERAS, a.cameras) if min_cams is None else min_cams
         scene_opts["half"] = calib_lenses.CALIB_HALF
-    if max_tilt is not None:
+    if max_tilt is not None and not plate:
         scene_opts["rotation"] = lambda r: tilted_rotation(r, max_tilt)
     if min_cams is not None:
         scene_opts["min_cams"] = min_cams
@@ -1049,6 +1276,10 @@ def main(argv):
         truth["render"]["hard_lenses"] = a.hard_lenses
     if probing:
         truth["render"].update(probing_render)
+    if plate:
+        truth["render"].update(plate_render(a, objs, cams, scenes, centroid, distance))
+        for c in cams:
+            truth["render"]["cameras"][c["id"]]["peak_ref_mm"] = float(c["peak_ref_mm"])
     if calib_rig:
         for c in cams:
             truth["render"]["cameras"][c["id"]].update(
@@ -1065,6 +1296,8 @@ def main(argv):
     json.dump(truth, open(os.path.join(a.out, "truth.json"), "w"))
     if calib_rig:
         print_calibration_summary(cams, rows)
+    if plate:
+        print_plate_summary(a.out, objs, cams, scenes)
     print("render_views.py: wrote %s: %d frames x %d cameras, %d listed target images "
           "(%d rendered partly hidden or cut), %.1f s"
           % (a.out, a.scenes, len(cams), len(rows), partial, time.time() - t0))
