@@ -206,8 +206,8 @@ code is in plate_scene.py):
   beside the cube (cube.json of --objects), seen by five cameras (--cameras)
   of the default ring's lens draw (2448 x 2048, fx 3000-3400 px, the same
   distortion) placed on one side of the volume: azimuths evenly over a
-  60 degree arc (+-5 degrees jitter), elevations 5-45 degrees one camera
-  per 8 degree slice in a shuffled order, distance uniform in 2500-3500 mm
+  60 degree arc (+-5 degrees jitter), elevations 5-45 degrees, one camera
+  per equal slice (8 degrees for five) in a shuffled order, distance uniform in 2500-3500 mm
   from the volume centre (--distance-mm LO HI), looking at the centre
   (20 mm jitter), roll +-3 degrees. The flash is set for the distance
   (peak_1500 is the peak at the camera's distance, as for the calibration

@@ -4,7 +4,7 @@ truth.json (spec section 5): targets found, centre errors, names right and
 wrong. Written from the spec only.
 
 usage: score_detections.py DATASET DETECTIONS.csv [--json] [--min-peak-dn X]
-                           [--examples N]
+                           [--examples N] [--by-object]
 
 Truth rows are read by the names in truth.json's "image_point_columns" when
 it has them (view_angle_deg, peak_dn); without them the view angle is the
@@ -16,6 +16,11 @@ its image diameter) of its projected centre. --min-peak-dn X restricts the
 whose noise-free peak_dn >= X; the rows below X still count when judging
 names: a named blob is wrong unless a truth target of that name (any row of
 the image, whatever its peak) lies within the same distance of it.
+
+--by-object also prints the figures per object: visible, found, named right
+and wrong names (a wrong name counts for the object it names: `object/target`,
+or the object whose target has that name; a name of no object counts as
+"(unknown)").
 
 retrotrack's simulator also writes "faint_image_points" (same columns): targets
 it drew too faint to list as visible. A name on one of those is counted as
@@ -49,6 +54,7 @@ def main(argv):
     ap.add_argument("--min-peak-dn", type=float, default=None,
                     help="visible = truth rows whose peak_dn >= X")
     ap.add_argument("--examples", type=int, default=5, help="wrong names to list")
+    ap.add_argument("--by-object", action="store_true", help="also print the figures per object")
     a = ap.parse_args(argv[1:])
 
     truth = json.load(open(a.dataset + "/truth.json"))
@@ -79,6 +85,13 @@ def main(argv):
     errors = []
     wrong_examples = []
     angle_bins = defaultdict(lambda: [0, 0, 0])   # visible, named right, found
+    per_object = defaultdict(lambda: {"visible": 0, "found": 0, "named_right": 0,
+                                      "named_wrong": 0})
+    owner = {}            # target name (qualified and not) -> object
+    for oname, o in truth.get("objects", {}).items():
+        for t in o.get("targets", []):
+            owner["%s/%s" % (oname, t["name"])] = oname
+            owner.setdefault(t["name"], oname)
     for key in sorted(set(by_image) | set(det)):
         points = by_image.get(key, [])
         blobs = det.get(key, [])
@@ -86,8 +99,10 @@ def main(argv):
         for p in points:
             listed += 1
             vis = is_visible(p)
+            obj = per_object[p[2].split("/", 1)[0]]
             if vis:
                 visible += 1
+                obj["visible"] += 1
                 angle = p[i_angle] if len(p) > i_angle else 0.0
                 abin = min(8, int(angle // 10))
                 angle_bins[abin][0] += 1
@@ -106,10 +121,12 @@ def main(argv):
                 named_right_below += right
                 continue
             found += 1
+            obj["found"] += 1
             angle_bins[abin][2] += 1
             errors.append(best_d)
             if right:
                 named_right += 1
+                obj["named_right"] += 1
                 angle_bins[abin][1] += 1
         # Any named blob whose name is not the truth target there is wrong.
         truth_at = {}
@@ -133,6 +150,7 @@ def main(argv):
                     named_faint += 1
                     continue
                 named_wrong += 1
+                per_object[owner.get(b["name"], "(unknown)")]["named_wrong"] += 1
                 if len(wrong_examples) < a.examples:
                     # the nearest truth target, to tell a swap from a ghost
                     near = min(points, key=lambda p: math.hypot(u - p[3], v - p[4]), default=None)
@@ -156,6 +174,14 @@ def main(argv):
     print("named by viewing angle (deg): " + ", ".join(
         "%d-%d %.1f%% (%d)" % (10 * k, 10 * k + 10, 100.0 * n[1] / max(1, n[0]), n[0])
         for k, n in sorted(angle_bins.items())))
+    if a.by_object:
+        for oname, n in sorted(per_object.items()):
+            print("  %s: visible %d, found %d (%.2f%%), named right %d (%.2f%% of visible), "
+                  "wrong names %d" % (oname, n["visible"], n["found"],
+                                      100.0 * n["found"] / max(1, n["visible"]),
+                                      n["named_right"],
+                                      100.0 * n["named_right"] / max(1, n["visible"]),
+                                      n["named_wrong"]))
     for w in wrong_examples:
         print("  wrong:", w)
     if a.json:
@@ -167,6 +193,8 @@ def main(argv):
             "listed": listed, "min_peak_dn": a.min_peak_dn if i_peak is not None else None,
             "named_right_below_min_peak": named_right_below, "named_blobs": named_total,
             "found_fraction": found / max(1, visible),
+            **({"by_object": {k: dict(v) for k, v in sorted(per_object.items())}}
+               if a.by_object else {}),
             "by_angle": [{"from_deg": 10 * k, "to_deg": 10 * k + 10, "visible": n[0],
                           "found": n[2], "named_right": n[1]}
                          for k, n in sorted(angle_bins.items())],
