@@ -209,7 +209,8 @@ def tile_views(tags, R, t, cams, project, hidden, W_H):
     projected +-1 square), its tilt (the film's normal against the ray from
     the tile's centre to the camera), range, whether the film's corners are
     in front and inside the image, and how many of its 4 corners and centre
-    are hidden by a body."""
+    are hidden by a body; corners_uv: the +-1 square's corners k = 0..3
+    (tag coordinates CORNERS[k]) projected, pixels (spec section 1)."""
     rows = []
     for c in cams:
         W, H = W_H(c)
@@ -233,5 +234,6 @@ def tile_views(tags, R, t, cams, project, hidden, W_H):
             rows.append({"camera": c["id"], "code": tag["code"], "targets": tag["targets"],
                          "size_px": round(size, 3), "tilt_deg": round(tilt, 3),
                          "range_mm": round(rng_mm, 2), "facing": tilt < 90.0,
-                         "in_image": inside, "hidden_points": n_hidden})
+                         "in_image": inside, "hidden_points": n_hidden,
+                         "corners_uv": [[round(float(x), 4) for x in q] for q in uv]})
     return rows

@@ -15,6 +15,7 @@ usage: render_views.py OUT_DIR [--scenes N] [--cameras 4] [--seed S]
                        [--scenario objects|calibration|probing|plate] [--hard-lenses]
                        [--target-error-mm E] [--positions P] [--repeats R]
                        [--frames-per-direction F] [--distance-mm LO HI] [--no-cube]
+                       [--flash-ref-mm D]
 
 Without the options from --rig on (the defaults: --rig ring, uniform random
 rotations, every camera, --scenario objects) the output for a seed is the
@@ -207,11 +208,13 @@ code is in plate_scene.py):
   of the default ring's lens draw (2448 x 2048, fx 3000-3400 px, the same
   distortion) placed on one side of the volume: azimuths evenly over a
   60 degree arc (+-5 degrees jitter), elevations 5-45 degrees, one camera
-  per equal slice (8 degrees for five) in a shuffled order, distance uniform in 2500-3500 mm
-  from the volume centre (--distance-mm LO HI), looking at the centre
-  (20 mm jitter), roll +-3 degrees. The flash is set for the distance
-  (peak_1500 is the peak at the camera's distance, as for the calibration
-  scenario: 150-250 DN face-on at the volume centre).
+  per equal slice (8 degrees for five) in a shuffled order, distance
+  uniform in 2500-3500 mm from the volume centre (--distance-mm LO HI),
+  looking at the centre (20 mm jitter), roll +-3 degrees. The flash is set
+  for the distance (peak_1500 is the peak at the camera's distance, as for
+  the calibration scenario: 150-250 DN face-on at the volume centre);
+  --flash-ref-mm D makes it the peak at D mm instead (1500: the objects
+  scenario's flash, at 2.5-3.5 m 2.8-5.4 times dimmer).
 - The plate: 220 x 220 mm, its body box z in [-6, 0], targets on z = 0
   facing +z. Four tag36h11 tiles 2 x 2, ids 3, 17 (top row, x = -55 and
   +55 mm, y = +55), 42, 99 (y = -55), in the project's tile geometry
@@ -242,10 +245,12 @@ code is in plate_scene.py):
   mean side of its projected +-1 square), its tilt (the film's normal
   against the ray from the tile's centre to the camera), range, whether
   the film is in front and inside the image and how many of its 4 corners
-  and centre a body hides. truth.json's "render" adds "scenario",
+  and centre a body hides, and the projected corners of its +-1 square (in
+  corner order). truth.json's "render" adds "scenario",
   "max_tilt_deg", "distance_mm", "ink_fraction", "plate_tilt_deg" (per
   frame, from the centroid's direction), "cameras_centroid" and per camera
-  "peak_ref_mm".
+  "peak_ref_mm". Scored by score_plate.py (naming by tag size and tilt);
+  plate_tags.py reads the tags with libapriltag alone.
 
 Truth rows (image_point_columns): camera, frame, target, u, v, diameter_px
 (f * diameter / depth), centroid_du, centroid_dv (noise-free intensity centroid
@@ -1022,14 +1027,16 @@ def plate_render(a, objs, cams, scenes, centroid, distance):
             r["frame"] = f
             rows.append(r)
     cols = ["camera", "frame", "code", "targets", "size_px", "tilt_deg", "range_mm",
-            "facing", "in_image", "hidden_points"]
+            "facing", "in_image", "hidden_points", "corners_uv"]
     json.dump({"format": "render_views.plate_tiles/1",
                "object": o["name"], "tag_border_mm": plate_scene.TAG_BORDER_MM,
                "about": "per image and tile: size_px = mean side of the projected tag "
                         "(+-1 square, the black border's outer edge), tilt_deg = film "
                         "normal vs the ray from the tile centre to the camera, in_image = "
                         "the film's corners in front and inside the image, hidden_points = "
-                        "of the film's 4 corners and centre, how many a body hides",
+                        "of the film's 4 corners and centre, how many a body hides, "
+                        "corners_uv = the +-1 square's corners k (tag coordinates (-1, 1), "
+                        "(1, 1), (1, -1), (-1, -1)) projected",
                "columns": cols, "rows": [[r[k] for k in cols] for r in rows]},
               open(os.path.join(a.out, "plate_tiles.json"), "w"))
     return {"scenario": "plate", "max_tilt_deg": max_tilt_of(a), "distance_mm": list(distance),
@@ -1094,6 +1101,10 @@ def main(argv):
                          "protocol seen by the calibration rig; plate: a plate of four "
                          "AprilTag tiles beside the cube, cameras at 2.5-3.5 m; see the "
                          "module docstring")
+    ap.add_argument("--flash-ref-mm", type=float, default=None,
+                    help="plate: each camera's peak_1500 is the face-on peak at this range "
+                         "(default: at the camera's own distance; 1500 gives the objects "
+                         "scenario's flash, 3-5x dimmer at 2.5-3.5 m)")
     ap.add_argument("--no-cube", action="store_true",
                     help="plate: the plate alone, without the cube")
     ap.add_argument("--distance-mm", type=float, nargs=2, default=None, metavar=("LO", "HI"),
@@ -1124,6 +1135,8 @@ def main(argv):
         ap.error("--distance-mm needs --scenario plate")
     if a.no_cube and not plate:
         ap.error("--no-cube needs --scenario plate")
+    if a.flash_ref_mm is not None and not (plate and a.flash_ref_mm > 0):
+        ap.error("--flash-ref-mm needs --scenario plate and a positive range")
     if a.distance_mm is not None and not 0 < a.distance_mm[0] <= a.distance_mm[1]:
         ap.error("--distance-mm needs 0 < LO <= HI")
     if a.hard_lenses and not calib_rig:
@@ -1183,7 +1196,8 @@ def main(argv):
             return lambda r: plate_scene.camera_pose(r, i, a.cameras, int(slots[i]), distance)
         cams = [make_camera(rng, i, a.cameras, plate_pose(i)) for i in range(a.cameras)]
         for c in cams:
-            c["peak_ref_mm"] = float(np.linalg.norm(c["C"]))
+            c["peak_ref_mm"] = (float(np.linalg.norm(c["C"])) if a.flash_ref_mm is None
+                                else a.flash_ref_mm)
         G["ink"] = float(rng.uniform(*plate_scene.INK_FRACTION))
         max_tilt = plate_scene.MAX_TILT_DEG if max_tilt is None else max_tilt
         centroid = np.mean([c["C"] for c in cams], axis=0)
