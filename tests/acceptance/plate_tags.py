@@ -10,7 +10,12 @@ in the project's order (corner k at tag coordinates (-1, 1), (1, 1),
 through retrotrack.
 
 usage: plate_tags.py DATASET [--decimate 2] [--max-hamming 1] [--min-margin 30]
-                     [--lib libapriltag.so.3]
+                     [--lib libapriltag.so.3] [--detections DET.csv] [--plate NAME]
+
+With --detections (a detections log of the same dataset, spec section 6)
+the images are also counted by how many of the plate's tags libapriltag
+read there against whether the log names any target of the plate (--plate,
+default "plate") in that image.
 
 --decimate, --max-hamming and --min-margin default to the values
 modules/codes/apriltag_tile.h documents for the project's decoder
@@ -20,9 +25,9 @@ put (0, 0) at the first pixel's corner, spec section 1 at its centre: 0.5 px
 is subtracted from its corners.
 """
 import argparse
+import csv
 import ctypes
 import json
-import math
 import os
 import sys
 from collections import defaultdict
@@ -98,6 +103,8 @@ def main(argv):
     ap.add_argument("--min-margin", type=float, default=30.0)
     ap.add_argument("--lib", default="libapriltag.so.3")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--detections", help="detections log: images by tags read and plate named")
+    ap.add_argument("--plate", default="plate")
     a = ap.parse_args(argv[1:])
     ds = json.load(open(os.path.join(a.dataset, "dataset.json")))
     pt = json.load(open(os.path.join(a.dataset, "plate_tiles.json")))
@@ -110,12 +117,14 @@ def main(argv):
     stats = {"size": defaultdict(lambda: [0, 0, 0, []]), "tilt": defaultdict(lambda: [0, 0, 0, []])}
     views = found = read = 0
     corner_err, rotated, others = [], 0, 0
+    read_in_image = {}
     for (cam, frame), tiles in sorted(by_image.items()):
         path = os.path.join(a.dataset, ds["images"].format(camera=cam, frame=frame))
         dets = dec.detect(cv2.imread(path, cv2.IMREAD_UNCHANGED))
         by_id = {d["id"]: d for d in dets}
         ids = {int(t["code"].split(":")[1]) for t in tiles}
         others += sum(1 for d in dets if d["id"] not in ids)
+        read_in_image[(cam, frame)] = 0
         for t in tiles:
             views += 1
             d = by_id.get(int(t["code"].split(":")[1]))
@@ -128,6 +137,7 @@ def main(argv):
             found += 1
             ok = d["margin"] >= a.min_margin
             read += ok
+            read_in_image[(cam, frame)] += ok
             for k, label in keys:
                 stats[k][label][1] += 1
                 stats[k][label][2] += ok
@@ -154,6 +164,23 @@ def main(argv):
             ms = ("%5.1f %5.1f" % (np.median(m), np.percentile(m, 10))) if m else "    -     -"
             print("    %-10s %6d %5.1f%% %5.1f%%  %s" % (label, v, 100.0 * f / max(1, v),
                                                       100.0 * r / max(1, v), ms))
+    if a.detections:
+        named = set()
+        prefix = a.plate + "/"
+        names = {a.plate + "/" + t["name"] for t in
+                 json.load(open(os.path.join(a.dataset, "truth.json")))["objects"][a.plate]["targets"]}
+        short = {n.split("/", 1)[1] for n in names}
+        with open(a.detections) as f:
+            for r in csv.DictReader(f):
+                if r["name"].startswith(prefix) or r["name"] in short:
+                    named.add((r["camera"], int(r["frame"])))
+        table = defaultdict(lambda: [0, 0])
+        for key, n in read_in_image.items():
+            table[min(n, 2)][key in named] += 1
+        print("  images by tags read (margin >= %g): plate not named / named in %s"
+              % (a.min_margin, a.detections))
+        for n, label in ((0, "0 tags"), (1, "1 tag"), (2, "2-4 tags")):
+            print("    %-9s %4d / %4d" % (label, table[n][0], table[n][1]))
     if a.json:
         print(json.dumps({"views": views, "found": found, "read": read,
                           "corner_err_max_px": float(max(corner_err)) if corner_err else None,

@@ -114,6 +114,8 @@ def main(argv):
     by_size = defaultdict(lambda: defaultdict(int))
     by_tilt = defaultdict(lambda: defaultdict(int))
     tile_named = defaultdict(lambda: [0, 0])    # (bin kind, label) -> [views, named]
+    plate_images = [0, 0]                        # images with a visible plate target, named
+    lost_where_named = defaultdict(int)          # plate targets not named where the plate is
     images = set(by_image) | set(det)
     for key in sorted(images):
         points = by_image.get(key, [])
@@ -157,6 +159,7 @@ def main(argv):
             if t is None or math.hypot(u - t[0], v - t[1]) > max(1.0, 0.25 * t[2]):
                 wrong[owner.get(b["name"], "(unknown)")] += 1
         views = defaultdict(list)
+        plate_seen = False
         for p in points:
             if p[col["peak_dn"]] < a.min_peak_dn:
                 continue
@@ -165,6 +168,9 @@ def main(argv):
             if o == "unnamed":
                 o = "unnamed_object_named" if obj in named_objects else "unnamed_object_unnamed"
             if obj == a.plate:
+                plate_seen = True
+                if a.plate in named_objects and o != "named":
+                    lost_where_named[o] += 1
                 kind = "tile" if p[2] in tile_of else "uncoded"
             else:
                 kind = obj
@@ -178,6 +184,9 @@ def main(argv):
                     table[label][o] += 1
                     table[label]["visible"] += 1
                 views[tile_of[p[2]]].append(o)
+        if plate_seen:
+            plate_images[0] += 1
+            plate_images[1] += a.plate in named_objects
         for code, outs in views.items():
             if len(outs) != 4:
                 continue
@@ -208,6 +217,10 @@ def main(argv):
                  c["unnamed_object_unnamed"], c["unnamed_object_named"],
                  c["rejected_merged"], pct(c["rejected_merged"], v), c["rejected_other"],
                  c["no_blob"]))
+    print("  plate named in %d of %d images with a visible plate target; where it is named, "
+          "%d of its visible targets are not (%s)"
+          % (plate_images[1], plate_images[0], sum(lost_where_named.values()),
+             ", ".join("%s %d" % kv for kv in sorted(lost_where_named.items())) or "-"))
     for title, table, names, k in (("tag size", by_size, SIZE_LABELS, "size"),
                                    ("tilt", by_tilt, TILT_LABELS, "tilt")):
         print("  tile dots by %-8s   visible  named  unnamed  merged  other | tile views  "
@@ -235,6 +248,8 @@ def main(argv):
         print(json.dumps({
             "min_peak_dn": a.min_peak_dn, "images": len(images),
             "counts": {k: dict(v) for k, v in counts.items()}, "wrong": dict(wrong),
+            "plate_images": plate_images[0], "plate_named_images": plate_images[1],
+            "lost_where_named": dict(lost_where_named),
             "tile_dots_by_size": {k: dict(v) for k, v in by_size.items()},
             "tile_dots_by_tilt": {k: dict(v) for k, v in by_tilt.items()},
             "tile_views_named": {"%s %s" % k: v for k, v in tile_named.items()}}))
