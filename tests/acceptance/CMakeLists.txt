@@ -37,6 +37,22 @@ if(TARGET retrotrack)
   # Measured on 10 seeds of 60 scenes (2400 views): 97.6% with the network
   # (97.3-98.3% by seed), 96.0% without (94.5-97.6%), 0 wrong; on the 20
   # scenes run here 97.5% and 95.2%.
+  # AprilTag tiles at the cell's distances (issue 17): the plate scenario of
+  # render_views.py (four 40 mm tag36h11 tiles, tags of about 30 to 50 px,
+  # tilts to 45 degrees, beside the cube). Measured on seed 1, 12 frames x 5
+  # cameras: plate 100% named (98.3% with libapriltag on the whole image),
+  # cube 97.5%, none wrong.
+  add_test(NAME acceptance_apriltag_plate
+           COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_plate_acceptance.sh
+                   $<TARGET_FILE:retrotrack>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/render_views.py
+                   ${CMAKE_CURRENT_SOURCE_DIR}/score_plate.py
+                   ${CMAKE_BINARY_DIR}/acceptance_plate
+                   --scenes 12)
+  set_tests_properties(acceptance_apriltag_plate PROPERTIES
+    TIMEOUT 600
+    LABELS acceptance
+    ENVIRONMENT "RETROTRACK_PYTHON=${RETROTRACK_ACCEPTANCE_PYTHON};PLATE_MIN_FRACTION=0.95;CUBE_MIN_FRACTION=0.97")
   add_test(NAME acceptance_independent_naming
            COMMAND ${RETROTRACK_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/run_naming_acceptance.sh
                    $<TARGET_FILE:retrotrack>

@@ -7,7 +7,8 @@
 #
 # render_stamp ARG... -- FILE...
 #   Prints the stamp of a render_views.py render made with ARGs from FILEs
-#   (the renderer and its inputs): the options, then the files' hashes.
+#   (the renderer first, then its inputs): the options, then the files'
+#   hashes, the renderer's modules beside it (plate_scene.py) included.
 #   Scripts that render the same dataset make the same stamp, so one render
 #   serves them all.
 #
@@ -59,8 +60,11 @@ render_stamp() {
     shift
   done
   shift
+  # The renderer's own modules count as inputs too (plate_scene.py).
+  local modules=()
+  [ -f "$(dirname "$1")/plate_scene.py" ] && modules+=("$(dirname "$1")/plate_scene.py")
   printf 'render_views.py %s\n%s' "${args[*]}" \
-    "$(sha256sum "$@" | awk '{print $1}' | tr '\n' ' ')"
+    "$(sha256sum "$@" "${modules[@]}" | awk '{print $1}' | tr '\n' ' ')"
 }
 
 require_inputs() {
