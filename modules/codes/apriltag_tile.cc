@@ -94,13 +94,21 @@ bool MatchAprilTileDots(const AprilTagReading& reading,
         d2 = d;
       }
     }
-    if (best < 0 || d1 > gate || d2 <= d1 + gate) return false;
+    if (best < 0) {
+      // No usable blob within three gates: a dot too faint for naming, the
+      // tag read at its weak blob or at the predicted corner.
+      (*blobs)[k] = -1;
+      continue;
+    }
+    if (d1 > gate || d2 <= d1 + gate) return false;
     for (int j = 0; j < k; ++j) {
       if ((*blobs)[j] == best) return false;
     }
     (*blobs)[k] = best;
   }
-  return true;
+  int found = 0;
+  for (int k = 0; k < 4; ++k) found += (*blobs)[k] >= 0;
+  return found >= 2;
 }
 
 struct AprilTagDecoder::Impl {
@@ -477,10 +485,28 @@ std::vector<AprilTagReading> AprilTileReader::Read(
     return std::max(1.0,
                     blobs[i].major_px > 0 ? blobs[i].major_px : blobs[i].diameter_px);
   };
-  // Usable blobs sorted by u: neighbours and fourth corners in a window.
+  // Weak blobs: a dot too faint for naming (the detector rejected it as
+  // ragged, too small or of too little contrast), a tile's corner when the
+  // tag reads there; never where a search starts, and at most two of four.
+  std::vector<char> weak(n, 0);
+  if (options_.weak_dots) {
+    for (int i = 0; i < n; ++i) {
+      const RejectReason r = blobs[i].reject;
+      // Of a few pixels and clear of the noise: not a speck of noise.
+      weak[i] =
+          !usable[i] &&
+          (r == RejectReason::kLowFill || r == RejectReason::kTooSmall ||
+           r == RejectReason::kLowContrast) &&
+          blobs[i].area_px >= 2 &&
+          blobs[i].peak - blobs[i].background >= 5 * std::max(blobs[i].noise, 0.5);
+    }
+  }
+  // Usable and weak blobs sorted by u: neighbours and fourth corners in a
+  // window.
   std::vector<int> by_u;
   for (int i = 0; i < n; ++i) {
-    if (usable[i] && std::isfinite(blobs[i].u) && std::isfinite(blobs[i].v))
+    if ((usable[i] || weak[i]) && std::isfinite(blobs[i].u) &&
+        std::isfinite(blobs[i].v))
       by_u.push_back(i);
   }
   std::sort(by_u.begin(), by_u.end(),
@@ -501,7 +527,7 @@ std::vector<AprilTagReading> AprilTileReader::Read(
   std::vector<char> used(blobs.size(), 0);
   for (int pass = 0; pass < (options_.read_three_dots ? 2 : 1); ++pass) {
     for (int i : by_u) {
-      if (pass == 1 && used[i]) continue;
+      if (weak[i] || (pass == 1 && used[i])) continue;
       // A tile's neighbouring dots: one side of its square away, its side
       // between min and max_side_over_dot dot sizes (the major axis, which
       // a tilt does not shorten), the side itself shortened by a tilt to 60
@@ -515,7 +541,7 @@ std::vector<AprilTagReading> AprilTileReader::Read(
         const int j = by_u[k];
         if (j == i) continue;
         const double d = (at(j) - at(i)).norm();
-        const double sj = size(j);
+        const double sj = weak[j] ? si : size(j);
         if (d < lo || d > hi || sj > options_.max_size_ratio * si ||
             si > options_.max_size_ratio * sj) {
           continue;
@@ -526,6 +552,7 @@ std::vector<AprilTagReading> AprilTileReader::Read(
       for (int a = 0; a < m; ++a) {
         for (int b = a + 1; b < m; ++b) {
           const int ja = near[a], jb = near[b];
+          if (weak[ja] && weak[jb] && pass == 1) continue;  // one dot of four left
           const Eigen::Vector2d ea = at(ja) - at(i), eb = at(jb) - at(i);
           // Two sides of a parallelogram from blob i, between 30 and 150
           // degrees apart; the fourth corner opposite i.
@@ -556,6 +583,8 @@ std::vector<AprilTagReading> AprilTileReader::Read(
           // when the other three are about a tile's square (sides within a
           // factor 3, as a tilt to 70 degrees leaves them).
           const bool predicted = jc < 0;
+          // Two dots of four at least must be usable: the seed's.
+          if (!predicted && weak[ja] + weak[jb] + weak[jc] > 2) continue;
           if (predicted != (pass == 1)) continue;
           if (predicted) {
             // The longer side keeps 0.79 of a side under a tilt to 60

@@ -66,9 +66,10 @@ struct AprilTagOptions {
 // parts of the border can be blobs) do not compete: blobs whose tag
 // coordinates lie inside the dots' square shrunk by 0.3 (tag36h11's white
 // border ends 0.35 inside it, tagStandard41h12's outer data ring 0.4).
-// Returns true, with four distinct blobs, when every dot is found (the
-// reading's missing_dot, if any, left out: its blob is -1); *blobs is
-// undefined otherwise.
+// A dot with no usable blob within its gate (too faint for naming: the tag
+// was read at a weak blob or the predicted corner) gets -1. Returns true
+// when two dots or more have their blobs, all distinct, and no dot has a
+// rival; *blobs is undefined otherwise.
 bool MatchAprilTileDots(const AprilTagReading& reading,
                         const std::vector<Eigen::Vector2d>& blob_uv,
                         const std::vector<char>& usable, std::array<int, 4>* blobs);
@@ -121,6 +122,14 @@ struct AprilTileReadOptions {
   // Read a tag from three dots and the fourth corner their parallelogram
   // predicts, when no blob is there (AprilTagReading::missing_dot).
   bool read_three_dots = true;
+  // Let blobs the detector rejected as ragged, too small or of too little
+  // contrast (a dot too faint for naming; of 2 px or more, 5 noise sigmas
+  // above its background) be a tile's corners, two of four at most: the tag
+  // read there seeds the pose, which then measures them. Off: on the
+  // independent plate renders with underexposed film it names 79.4% of the
+  // plate's targets against 76.1%, for 40% more of the reader's time (11%
+  // of detection against 8%), and gains nothing on well-exposed ones.
+  bool weak_dots = false;
 
   void Check() const;
 };

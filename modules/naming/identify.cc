@@ -496,7 +496,7 @@ void TargetIdentifier::ReadTiles(const Image& image, const Camera& camera,
       // gated, unrivalled, blobs on the tag itself left out).
       Seed s;
       s.tile = tile;
-      if (r.missing_dot >= 0) s.missing_uv = r.DotImage(r.missing_dot);
+      for (int k = 0; k < 4; ++k) s.predicted_uv[k] = r.DotImage(k);
       if (MatchAprilTileDots(r, w.blobs.uv, w.blobs.usable, &s.blobs))
         w.seeds.push_back(s);
     }

@@ -88,7 +88,7 @@ std::vector<Rigid3d> ObjectNamer::SeedPoses(const Seed& seed) const {
   for (int k = 0; k < 4; ++k) {
     xyz[k] = object.targets[tile.targets[k]].xyz;
     xn[k] = seed.blobs[k] >= 0 ? xn_[seed.blobs[k]]
-                               : setup_.camera.ImageToNormalized(seed.missing_uv);
+                               : setup_.camera.ImageToNormalized(seed.predicted_uv[k]);
   }
   return PlanarPoses(xyz, xn, setup_.camera.fx, kIppeAlternativePx, kIppeFailurePx);
 }

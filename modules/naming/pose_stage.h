@@ -30,9 +30,10 @@ struct Seed {
   // read, tried as this tile in this rotation (one seed per tile and
   // rotation); a pose grown from it needs a second agreeing reading.
   bool coded = true;
-  // An AprilTag tile read from three dots: blobs[k] is -1 for the fourth,
-  // whose image (pixels) the tag's homography predicts here.
-  Eigen::Vector2d missing_uv = Eigen::Vector2d::Zero();
+  // An AprilTag tile read with dots that are no usable blob (too faint,
+  // merged, or a predicted corner): blobs[k] is -1, and the tag's
+  // homography predicts the dot's image (pixels) in predicted_uv[k].
+  std::array<Eigen::Vector2d, 4> predicted_uv{};
 };
 
 // A pose of one object and the matches it makes.

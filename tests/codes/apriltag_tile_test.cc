@@ -590,7 +590,8 @@ TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
 }
 
 // The seed itself: the four dot blobs in the tile's order, found among the
-// tag's clutter; none when a dot is missing or has a rival next to it.
+// tag's clutter; -1 for a dot with no usable blob, and none when only one
+// dot has one or a dot has a rival next to it.
 TEST(AprilTagTile, MatchesTheFourDotsOrNone) {
   const ObjectModel object = TileObject();
   const Camera camera = TestCamera();
@@ -612,10 +613,20 @@ TEST(AprilTagTile, MatchesTheFourDotsOrNone) {
           camera.Project(r.view.T_camera_object * object.targets[k].xyz, &truth));
       EXPECT_LT((uv[dots[k]] - truth).norm(), 0.5) << "dot " << k;
     }
-    // Dot 2 not usable: no seed.
+    // Dot 2 not usable (too faint for naming): the seed keeps the other
+    // three, dot 2's blob -1 (the pose predicts it); with three dots of four
+    // not usable, no seed.
     std::vector<char> without = usable;
-    without[dots[2]] = 0;
+    const std::array<int, 4> all = dots;
+    without[all[2]] = 0;
+    ASSERT_TRUE(MatchAprilTileDots(readings[0], uv, without, &dots));
+    EXPECT_EQ(dots[2], -1);
+    EXPECT_EQ(dots[0], all[0]);
+    EXPECT_EQ(dots[1], all[1]);
+    EXPECT_EQ(dots[3], all[3]);
+    without[all[0]] = without[all[3]] = 0;
     EXPECT_FALSE(MatchAprilTileDots(readings[0], uv, without, &dots));
+    dots = all;
     // A rival blob 2 px from dot 1: no seed.
     std::vector<Eigen::Vector2d> rival = uv;
     ASSERT_TRUE(MatchAprilTileDots(readings[0], uv, usable, &dots));
