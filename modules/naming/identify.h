@@ -2,10 +2,13 @@
 //
 // Stages (identify.cc runs them in order; each lives in its own file):
 //   1. Tiles (modules/codes). dot4 tiles are read from blob centres alone
-//      (dot4_decode.h); AprilTag tiles by libapriltag on the image, their
-//      dots predicted by the tag's homography and matched to blobs
+//      (dot4_decode.h); AprilTag tiles at their dots (AprilTileReader:
+//      four blobs, or three and a predicted corner, whose homography
+//      places the tag's cells), the dots then matched to blobs
 //      (apriltag_tile.h). A reading pairs a tile's four targets with four
-//      blobs: a seed.
+//      blobs (-1 for a dot with no usable blob, its image predicted): a
+//      seed. Tiles that look like one but read no code seed every AprilTag
+//      tile in each rotation (uncoded seeds).
 //   2. Pose (object_namer.cc, matching.cc; the pose maths in modules/pose).
 //      Each seed gives the object's pose in the camera (IPPE on the
 //      four coplanar dots, both solutions tried); the pose predicts every
