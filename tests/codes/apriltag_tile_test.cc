@@ -21,6 +21,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -633,6 +634,75 @@ TEST(AprilTagTile, MatchesTheFourDotsOrNone) {
     rival.push_back(uv[dots[1]] + Eigen::Vector2d(2, 0));
     std::vector<char> rival_usable(rival.size(), 1);
     EXPECT_FALSE(MatchAprilTileDots(readings[0], rival, rival_usable, &dots));
+  }
+}
+
+// Tags that do not read (their data cells blanked white, as a tag far too
+// small or oblique to resolve): each tile's four dots still look like a
+// tile (white and black borders right), so they seed every AprilTag tile in
+// each rotation. With two such tiles on a plate the poses agree and every
+// target is named rightly (its uncoded dots, placed without symmetry, tell
+// the tiles apart); a lone unread tile names nothing.
+TEST(AprilTagTile, UnreadTagsNameAPlateOnlyWithTwoAgreeingTiles) {
+  ObjectModel two;
+  two.name = "plate2";
+  AddAprilTile(CodeFamily::kApriltag36h11, 5, -45, 0, 15.0, "A", &two);
+  AddAprilTile(CodeFamily::kApriltag36h11, 9, 45, 0, 15.0, "B", &two);
+  for (const auto& [name, x, y] :
+       std::vector<std::tuple<std::string, double, double>>{{"U1", 0, 38},
+                                                            {"U2", 30, -30},
+                                                            {"U3", -80, 40},
+                                                            {"U4", 95, 35},
+                                                            {"U5", -10, -45}}) {
+    two.targets.push_back(Disc(name, x, y, kDotDiameterMm));
+  }
+  ObjectModel one;
+  one.name = "plate1";
+  AddAprilTile(CodeFamily::kApriltag36h11, 7, 0, 0, 15.0, "C", &one);
+  for (const auto& [name, x, y] : std::vector<std::tuple<std::string, double, double>>{
+           {"V1", 0, 45}, {"V2", 46, -4}, {"V3", -44, -12}}) {
+    one.targets.push_back(Disc(name, x, y, kDotDiameterMm));
+  }
+  // Blank the data: every cell inside the black border white.
+  const auto blank = [](Scene scene) {
+    for (TagPatch& tag : scene.tags) {
+      for (int r = 2; r < tag.n - 2; ++r) {
+        for (int c = 2; c < tag.n - 2; ++c) tag.cells[r * tag.n + c] = 255;
+      }
+    }
+    return scene;
+  };
+  const Camera camera = TestCamera();
+  DetectWorkspace workspace;
+  IdentifyOptions options;
+  for (const View& view :
+       {Facing("face-on", 0, Eigen::Vector3d::UnitX(), Eigen::Vector3d(4, -3, 520)),
+        Facing("tilt 35", 35, Eigen::Vector3d(1, 0.4, 0), Eigen::Vector3d(-6, 5, 540)),
+        Facing("in-plane 130", 130, Eigen::Vector3d::UnitZ(),
+               Eigen::Vector3d(3, 2, 530))}) {
+    SCOPED_TRACE(view.label);
+    {
+      TargetIdentifier identifier({two}, options);
+      const Image image = RenderScene(blank(SceneOf(two, Eigen::Vector2d(110, 60))),
+                                      camera, view.T_camera_object);
+      const std::vector<Blob> blobs = NamingBlobs(image, &workspace);
+      IdentifyStats stats;
+      const std::vector<std::string> names =
+          identifier.Identify(image, blobs, &camera, &stats);
+      EXPECT_EQ(stats.apriltag_readings, 0);
+      EXPECT_EQ(stats.apriltag_unread, 2);
+      ExpectAllNamed(two, camera, view.T_camera_object, blobs, names, stats);
+    }
+    {
+      TargetIdentifier identifier({one}, options);
+      const Image image = RenderScene(blank(SceneOf(one, Eigen::Vector2d(60, 60))),
+                                      camera, view.T_camera_object);
+      const std::vector<Blob> blobs = NamingBlobs(image, &workspace);
+      IdentifyStats stats;
+      identifier.Identify(image, blobs, &camera, &stats);
+      EXPECT_EQ(stats.apriltag_unread, 1);
+      EXPECT_EQ(stats.named, 0) << "a lone unread tile named its plate";
+    }
   }
 }
 
