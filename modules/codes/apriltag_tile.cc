@@ -262,6 +262,7 @@ bool TileHomography(const std::array<Eigen::Vector2d, 4>& dots, double s,
 
 // Bilinear value at (u, v), pixel centres at integers; false outside.
 bool Sample(const Image& image, double u, double v, double* value) {
+  if (image.width < 2 || image.height < 2) return false;
   if (!(u >= 0 && v >= 0 && u <= image.width - 1 && v <= image.height - 1))
     return false;
   const int x0 = std::min(static_cast<int>(u), image.width - 2);

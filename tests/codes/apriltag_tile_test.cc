@@ -706,6 +706,37 @@ TEST(AprilTagTile, UnreadTagsNameAPlateOnlyWithTwoAgreeingTiles) {
   }
 }
 
+// Degenerate input reads nothing and does not fault: images of one pixel,
+// blobs on a line or on one point, NaN and far-away centres, a square of
+// dots off the image's edge.
+TEST(AprilTagTile, ReaderSurvivesDegenerateInput) {
+  AprilTileReader reader(true, true, AprilTileReadOptions());
+  const auto dot = [](double u, double v) {
+    Blob b;
+    b.u = u;
+    b.v = v;
+    b.major_px = b.minor_px = b.diameter_px = 6;
+    b.area_px = 28;
+    b.peak = 200;
+    b.noise = 2;
+    return b;
+  };
+  std::vector<Blob> blobs = {
+      dot(10, 10),   dot(74, 10),  dot(74, 74),  dot(10, 74), dot(42, 42),
+      dot(42, 42),   dot(100, 42), dot(164, 42), dot(NAN, 3), dot(1e300, -1e300),
+      dot(-30, -30), dot(34, -30), dot(34, 34),  dot(-30, 34)};
+  const std::vector<char> usable(blobs.size(), 1);
+  for (const int size : {1, 2, 48, 200}) {
+    Image image;
+    image.Allocate(size, size, size == 48 ? 16 : 8);
+    std::vector<std::array<int, 4>> unread;
+    EXPECT_TRUE(reader.Read(image, blobs, usable, 10.0, 11.0, &unread).empty()) << size;
+  }
+  Image empty;
+  EXPECT_TRUE(reader.Read(empty, blobs, usable, 10.0, 11.0).empty());
+  EXPECT_TRUE(reader.Read(empty, {}, {}, 10.0, 11.0).empty());
+}
+
 // An object may mix families: a dot4 tile and an AprilTag tile in one image,
 // both tiles' dots named.
 TEST(AprilTagTile, NamesMixedDot4AndAprilTagTiles) {
