@@ -106,9 +106,7 @@ bool MatchAprilTileDots(const AprilTagReading& reading,
     }
     (*blobs)[k] = best;
   }
-  int found = 0;
-  for (int k = 0; k < 4; ++k) found += (*blobs)[k] >= 0;
-  return found >= 2;
+  return true;
 }
 
 struct AprilTagDecoder::Impl {
@@ -653,6 +651,40 @@ std::vector<AprilTagReading> AprilTileReader::Read(
       }
     }
   }
+  return readings;
+}
+
+std::vector<AprilTagReading> AprilTagDecoder::DecodeRegion(const Image& image, int x0,
+                                                           int y0, int w, int h) {
+  const int u0 = std::clamp(x0, 0, image.width), v0 = std::clamp(y0, 0, image.height);
+  const int u1 = std::clamp(x0 + w, 0, image.width),
+            v1 = std::clamp(y0 + h, 0, image.height);
+  Image crop;
+  if (u1 - u0 < 8 || v1 - v0 < 8) return {};
+  crop.Allocate(u1 - u0, v1 - v0, 8);
+  const auto value = [&](int u, int v) -> int {
+    const size_t i = static_cast<size_t>(v) * image.width + u;
+    return image.bits == 8 ? image.data8[i] : image.data16[i];
+  };
+  int lo = std::numeric_limits<int>::max(), hi = 0;
+  for (int v = v0; v < v1; ++v) {
+    for (int u = u0; u < u1; ++u) {
+      lo = std::min(lo, value(u, v));
+      hi = std::max(hi, value(u, v));
+    }
+  }
+  const double scale = hi > lo ? 255.0 / (hi - lo) : 0.0;
+  for (int v = v0; v < v1; ++v) {
+    for (int u = u0; u < u1; ++u) {
+      crop.data8[static_cast<size_t>(v - v0) * crop.width + (u - u0)] =
+          static_cast<uint8_t>(std::lround((value(u, v) - lo) * scale));
+    }
+  }
+  std::vector<AprilTagReading> readings = Decode(crop);
+  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
+  shift(0, 2) = u0;
+  shift(1, 2) = v0;
+  for (AprilTagReading& r : readings) r.H_image_tag = shift * r.H_image_tag;
   return readings;
 }
 

@@ -85,6 +85,12 @@ class AprilTagDecoder {
 
   // Tags in the image (8-bit used directly, 16-bit scaled to 8).
   std::vector<AprilTagReading> Decode(const Image& image);
+  // Tags in the region [x0, x0 + w) x [y0, y0 + h) of the image (clipped to
+  // it), its values stretched to 0..255 between the region's least and
+  // greatest, so that dim film reads as well as bright; homographies in the
+  // image's pixels.
+  std::vector<AprilTagReading> DecodeRegion(const Image& image, int x0, int y0, int w,
+                                            int h);
 
  private:
   struct Impl;

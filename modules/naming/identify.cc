@@ -146,9 +146,11 @@ TargetIdentifier::TargetIdentifier(const std::vector<ObjectModel>& objects,
       april_side_over_dot_.first = std::min(april_side_over_dot_.first, ratio);
       april_side_over_dot_.second = std::max(april_side_over_dot_.second, ratio);
     }
-    if (options_.apriltag_whole_image) {
-      apriltag_ = std::make_unique<AprilTagDecoder>(
-          codebook_.has_apriltag36h11, codebook_.has_apriltag41h12, options_.apriltag);
+    if (options_.apriltag_whole_image || options_.max_apriltag_film_crops > 0) {
+      AprilTagOptions crops = options_.apriltag;
+      if (!options_.apriltag_whole_image) crops.quad_decimate = 1.0f;
+      apriltag_ = std::make_unique<AprilTagDecoder>(codebook_.has_apriltag36h11,
+                                                    codebook_.has_apriltag41h12, crops);
     }
   }
 }
@@ -178,6 +180,13 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
 }
 
 namespace {
+
+// A blob this large may be a tag's film (the white border of a 26 px tag
+// is about 380 px).
+constexpr int kMinFilmAreaPx = 150;
+constexpr int kMinAcceptedFilmAreaPx = 400;
+// Larger ones are not searched (a 60 px tag's film spans about 200 px).
+constexpr double kMaxFilmMajorPx = 400;
 
 // The blobs naming may use: accepted by the detector, of min_blob_quality,
 // their peak min_contrast over their background, with finite centres.
@@ -484,9 +493,49 @@ void TargetIdentifier::ReadTiles(const Image& image, const Camera& camera,
                                april_side_over_dot_.first, april_side_over_dot_.second,
                                options_.name_unread_apriltags ? &unread : nullptr);
     stats->apriltag_candidates = apriltag_reader_->candidates();
-    if (apriltag_) {
+    if (apriltag_ && options_.apriltag_whole_image) {
       const std::vector<AprilTagReading> whole = apriltag_->Decode(image);
       readings.insert(readings.end(), whole.begin(), whole.end());
+    } else if (apriltag_) {
+      // Film blobs no reading covers: libapriltag in a crop about each,
+      // the largest first.
+      const std::vector<Blob>& all = *w.blobs.blobs;
+      std::vector<std::pair<int, int>> films;  // (-area, blob)
+      for (size_t b = 0; b < all.size(); ++b) {
+        // A film's blob: its ring (ragged) or the film with dots merged
+        // into it, large, no streak (a tilt to 70 degrees leaves a third).
+        const Blob& f = all[b];
+        // Accepted as one round blob too: the film with its dots merged
+        // can pass for a disc (then larger than a 26 px tag's ring).
+        const bool film_like =
+            f.reject == RejectReason::kLowFill || f.reject == RejectReason::kMerged ||
+            f.reject == RejectReason::kTooLarge ||
+            (f.reject == RejectReason::kNone && f.area_px >= kMinAcceptedFilmAreaPx);
+        if (film_like && f.area_px >= kMinFilmAreaPx && std::isfinite(f.u) &&
+            std::isfinite(f.v) && f.major_px > 0 && f.major_px <= kMaxFilmMajorPx &&
+            f.minor_px >= 0.33 * f.major_px) {
+          films.emplace_back(-f.area_px, static_cast<int>(b));
+        }
+      }
+      std::sort(films.begin(), films.end());
+      for (const auto& [area, b] : films) {
+        if (stats->apriltag_crops >= options_.max_apriltag_film_crops) break;
+        const Blob& film = all[b];
+        bool covered = false;
+        for (const AprilTagReading& r : readings) {
+          const Eigen::Vector3d t =
+              r.H_image_tag.inverse() * Eigen::Vector3d(film.u, film.v, 1.0);
+          covered = covered || (t.z() != 0 && std::abs(t.x() / t.z()) < 2.5 &&
+                                std::abs(t.y() / t.z()) < 2.5);
+        }
+        if (covered) continue;
+        ++stats->apriltag_crops;
+        const int half = static_cast<int>(std::ceil(0.75 * film.major_px)) + 4;
+        const std::vector<AprilTagReading> found = apriltag_->DecodeRegion(
+            image, static_cast<int>(film.u) - half, static_cast<int>(film.v) - half,
+            2 * half + 1, 2 * half + 1);
+        readings.insert(readings.end(), found.begin(), found.end());
+      }
     }
     for (const AprilTagReading& r : readings) {
       const int tile = codebook_.Find(r.family, r.id);

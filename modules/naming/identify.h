@@ -202,6 +202,11 @@ struct IdentifyOptions {
   // pose is accepted only with a second agreeing tile reading, besides the
   // confirmation and coverage every pose needs.
   bool name_unread_apriltags = true;
+  // Large blobs no reading covers (a tag's film, with the dots merged into
+  // it or lost beside it) are searched by libapriltag in a crop about them,
+  // at most this many per image; a tag read there seeds the pose from its
+  // own corners, its dots predicted.
+  int max_apriltag_film_crops = 8;
   double min_blob_quality = 0.0;
   // Blobs whose peak rises less than this above their background (8-bit DN;
   // times 256 for 16-bit images) are not named: film near its entrance-angle
@@ -235,7 +240,9 @@ struct IdentifyStats {
   int apriltag_candidates = 0;  // four blobs about a film blob, sampled as a tag
   int apriltag_readings = 0;
   int apriltag_unread = 0;  // candidates that look like a tile but read no code
-  int seeds = 0;            // tile readings with four blobs
+  int apriltag_crops =
+      0;          // film blobs searched by libapriltag (max_apriltag_film_crops)
+  int seeds = 0;  // tile readings with four blobs
   int tiles_confirmed = 0;  // readings whose four blobs got their names from the pose
   int tiles_dropped = 0;    // readings the pose disagreed with
   int conflicts = 0;        // blobs claimed by two objects (unnamed)
@@ -293,7 +300,7 @@ class TargetIdentifier {
   IdentifyOptions options_;
   CodeBook codebook_;
   std::vector<double> dot4_diameter_mm_;       // by dot4 id, 0 when not used
-  std::unique_ptr<AprilTagDecoder> apriltag_;  // apriltag_whole_image only
+  std::unique_ptr<AprilTagDecoder> apriltag_;  // whole image and film crops
   std::unique_ptr<AprilTileReader> apriltag_reader_;
   std::pair<double, double> april_side_over_dot_{0, 0};  // min, max over the tiles
   std::unique_ptr<Work> work_;

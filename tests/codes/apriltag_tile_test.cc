@@ -121,7 +121,8 @@ Camera TestCamera() {
 struct TagPatch {
   Eigen::Vector2d centre, x_axis, y_axis;  // object plane; axes scaled by half border
   int n = 0;                               // cells across the tag image
-  double b = 0;                            // tag coordinate of the film's edge
+  double b = 0;                            // tag coordinate of the tag's edge
+  double film = 0;  // of the film's edge when cut wider than the tag, else 0
   std::vector<uint8_t> cells;
 };
 
@@ -131,7 +132,10 @@ struct Scene {
   Eigen::Vector2d plate_half;          // the plate: |x|, |y| below these
 };
 
-Scene SceneOf(const ObjectModel& object, const Eigen::Vector2d& plate_half) {
+// film: the tag coordinate where the film is cut, 0 at the tag's white
+// border (as printed sheets are).
+Scene SceneOf(const ObjectModel& object, const Eigen::Vector2d& plate_half,
+              double film = 0) {
   Scene scene;
   scene.plate_half = plate_half;
   for (const Target& t : object.targets) {
@@ -156,6 +160,7 @@ Scene SceneOf(const ObjectModel& object, const Eigen::Vector2d& plate_half) {
     int w = 0;
     tag.cells = AprilTagCells(family, tile.Id(), &tag.n, &w);
     tag.b = static_cast<double>(tag.n) / w;
+    tag.film = film;
     scene.tags.push_back(tag);
   }
   return scene;
@@ -171,6 +176,11 @@ double SceneValue(const Scene& scene, bool tags, double x, double y) {
     const Eigen::Vector2d p(x - tag.centre.x(), y - tag.centre.y());
     const double tx = p.dot(tag.x_axis) / tag.x_axis.squaredNorm();
     const double ty = p.dot(tag.y_axis) / tag.y_axis.squaredNorm();
+    // Film cut wider than the tag (up to or over its dots): white there.
+    if (std::abs(tx) < tag.film && std::abs(ty) < tag.film &&
+        !(std::abs(tx) < tag.b && std::abs(ty) < tag.b)) {
+      return kFilm;
+    }
     if (std::abs(tx) < tag.b && std::abs(ty) < tag.b) {
       const double cell = 2 * tag.b / tag.n;
       const int col = std::clamp(static_cast<int>((tx + tag.b) / cell), 0, tag.n - 1);
@@ -526,9 +536,13 @@ Image CellImage(const Image& sharp, uint64_t seed) {
 // (3200 px; the image cut to 800 x 600 about the tile), tilted to 60
 // degrees about three axes and turned in its plane, blurred and noisy.
 // Every view's tag is read at its dots and every target named.
-TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
+// The cell-distance views of one scene: tags of tag_px_list, tilts of
+// tilt_list about three axes, four in-plane turns; every tag read and every
+// target named, with stage 4's fits (as the frame pipeline names).
+void ExpectCellViewsNamed(double film, const std::vector<int>& tag_px_list,
+                          const std::vector<int>& tilt_list) {
   const ObjectModel object = TileObject();
-  const Scene scene = SceneOf(object, Eigen::Vector2d(60, 60));
+  const Scene scene = SceneOf(object, Eigen::Vector2d(60, 60), film);
   Camera camera = TestCamera();
   camera.fx = camera.fy = 3200;
   IdentifyOptions options;
@@ -537,10 +551,10 @@ TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
   int views = 0, read = 0;
   double detect_ms = 0, april_ms = 0;
   std::printf("tags read at their dots (tag px x tilt deg):\n");
-  for (const int tag_px : {40, 50, 60}) {
+  for (const int tag_px : tag_px_list) {
     const double z = camera.fx * 2 * kHalfBorderMm / tag_px;
     std::printf("  %2d px:", tag_px);
-    for (const int tilt : {0, 30, 45, 60}) {
+    for (const int tilt : tilt_list) {
       int here = 0, n = 0;
       for (const Eigen::Vector3d& axis : std::vector<Eigen::Vector3d>{
                Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
@@ -561,13 +575,13 @@ TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
               CellImage(RenderScene(scene, camera, T),
                         static_cast<uint64_t>(1000 * tag_px + 10 * tilt + turn));
           const auto t0 = std::chrono::steady_clock::now();
-          const std::vector<Blob> blobs = NamingBlobs(image, &workspace);
+          std::vector<Blob> blobs = NamingBlobs(image, &workspace);
           detect_ms += std::chrono::duration<double, std::milli>(
                            std::chrono::steady_clock::now() - t0)
                            .count();
           IdentifyStats stats;
           const std::vector<std::string> names =
-              identifier.Identify(image, blobs, &camera, &stats);
+              identifier.Identify(image, &blobs, &camera, &stats);
           april_ms += stats.apriltag_ms;
           ++n;
           ++views;
@@ -590,9 +604,80 @@ TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
       read, views, april_ms / views, detect_ms / views);
 }
 
+TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
+  ExpectCellViewsNamed(0, {40, 50, 60}, {0, 30, 45, 60});
+}
+
+// The film cut wider than the tag, to 1.5 (the dots at 1.6, 0.125 in
+// radius): every dot's image merges with the film's and no four dots are
+// blobs, so the tag is read by libapriltag in a crop about the film's blob
+// and seeds the pose from its own corners: the plate is named, its uncoded
+// targets rightly and nothing wrongly; stage 4's fits measure most merged
+// dots (82 of 96 within 1 px here; the film's edge is not in those fits
+// yet, so the rest stay unnamed).
+TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
+  // Three more uncoded targets: with the tile's dots all merged, a pose
+  // needs four matched targets.
+  ObjectModel object = TileObject();
+  for (const auto& [name, x, y] : std::vector<std::tuple<std::string, double, double>>{
+           {"U4", 48, 40}, {"U5", -47, 42}, {"U6", -4, -50}}) {
+    object.targets.push_back(Disc(name, x, y, kDotDiameterMm));
+  }
+  const Scene scene = SceneOf(object, Eigen::Vector2d(60, 60), 1.5);
+  Camera camera = TestCamera();
+  camera.fx = camera.fy = 3200;
+  TargetIdentifier identifier({object}, IdentifyOptions());
+  DetectWorkspace workspace;
+  int views = 0, tile_dots_named = 0;
+  for (const int tag_px : {40, 60}) {
+    const double z = camera.fx * 2 * kHalfBorderMm / tag_px;
+    for (const int tilt : {0, 45, 60}) {
+      for (const int turn : {0, 70, 160, 250}) {
+        const View view =
+            Facing(std::to_string(tag_px) + " px, tilt " + std::to_string(tilt) +
+                       ", turn " + std::to_string(turn),
+                   tilt, Eigen::Vector3d(1, 0.3, 0), Eigen::Vector3d(3, -2, z));
+        SCOPED_TRACE(view.label);
+        const Eigen::Matrix3d spin =
+            Eigen::AngleAxisd(turn * M_PI / 180, Eigen::Vector3d::UnitZ())
+                .toRotationMatrix();
+        const Rigid3d T = Rigid3d::FromRotationTranslation(
+            view.T_camera_object.RotationMatrix() * spin,
+            view.T_camera_object.translation);
+        const Image image =
+            CellImage(RenderScene(scene, camera, T),
+                      static_cast<uint64_t>(7000 + 10 * tag_px + tilt + turn));
+        std::vector<Blob> blobs = NamingBlobs(image, &workspace);
+        IdentifyStats stats;
+        const std::vector<std::string> names =
+            identifier.Identify(image, &blobs, &camera, &stats);
+        ++views;
+        EXPECT_EQ(stats.apriltag_readings, 1);
+        int uncoded = 0, named = 0;
+        for (const Target& target : object.targets) {
+          Eigen::Vector2d uv;
+          ASSERT_TRUE(camera.Project(T * target.xyz, &uv));
+          for (size_t b = 0; b < blobs.size(); ++b) {
+            if (names[b] != object.name + "/" + target.name) continue;
+            EXPECT_LT((Eigen::Vector2d(blobs[b].u, blobs[b].v) - uv).norm(), 1.0)
+                << target.name << " named away from its image";
+            ++named;
+            if (target.name[0] == 'U') ++uncoded;
+            if (target.name[0] == 'D') ++tile_dots_named;
+          }
+        }
+        EXPECT_EQ(uncoded, 6) << "the plate's uncoded targets";
+        EXPECT_EQ(stats.named, named) << "a blob that is no target was named";
+      }
+    }
+  }
+  std::printf("merged film: %d views, tags read in all; %d of %d tile dots measured\n",
+              views, tile_dots_named, 4 * views);
+}
+
 // The seed itself: the four dot blobs in the tile's order, found among the
-// tag's clutter; -1 for a dot with no usable blob, and none when only one
-// dot has one or a dot has a rival next to it.
+// tag's clutter; -1 for a dot with no usable blob, and none when a dot has
+// a rival next to it.
 TEST(AprilTagTile, MatchesTheFourDotsOrNone) {
   const ObjectModel object = TileObject();
   const Camera camera = TestCamera();
@@ -615,8 +700,7 @@ TEST(AprilTagTile, MatchesTheFourDotsOrNone) {
       EXPECT_LT((uv[dots[k]] - truth).norm(), 0.5) << "dot " << k;
     }
     // Dot 2 not usable (too faint for naming): the seed keeps the other
-    // three, dot 2's blob -1 (the pose predicts it); with three dots of four
-    // not usable, no seed.
+    // three, dot 2's blob -1 (the pose predicts it).
     std::vector<char> without = usable;
     const std::array<int, 4> all = dots;
     without[all[2]] = 0;
@@ -625,8 +709,10 @@ TEST(AprilTagTile, MatchesTheFourDotsOrNone) {
     EXPECT_EQ(dots[0], all[0]);
     EXPECT_EQ(dots[1], all[1]);
     EXPECT_EQ(dots[3], all[3]);
-    without[all[0]] = without[all[3]] = 0;
-    EXPECT_FALSE(MatchAprilTileDots(readings[0], uv, without, &dots));
+    // With no dot usable the seed is the tag's own corners (all -1).
+    without[all[0]] = without[all[1]] = without[all[3]] = 0;
+    ASSERT_TRUE(MatchAprilTileDots(readings[0], uv, without, &dots));
+    EXPECT_EQ(dots, (std::array<int, 4>{-1, -1, -1, -1}));
     dots = all;
     // A rival blob 2 px from dot 1: no seed.
     std::vector<Eigen::Vector2d> rival = uv;
