@@ -151,6 +151,9 @@ TargetIdentifier::TargetIdentifier(const std::vector<ObjectModel>& objects,
       if (!options_.apriltag_whole_image) crops.quad_decimate = 1.0f;
       apriltag_ = std::make_unique<AprilTagDecoder>(codebook_.has_apriltag36h11,
                                                     codebook_.has_apriltag41h12, crops);
+      crops.quad_decimate = 2.0f;
+      apriltag_half_ = std::make_unique<AprilTagDecoder>(
+          codebook_.has_apriltag36h11, codebook_.has_apriltag41h12, crops);
     }
   }
 }
@@ -187,6 +190,9 @@ constexpr int kMinFilmAreaPx = 150;
 constexpr int kMinAcceptedFilmAreaPx = 400;
 // Larger ones are not searched (a 60 px tag's film spans about 200 px).
 constexpr double kMaxFilmMajorPx = 400;
+// Film blobs with a longer major axis (their tag 80 px or more) are
+// searched at half resolution.
+constexpr double kHalfResolutionFilmMajorPx = 150;
 
 // The blobs naming may use: accepted by the detector, of min_blob_quality,
 // their peak min_contrast over their background, with finite centres.
@@ -530,8 +536,14 @@ void TargetIdentifier::ReadTiles(const Image& image, const Camera& camera,
         }
         if (covered) continue;
         ++stats->apriltag_crops;
-        const int half = static_cast<int>(std::ceil(0.75 * film.major_px)) + 4;
-        const std::vector<AprilTagReading> found = apriltag_->DecodeRegion(
+        // The film's ring spans 3.7 tag units along its axes (the tag 2),
+        // with merged dots up to about 4.5: half the axis and a margin hold
+        // the tag and its white border. A large one is searched at half
+        // resolution (its tag 40 px or more there).
+        const int half = static_cast<int>(std::ceil(0.55 * film.major_px)) + 4;
+        AprilTagDecoder& decoder =
+            film.major_px > kHalfResolutionFilmMajorPx ? *apriltag_half_ : *apriltag_;
+        const std::vector<AprilTagReading> found = decoder.DecodeRegion(
             image, static_cast<int>(film.u) - half, static_cast<int>(film.v) - half,
             2 * half + 1, 2 * half + 1);
         readings.insert(readings.end(), found.begin(), found.end());

@@ -206,7 +206,7 @@ struct IdentifyOptions {
   // it or lost beside it) are searched by libapriltag in a crop about them,
   // at most this many per image; a tag read there seeds the pose from its
   // own corners, its dots predicted.
-  int max_apriltag_film_crops = 8;
+  int max_apriltag_film_crops = 6;
   double min_blob_quality = 0.0;
   // Blobs whose peak rises less than this above their background (8-bit DN;
   // times 256 for 16-bit images) are not named: film near its entrance-angle
@@ -299,8 +299,9 @@ class TargetIdentifier {
   std::vector<ObjectModel> objects_;
   IdentifyOptions options_;
   CodeBook codebook_;
-  std::vector<double> dot4_diameter_mm_;       // by dot4 id, 0 when not used
-  std::unique_ptr<AprilTagDecoder> apriltag_;  // whole image and film crops
+  std::vector<double> dot4_diameter_mm_;            // by dot4 id, 0 when not used
+  std::unique_ptr<AprilTagDecoder> apriltag_;       // whole image and film crops
+  std::unique_ptr<AprilTagDecoder> apriltag_half_;  // large film crops, decimate 2
   std::unique_ptr<AprilTileReader> apriltag_reader_;
   std::pair<double, double> april_side_over_dot_{0, 0};  // min, max over the tiles
   std::unique_ptr<Work> work_;
