@@ -103,6 +103,7 @@ void IdentifyOptions::Check() const {
   split.Check("IdentifyOptions.split");
   focal.Check("IdentifyOptions.focal");
   apriltag_read.Check();
+  CHECK_OPTION("IdentifyOptions", max_apriltag_film_crops, max_apriltag_film_crops >= 0);
 }
 
 struct TargetIdentifier::Work {
