@@ -57,19 +57,7 @@ int RunAprilTagBench(const AprilTagBenchOptions& options) {
     throw InputError("bench apriltag: no object has an AprilTag tile");
   }
   // The tiles' side over dot diameter, as TargetIdentifier passes them.
-  double lo = 1e300, hi = 0;
-  for (const CodedTile& tile : book.tiles) {
-    if (tile.family == CodeFamily::kDot4 || !(tile.dot_diameter_mm > 0)) continue;
-    const ObjectModel& o = objects[tile.object];
-    double side = 0;
-    for (int k = 0; k < 4; ++k) {
-      side += 0.25 * (o.targets[tile.targets[k]].xyz -
-                      o.targets[tile.targets[(k + 1) % 4]].xyz)
-                         .norm();
-    }
-    lo = std::min(lo, side / tile.dot_diameter_mm);
-    hi = std::max(hi, side / tile.dot_diameter_mm);
-  }
+  const auto [lo, hi] = AprilTileSideOverDot(book, objects);
   AprilTileReader reader(book.has_apriltag36h11, book.has_apriltag41h12,
                          AprilTileReadOptions());
   AprilTagOptions d2, d1;

@@ -189,6 +189,25 @@ std::vector<AprilTagReading> AprilTagDecoder::Decode(const Image& image) {
   return readings;
 }
 
+std::pair<double, double> AprilTileSideOverDot(
+    const CodeBook& book, const std::vector<ObjectModel>& objects) {
+  std::pair<double, double> range{std::numeric_limits<double>::infinity(), 0.0};
+  for (const CodedTile& tile : book.tiles) {
+    if (tile.family == CodeFamily::kDot4 || !(tile.dot_diameter_mm > 0)) continue;
+    const ObjectModel& object = objects[tile.object];
+    double side = 0;
+    for (int k = 0; k < 4; ++k) {
+      side += 0.25 * (object.targets[tile.targets[k]].xyz -
+                      object.targets[tile.targets[(k + 1) % 4]].xyz)
+                         .norm();
+    }
+    const double ratio = side / tile.dot_diameter_mm;
+    range.first = std::min(range.first, ratio);
+    range.second = std::max(range.second, ratio);
+  }
+  return range;
+}
+
 void AprilTileReadOptions::Check() const {
   CHECK_OPTION("AprilTileReadOptions", max_hamming,
                max_hamming >= 0 && max_hamming <= 3);

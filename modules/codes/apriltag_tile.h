@@ -21,6 +21,7 @@
 
 #include <array>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -139,6 +140,12 @@ struct AprilTileReadOptions {
 
   void Check() const;
 };
+
+// The least and the greatest, over the code book's AprilTag tiles, of the
+// mean side of a tile's dot square over its dots' diameter (what
+// AprilTileReader::Read takes); {inf, 0} without such tiles.
+std::pair<double, double> AprilTileSideOverDot(const CodeBook& book,
+                                               const std::vector<ObjectModel>& objects);
 
 class AprilTileReader {
  public:

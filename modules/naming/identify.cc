@@ -103,7 +103,8 @@ void IdentifyOptions::Check() const {
   split.Check("IdentifyOptions.split");
   focal.Check("IdentifyOptions.focal");
   apriltag_read.Check();
-  CHECK_OPTION("IdentifyOptions", max_apriltag_film_crops, max_apriltag_film_crops >= 0);
+  CHECK_OPTION("IdentifyOptions", max_apriltag_film_crops,
+               max_apriltag_film_crops >= 0);
 }
 
 struct TargetIdentifier::Work {
@@ -132,21 +133,7 @@ TargetIdentifier::TargetIdentifier(const std::vector<ObjectModel>& objects,
     apriltag_reader_ = std::make_unique<AprilTileReader>(codebook_.has_apriltag36h11,
                                                          codebook_.has_apriltag41h12,
                                                          options_.apriltag_read);
-    // The AprilTag tiles' dot squares: mean side over dot diameter.
-    april_side_over_dot_ = {std::numeric_limits<double>::infinity(), 0.0};
-    for (const CodedTile& tile : codebook_.tiles) {
-      if (tile.family == CodeFamily::kDot4 || !(tile.dot_diameter_mm > 0)) continue;
-      const ObjectModel& object = objects_[tile.object];
-      double side = 0;
-      for (int k = 0; k < 4; ++k) {
-        side += 0.25 * (object.targets[tile.targets[k]].xyz -
-                        object.targets[tile.targets[(k + 1) % 4]].xyz)
-                           .norm();
-      }
-      const double ratio = side / tile.dot_diameter_mm;
-      april_side_over_dot_.first = std::min(april_side_over_dot_.first, ratio);
-      april_side_over_dot_.second = std::max(april_side_over_dot_.second, ratio);
-    }
+    april_side_over_dot_ = AprilTileSideOverDot(codebook_, objects_);
     if (options_.apriltag_whole_image || options_.max_apriltag_film_crops > 0) {
       AprilTagOptions crops = options_.apriltag;
       if (!options_.apriltag_whole_image) crops.quad_decimate = 1.0f;

@@ -1,6 +1,9 @@
 # Sourced by the acceptance scripts: a rendered dataset kept between runs,
 # and the check of a script's inputs.
 #
+# fresh_dataset_dir OUT
+#   Clears OUT for a new render when it is a dataset or empty; exits 2 if not.
+#
 # require_inputs RETROTRACK PYTHON FILE...
 #   Exits the script with 2 (naming what is wrong; $me names the script)
 #   unless RETROTRACK and PYTHON are executable and every FILE exists.
@@ -65,6 +68,21 @@ render_stamp() {
   [ -f "$(dirname "$1")/plate_scene.py" ] && modules+=("$(dirname "$1")/plate_scene.py")
   printf 'render_views.py %s\n%s' "${args[*]}" \
     "$(sha256sum "$@" "${modules[@]}" | awk '{print $1}' | tr '\n' ' ')"
+}
+
+# fresh_dataset_dir OUT
+#   Removes OUT so that a script can render into it afresh, but only when it
+#   looks like a dataset (it holds dataset.json) or is an empty folder; exits
+#   the script with 2 otherwise ($me names the script).
+fresh_dataset_dir() {
+  local out=$1
+  [ -e "$out" ] || return 0
+  if [ -f "$out/dataset.json" ] || [ -z "$(ls -A "$out" 2>/dev/null)" ]; then
+    rm -rf -- "$out"
+  else
+    echo "$me: $out exists and is not a dataset; not overwriting it" >&2
+    exit 2
+  fi
 }
 
 require_inputs() {

@@ -49,14 +49,7 @@ require_inputs "$retrotrack" "$python" "$renderer" "$scorer" "$calib/cube.json" 
 
 # Start from a fresh dataset, but only ever delete something that looks like
 # one (or an empty folder).
-if [ -e "$out" ]; then
-  if [ -f "$out/dataset.json" ] || [ -z "$(ls -A "$out" 2>/dev/null)" ]; then
-    rm -rf -- "$out"
-  else
-    echo "run_naming_acceptance.sh: $out exists and is not a dataset; not overwriting it" >&2
-    exit 2
-  fi
-fi
+fresh_dataset_dir "$out"
 
 echo "== render_views.py $out --scenes $scenes --seed $seed"
 start=$(date +%s)

@@ -46,14 +46,9 @@ source "$(dirname "${BASH_SOURCE[0]}")/render_cache.sh"
 require_inputs "$retrotrack" "$python" "$renderer" "$scorer" "$calib/cube.json" \
   "$(dirname "$renderer")/plate_scene.py"
 
-if [ -e "$out" ]; then
-  if [ -f "$out/dataset.json" ] || [ -z "$(ls -A "$out" 2>/dev/null)" ]; then
-    rm -rf -- "$out"
-  else
-    echo "$me: $out exists and is not a dataset; not overwriting it" >&2
-    exit 2
-  fi
-fi
+# Start from a fresh dataset, but only ever delete something that looks like
+# one (or an empty folder).
+fresh_dataset_dir "$out"
 
 echo "== render_views.py $out --scenario plate --scenes $scenes --seed $seed"
 start=$(date +%s)

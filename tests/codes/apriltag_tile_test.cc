@@ -536,6 +536,21 @@ Image CellImage(const Image& sharp, uint64_t seed) {
 // (3200 px; the image cut to 800 x 600 about the tile), tilted to 60
 // degrees about three axes and turned in its plane, blurred and noisy.
 // Every view's tag is read at its dots and every target named.
+// A view at the cell's distances: the object at z mm facing the camera,
+// tilted by tilt_deg about axis, then turned by turn_deg in its plane.
+View CellView(int tag_px, double z, int tilt_deg, const Eigen::Vector3d& axis,
+              int turn_deg) {
+  View view = Facing(std::to_string(tag_px) + " px, tilt " + std::to_string(tilt_deg) +
+                         ", turn " + std::to_string(turn_deg),
+                     tilt_deg, axis, Eigen::Vector3d(3, -2, z));
+  const Eigen::Matrix3d spin =
+      Eigen::AngleAxisd(turn_deg * M_PI / 180, Eigen::Vector3d::UnitZ())
+          .toRotationMatrix();
+  view.T_camera_object = Rigid3d::FromRotationTranslation(
+      view.T_camera_object.RotationMatrix() * spin, view.T_camera_object.translation);
+  return view;
+}
+
 // The cell-distance views of one scene: tags of tag_px_list, tilts of
 // tilt_list about three axes, four in-plane turns; every tag read and every
 // target named, with stage 4's fits (as the frame pipeline names).
@@ -560,16 +575,8 @@ void ExpectCellViewsNamed(double film, const std::vector<int>& tag_px_list,
                Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
                Eigen::Vector3d(1, 1, 0)}) {
         for (const int turn : {0, 70, 160, 250}) {
-          const View view =
-              Facing(std::to_string(tag_px) + " px, tilt " + std::to_string(tilt) +
-                         ", turn " + std::to_string(turn),
-                     tilt, axis, Eigen::Vector3d(3, -2, z));
-          const Eigen::Matrix3d spin =
-              Eigen::AngleAxisd(turn * M_PI / 180, Eigen::Vector3d::UnitZ())
-                  .toRotationMatrix();
-          Rigid3d T = view.T_camera_object;
-          T = Rigid3d::FromRotationTranslation(T.RotationMatrix() * spin,
-                                               T.translation);
+          const View view = CellView(tag_px, z, tilt, axis, turn);
+          const Rigid3d& T = view.T_camera_object;
           SCOPED_TRACE(view.label);
           const Image image =
               CellImage(RenderScene(scene, camera, T),
@@ -633,17 +640,9 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
     const double z = camera.fx * 2 * kHalfBorderMm / tag_px;
     for (const int tilt : {0, 45, 60}) {
       for (const int turn : {0, 70, 160, 250}) {
-        const View view =
-            Facing(std::to_string(tag_px) + " px, tilt " + std::to_string(tilt) +
-                       ", turn " + std::to_string(turn),
-                   tilt, Eigen::Vector3d(1, 0.3, 0), Eigen::Vector3d(3, -2, z));
+        const View view = CellView(tag_px, z, tilt, Eigen::Vector3d(1, 0.3, 0), turn);
+        const Rigid3d& T = view.T_camera_object;
         SCOPED_TRACE(view.label);
-        const Eigen::Matrix3d spin =
-            Eigen::AngleAxisd(turn * M_PI / 180, Eigen::Vector3d::UnitZ())
-                .toRotationMatrix();
-        const Rigid3d T = Rigid3d::FromRotationTranslation(
-            view.T_camera_object.RotationMatrix() * spin,
-            view.T_camera_object.translation);
         const Image image =
             CellImage(RenderScene(scene, camera, T),
                       static_cast<uint64_t>(7000 + 10 * tag_px + tilt + turn));
