@@ -45,6 +45,14 @@ double AprilTileDotScale(CodeFamily family) {
   return family == CodeFamily::kApriltag41h12 ? 2.2 : 1.6;
 }
 
+double AprilTileFilmScale(CodeFamily family) {
+  return family == CodeFamily::kApriltag41h12 ? 1.8 : 1.25;
+}
+
+bool AprilTileFilmCornersWhite(CodeFamily family) {
+  return family == CodeFamily::kApriltag36h11;
+}
+
 Eigen::Vector2d AprilTileDotTag(CodeFamily family, int k) {
   const double s = AprilTileDotScale(family);
   return Eigen::Vector2d(s * kAprilCorner[k][0], s * kAprilCorner[k][1]);

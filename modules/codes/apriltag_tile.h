@@ -33,6 +33,12 @@
 namespace retrotrack {
 
 double AprilTileDotScale(CodeFamily family);
+// Where the tag's film ends as documented, in tag coordinates (1.25 for
+// tag36h11, 1.8 for tagStandard41h12), and whether the film's corners are
+// plain white there (tag36h11: its white border; tagStandard41h12's
+// corners hold data cells).
+double AprilTileFilmScale(CodeFamily family);
+bool AprilTileFilmCornersWhite(CodeFamily family);
 // Dot k (0..3) in tag coordinates.
 Eigen::Vector2d AprilTileDotTag(CodeFamily family, int k);
 

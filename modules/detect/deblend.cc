@@ -18,13 +18,59 @@ struct EdgeTerm {
   double s = 0;           // signed distance to the rim, px (inside > 0)
   double nx = 0, ny = 0;  // outward normal of the rim
   double ds_dscale = 0;   // d s / d c
+  double kappa = 0;       // curvature of the rim there, 1/px
 };
+
+// The blur moves a curved rim's half-light contour inwards by
+// sigma^2 kappa / 2 (a convex edge's blurred profile at the rim is
+// 1/2 - phi(0) kappa sigma / 2): the distance the edge profile sees.
+inline double BlurredDistance(const EdgeTerm& e, double sigma) {
+  return e.s - 0.5 * sigma * sigma * e.kappa;
+}
 
 struct Shape {
   Eigen::Vector2d major_dir, minor_dir;
   double a = 1, b = 1;                   // semi-axes at scale 1
   int x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // pixels it reaches (for speed)
+  // A film corner: the inward normals of its two edges.
+  bool corner = false;
+  Eigen::Vector2d n0 = Eigen::Vector2d::Zero(), n1 = Eigen::Vector2d::Zero();
 };
+
+// A corner's profile at pixel (x, y), apex (u, v): c = c0 c1 and the two
+// edges' own parts, for the derivatives.
+struct CornerTerm {
+  double c = 0;
+  double d0 = 0, d1 = 0;  // signed distances to the edges (inside > 0)
+  double c0 = 0, p0 = 0, c1 = 0, p1 = 0;
+};
+
+inline CornerTerm Corner(const Shape& shape, const EdgeTables& edges, double inv_sigma,
+                         double u, double v, int x, int y) {
+  CornerTerm t;
+  const double dx = x - u, dy = y - v;
+  t.d0 = shape.n0.x() * dx + shape.n0.y() * dy;
+  t.d1 = shape.n1.x() * dx + shape.n1.y() * dy;
+  edges.Eval(t.d0 * inv_sigma, &t.c0, &t.p0);
+  edges.Eval(t.d1 * inv_sigma, &t.c1, &t.p1);
+  t.c = t.c0 * t.c1;
+  return t;
+}
+
+// The inward normals of a corner's edges; false when the edges are
+// (nearly) parallel or opposite, so that the corner bounds no region less
+// than a half plane.
+bool CornerNormals(const BlendImage& im, Eigen::Vector2d* n0, Eigen::Vector2d* n1) {
+  if (im.edge_dir[0].norm() < 1e-9 || im.edge_dir[1].norm() < 1e-9) return false;
+  const Eigen::Vector2d e0 = im.edge_dir[0].normalized();
+  const Eigen::Vector2d e1 = im.edge_dir[1].normalized();
+  if (std::abs(e0.x() * e1.y() - e0.y() * e1.x()) < 0.05) return false;
+  *n0 = Eigen::Vector2d(-e0.y(), e0.x());
+  if (n0->dot(e1) < 0) *n0 = -*n0;
+  *n1 = Eigen::Vector2d(-e1.y(), e1.x());
+  if (n1->dot(e0) < 0) *n1 = -*n1;
+  return true;
+}
 
 // ia2, ib2: 1 / (c a)^2 and 1 / (c b)^2.
 inline EdgeTerm Edge(const Shape& shape, double ia2, double ib2, double inv_scale,
@@ -34,12 +80,26 @@ inline EdgeTerm Edge(const Shape& shape, double ia2, double ib2, double inv_scal
   const double q = shape.minor_dir.x() * dx + shape.minor_dir.y() * dy;
   const double rho2 = p * p * ia2 + q * q * ib2;
   const double gp = 2 * p * ia2, gq = 2 * q * ib2;
-  const double inv_gn = 1.0 / (std::sqrt(gp * gp + gq * gq) + 1e-12);
+  const double gn = std::sqrt(gp * gp + gq * gq);
   EdgeTerm e;
-  e.s = (1 - rho2) * inv_gn;
+  if (gn < 1e-12) {  // the centre: as deep inside as the minor semi-axis
+    e.s = 1.0 / std::sqrt(std::max(ia2, ib2));
+    e.ds_dscale = e.s * inv_scale;
+    e.kappa = std::sqrt(std::sqrt(ia2 * ib2));
+    return e;
+  }
+  const double inv_gn = 1.0 / gn;
+  // s = (1 - rho) / |grad rho|, grad rho = grad rho^2 / (2 rho): exact for
+  // a circle, along the axes of an ellipse, and to first order at its rim.
+  const double rho = std::sqrt(rho2);
+  e.s = 2 * rho * (1 - rho) * inv_gn;
   e.nx = (gp * shape.major_dir.x() + gq * shape.minor_dir.x()) * inv_gn;
   e.ny = (gp * shape.major_dir.y() + gq * shape.minor_dir.y()) * inv_gn;
-  e.ds_dscale = 2 * rho2 * inv_scale * inv_gn;
+  e.ds_dscale = 2 * rho * inv_scale * inv_gn;
+  // The rim's curvature where the pixel's direction from the centre meets
+  // it: A B / (A^2 sin^2 t + B^2 cos^2 t)^(3/2), A and B the semi-axes.
+  const double D = (q * q * ib2 / ia2 + p * p * ia2 / ib2) / rho2;
+  e.kappa = 1.0 / (std::sqrt(ia2 * ib2) * D * std::sqrt(D));
   return e;
 }
 
@@ -65,7 +125,7 @@ Window FitWindow(const std::vector<BlendImage>& images, const DeblendOptions& op
   Window w;
   const double reach = options.margin_px + 3 * options.initial_blur_px;
   for (const BlendImage& im : images) {
-    if (im.context) continue;
+    if (im.context || im.kind == BlendImage::Kind::kCorner) continue;
     double hx, hy;
     HalfExtents(im, 1.3, &hx, &hy);
     w.x0 = std::min(w.x0, im.uv.x() - hx - reach);
@@ -90,6 +150,15 @@ std::vector<Shape> MakeShapes(const std::vector<BlendImage>& images,
   for (size_t k = 0; k < images.size(); ++k) {
     const BlendImage& im = images[k];
     Shape& s = shapes[k];
+    if (im.kind == BlendImage::Kind::kCorner) {
+      // Its reach is the whole window (the caller keeps only corners that
+      // reach it, with normals).
+      s.corner = true;
+      CornerNormals(im, &s.n0, &s.n1);
+      s.x0 = s.y0 = std::numeric_limits<int>::min();
+      s.x1 = s.y1 = std::numeric_limits<int>::max();
+      continue;
+    }
     s.minor_dir = im.minor_dir.norm() > 1e-9
                       ? Eigen::Vector2d(im.minor_dir.normalized())
                       : Eigen::Vector2d(0, 1);
@@ -112,6 +181,42 @@ std::vector<Shape> MakeShapes(const std::vector<BlendImage>& images,
 struct PixelBox {
   int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
 };
+
+// How many pixels' worth of a corner (apex at `apex`, blur sigma) the box
+// holds.
+double CornerCoverage(const Shape& shape, const Eigen::Vector2d& apex,
+                      const PixelBox& box, double sigma) {
+  const EdgeTables& edges = Edges();
+  double sum = 0;
+  for (int y = box.y0; y <= box.y1; ++y) {
+    for (int x = box.x0; x <= box.x1; ++x)
+      sum += Corner(shape, edges, 1.0 / sigma, apex.x(), apex.y(), x, y).c;
+  }
+  return sum;
+}
+
+// A corner is worth fitting where it covers a pixel's worth of the box
+// somewhere on its search segment.
+constexpr double kMinCornerCoverage = 1.0;
+constexpr double kCornerSearchStepPx = 0.5;
+
+int CornerSearchSteps(const BlendImage& im) {
+  return static_cast<int>(std::ceil(im.search.norm() / kCornerSearchStepPx));
+}
+Eigen::Vector2d CornerSearchPoint(const BlendImage& im, int i) {
+  const int steps = CornerSearchSteps(im);
+  return steps == 0 ? im.uv : Eigen::Vector2d(im.uv + (double(i) / steps) * im.search);
+}
+
+bool CornerReaches(const BlendImage& im, const PixelBox& box, double sigma) {
+  Shape shape;
+  if (!CornerNormals(im, &shape.n0, &shape.n1)) return false;
+  for (int i = 0; i <= CornerSearchSteps(im); ++i) {
+    if (CornerCoverage(shape, CornerSearchPoint(im, i), box, sigma) >= kMinCornerCoverage)
+      return true;
+  }
+  return false;
+}
 
 // The sum-of-discs model over a box of pixels and its least-squares
 // objective. Parameters theta: u_k, v_k, A_k for every image k, then B,
@@ -137,6 +242,8 @@ class BlendModel {
         ib2_(K_) {}
 
   int num_images() const { return K_; }
+  const Shape& shape(int k) const { return shapes_[k]; }
+  const PixelBox& box() const { return box_; }
   int num_params() const { return P_; }
   int iB() const { return iB_; }
   int iS() const { return iS_; }
@@ -202,13 +309,17 @@ bool BlendModel<Pixel>::SolveLinear(Eigen::VectorXd* theta_out) const {
   ForPixels([&](int x, int y, double obs) {
     for (int k = 0; k < K; ++k) {
       double c = 0, d = 0;
-      if (x >= shapes_[k].x0 && x <= shapes_[k].x1 && y >= shapes_[k].y0 &&
-          y <= shapes_[k].y1) {
+      if (shapes_[k].corner) {
+        c = Corner(shapes_[k], edges, 1.0 / theta(iS_), theta(3 * k), theta(3 * k + 1), x,
+                   y)
+                .c;
+      } else if (x >= shapes_[k].x0 && x <= shapes_[k].x1 && y >= shapes_[k].y0 &&
+                 y <= shapes_[k].y1) {
         double ia2, ib2;
         AxesTerms(shapes_[k], 1.0, &ia2, &ib2);
         const EdgeTerm e =
             Edge(shapes_[k], ia2, ib2, 1.0, theta(3 * k), theta(3 * k + 1), x, y);
-        edges.Eval(e.s / theta(iS_), &c, &d);
+        edges.Eval(BlurredDistance(e, theta(iS_)) / theta(iS_), &c, &d);
       }
       row(k) = c;
     }
@@ -225,6 +336,7 @@ bool BlendModel<Pixel>::SolveLinear(Eigen::VectorXd* theta_out) const {
 
 template <typename Pixel>
 double BlendModel<Pixel>::WithoutPrior(double chi2, const Eigen::VectorXd& th) const {
+  if (prior_weight_ <= 0) return chi2;
   for (int k = 0; k < K_; ++k) {
     chi2 -= std::pow(prior_weight_ * (th0_(3 * k) - th(3 * k)), 2) +
             std::pow(prior_weight_ * (th0_(3 * k + 1) - th(3 * k + 1)), 2);
@@ -253,11 +365,30 @@ double BlendModel<Pixel>::Evaluate(const Eigen::VectorXd& th, bool jacobian,
     double d_sigma = 0, d_scale = 0;
     for (int k = 0; k < K; ++k) {
       const Shape& s = shapes_[k];
+      if (s.corner) {
+        const CornerTerm t = Corner(s, edges, inv_sigma, th(3 * k), th(3 * k + 1), x, y);
+        if (t.c == 0 && t.p0 * t.c1 == 0 && t.c0 * t.p1 == 0) continue;
+        const double A = th(3 * k + 2);
+        model += A * t.c;
+        if (jacobian) {
+          const double g0 = A * t.p0 * t.c1 * inv_sigma;
+          const double g1 = A * t.c0 * t.p1 * inv_sigma;
+          nz_index_[nz] = 3 * k;
+          nz_value_[nz++] = -(g0 * s.n0.x() + g1 * s.n1.x());
+          nz_index_[nz] = 3 * k + 1;
+          nz_value_[nz++] = -(g0 * s.n0.y() + g1 * s.n1.y());
+          nz_index_[nz] = 3 * k + 2;
+          nz_value_[nz++] = t.c;
+          d_sigma += -(g0 * t.d0 + g1 * t.d1) * inv_sigma;
+        }
+        continue;
+      }
       if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
       const EdgeTerm e =
           Edge(s, ia2_[k], ib2_[k], inv_scale, th(3 * k), th(3 * k + 1), x, y);
+      const double s_blur = BlurredDistance(e, sigma);
       double c = 0, d = 0;
-      edges.Eval(e.s * inv_sigma, &c, &d);
+      edges.Eval(s_blur * inv_sigma, &c, &d);
       if (c == 0 && d == 0) continue;
       const double A = th(3 * k + 2);
       model += A * c;
@@ -269,8 +400,8 @@ double BlendModel<Pixel>::Evaluate(const Eigen::VectorXd& th, bool jacobian,
         nz_value_[nz++] = slope * e.ny;
         nz_index_[nz] = 3 * k + 2;
         nz_value_[nz++] = c;
-        d_sigma += -slope * e.s * inv_sigma;
-        d_scale += slope * e.ds_dscale;
+        d_sigma += -slope * (s_blur * inv_sigma + sigma * e.kappa);
+        d_scale += slope * (e.ds_dscale + 0.5 * sigma * sigma * e.kappa * inv_scale);
       }
     }
     const double r = obs - model;
@@ -294,7 +425,7 @@ double BlendModel<Pixel>::Evaluate(const Eigen::VectorXd& th, bool jacobian,
     }
   });
   // The centres' prior, in the pixels' units.
-  for (int k = 0; k < K; ++k) {
+  for (int k = 0; k < K && prior_weight_ > 0; ++k) {
     for (int i = 0; i < 2; ++i) {
       const int ip = 3 * k + i;
       const double r = prior_weight_ * (th0_(ip) - th(ip));
@@ -316,13 +447,20 @@ std::vector<double> BlendModel<Pixel>::Peaks(const Eigen::VectorXd& theta) const
   ForPixels([&](int x, int y, double) {
     for (int k = 0; k < K_; ++k) {
       const Shape& s = shapes_[k];
+      if (s.corner) {
+        peak[k] = std::max(peak[k], theta(3 * k + 2) * Corner(s, edges, 1.0 / theta(iS_),
+                                                               theta(3 * k),
+                                                               theta(3 * k + 1), x, y)
+                                                            .c);
+        continue;
+      }
       if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
       double a2, b2;
       AxesTerms(s, theta(iC_), &a2, &b2);
       const EdgeTerm e =
           Edge(s, a2, b2, 1.0 / theta(iC_), theta(3 * k), theta(3 * k + 1), x, y);
       double c = 0, d = 0;
-      edges.Eval(e.s / theta(iS_), &c, &d);
+      edges.Eval(BlurredDistance(e, theta(iS_)) / theta(iS_), &c, &d);
       peak[k] = std::max(peak[k], theta(3 * k + 2) * c);
     }
   });
@@ -415,12 +553,36 @@ DeblendResult Fit(const Pixel* pixels, int width, int height, int max_value,
   theta(model.iC()) = 1.0;
   // Amplitudes and background first: linear at the starting geometry.
   if (!model.SolveLinear(&theta)) return result;
+  // Corners whose apex is sought: each in turn, where the linear fit is best.
+  Eigen::MatrixXd JtJ(P, P);
+  Eigen::VectorXd Jtr(P);
+  for (int k = 0; k < K; ++k) {
+    const BlendImage& im = images[k];
+    if (im.kind != BlendImage::Kind::kCorner || CornerSearchSteps(im) == 0) continue;
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::VectorXd best_theta = theta;
+    for (int i = 0; i <= CornerSearchSteps(im); ++i) {
+      const Eigen::Vector2d apex = CornerSearchPoint(im, i);
+      if (CornerCoverage(model.shape(k), apex, model.box(), options.initial_blur_px) <
+          kMinCornerCoverage)
+        continue;
+      Eigen::VectorXd trial = theta;
+      trial(3 * k) = apex.x();
+      trial(3 * k + 1) = apex.y();
+      if (!model.SolveLinear(&trial)) continue;
+      int m = 0;
+      const double c2 = model.Evaluate(trial, false, &m, JtJ, Jtr);
+      if (c2 < best) {
+        best = c2;
+        best_theta = trial;
+      }
+    }
+    theta = best_theta;
+  }
   model.SetCentrePrior(theta, options.centre_prior_px > 0
                                   ? std::max(noise, 1e-3) / options.centre_prior_px
                                   : 0.0);
 
-  Eigen::MatrixXd JtJ(P, P);
-  Eigen::VectorXd Jtr(P);
   int n = 0;
   double chi2 = model.Evaluate(theta, true, &n, JtJ, Jtr);
   if (n <= P) return result;
@@ -468,10 +630,17 @@ DeblendResult DeblendImages(const Image& image, const std::vector<BlendImage>& i
   // Context images whose ellipse does not reach into the window of the
   // others (only a blurred tail would) are left out: nothing there could
   // measure them.
+  // Corners are kept where they cover some of the window.
   const Window w = FitWindow(images, options);
+  const PixelBox box = w.x1 >= w.x0 ? ClipWindow(w, image.width, image.height) : PixelBox();
   std::vector<int> kept;
   for (size_t k = 0; k < images.size(); ++k) {
     const BlendImage& im = images[k];
+    if (im.kind == BlendImage::Kind::kCorner) {
+      if (w.x1 >= w.x0 && CornerReaches(im, box, options.initial_blur_px))
+        kept.push_back(static_cast<int>(k));
+      continue;
+    }
     double hx = 0, hy = 0;
     if (im.context) HalfExtents(im, 1.0, &hx, &hy);
     if (!im.context || (im.uv.x() + hx >= w.x0 && im.uv.x() - hx <= w.x1 &&

@@ -10,9 +10,12 @@
 // blurred by a Gaussian edge (PSF and pixel together), over a constant
 // background:
 //   mu(x) = B + sum_k A_k Phi(s_k(x) / sigma_e),
-//   s_k = (1 - rho_k^2) / |grad rho_k^2|,  rho_k^2 the quadratic form of
+//   s_k = (1 - rho_k) / |grad rho_k|,  rho_k^2 the quadratic form of
 //   ellipse k (semi-axes scaled by a common factor c) about its centre,
-// so s_k is the signed distance to the rim of image k to first order. The
+// so s_k is the signed distance to the rim of image k: exactly for a
+// circle and along an ellipse's axes, to first order elsewhere. (The first
+// order form (1 - rho^2) / |grad rho^2| spreads the edge outwards by
+// (r - R)^2 / 2r, which small images fitted as 5-25% smaller.) The
 // unknowns are every centre and amplitude, B, sigma_e and c, by
 // Levenberg-Marquardt with the analytic Jacobian; saturated pixels are left
 // out; amplitudes are kept non-negative. The centres' standard deviations
@@ -32,11 +35,29 @@ namespace retrotrack {
 
 // One image in a blend: its predicted centre and the ellipse of the disc
 // (full axes, px, before blur), the minor axis along minor_dir.
+//
+// Or a corner of bright film (kind kCorner, always context): the region
+// between two straight edges leaving its apex uv along edge_dir[0] and
+// edge_dir[1] (unit vectors, the region between them, less than a half
+// plane), blurred like the discs. Its model is the product of the two
+// edges' profiles, Phi(d_0 / sigma_e) Phi(d_1 / sigma_e) with d_i the
+// signed distance to edge i (inside > 0): exact for a right angle, and for
+// the corners of a film seen at a tilt within the blur's width. Its apex
+// and amplitude are fitted; it has no size. The film of an AprilTag tile
+// beside one of its dots is such a corner.
 struct BlendImage {
+  enum class Kind { kDisc, kCorner };
+  Kind kind = Kind::kDisc;
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();
   double major_px = 0;
   double minor_px = 0;
   Eigen::Vector2d minor_dir = Eigen::Vector2d(0, 1);  // unit
+  Eigen::Vector2d edge_dir[2] = {Eigen::Vector2d(1, 0), Eigen::Vector2d(0, 1)};
+  // Where a corner's apex is not known that well (a film cut wider than
+  // documented): it is sought on the segment uv -> uv + search (steps of
+  // half a pixel, the best linear fit of the amplitudes kept) before the
+  // nonlinear fit, whose prior then holds it about the place found.
+  Eigen::Vector2d search = Eigen::Vector2d::Zero();
   // Another source's light reaching into the window (a neighbouring blob):
   // fitted like the others, but it does not widen the window, so a long
   // streak or a large glint nearby does not make the fit huge.

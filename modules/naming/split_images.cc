@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "modules/codes/apriltag_tile.h"
 #include "modules/detect/deblend.h"
 
 namespace retrotrack {
@@ -35,6 +36,14 @@ struct PredictedTarget {
   Eigen::Vector2d uv, size_px, minor_dir;
   Eigen::Vector2d offset = Eigen::Vector2d::Zero();  // local residual of its object
   double gate = 0;
+  // A dot of an AprilTag tile whose film has white corners: the film's
+  // corner next to it (apex where documented, relative to uv; the apex
+  // sought from there to where the film would touch the dot), its edges'
+  // directions, and the tag's centre.
+  bool film = false;
+  Eigen::Vector2d film_apex = Eigen::Vector2d::Zero(), film_search = Eigen::Vector2d::Zero();
+  Eigen::Vector2d film_edge[2] = {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+  Eigen::Vector2d tag_centre = Eigen::Vector2d::Zero();
 
   Eigen::Vector2d At() const { return uv + offset; }
 };
@@ -58,6 +67,57 @@ void SetLocalOffsets(const std::vector<Blob>& blobs, size_t first,
     std::partial_sort(near.begin(), near.begin() + m, near.end(),
                       [](const auto& a, const auto& b) { return a.first < b.first; });
     for (size_t k = 0; k < m; ++k) p[i].offset += near[k].second / m;
+  }
+}
+
+// The film corner beside each dot of the object's AprilTag tiles with white
+// film corners, through pose T (preds of this object from `first` on).
+void SetFilmCorners(const ObjectModel& object, const Camera& camera, const Rigid3d& T,
+                    size_t first, std::vector<PredictedTarget>* preds) {
+  for (const Tile& tile : object.tiles) {
+    CodeFamily family;
+    if (!ParseCodeFamily(tile.Family(), &family) || !AprilTileFilmCornersWhite(family) ||
+        tile.targets.size() != 4)
+      continue;
+    int t[4];
+    Eigen::Vector3d dot[4];
+    bool all = true;
+    for (int k = 0; k < 4; ++k) {
+      t[k] = object.FindTarget(tile.targets[k]);
+      all = all && t[k] >= 0;
+      if (all) dot[k] = object.targets[t[k]].xyz;
+    }
+    if (!all) continue;
+    const Eigen::Vector3d centre = 0.25 * (dot[0] + dot[1] + dot[2] + dot[3]);
+    const double documented = AprilTileFilmScale(family) / AprilTileDotScale(family);
+    Eigen::Vector2d centre_uv;
+    if (!camera.Project(T * centre, &centre_uv)) continue;
+    for (int k = 0; k < 4; ++k) {
+      PredictedTarget* p = nullptr;
+      for (size_t i = first; i < preds->size() && !p; ++i) {
+        if ((*preds)[i].target == t[k]) p = &(*preds)[i];
+      }
+      if (!p) continue;
+      // The film where it would touch the dot: its corner at the dot's rim.
+      const double reach = (dot[k] - centre).norm();
+      const double touching =
+          reach > 0 ? 1 - 0.5 * object.targets[t[k]].diameter_mm / reach : documented;
+      if (!(touching > documented)) continue;
+      Eigen::Vector2d apex, far, side[2];
+      const Eigen::Vector3d A = centre + documented * (dot[k] - centre);
+      const Eigen::Vector3d B = centre + touching * (dot[k] - centre);
+      const Eigen::Vector3d S0 = A + 0.25 * (dot[(k + 1) % 4] - dot[k]);
+      const Eigen::Vector3d S1 = A + 0.25 * (dot[(k + 3) % 4] - dot[k]);
+      if (!camera.Project(T * A, &apex) || !camera.Project(T * B, &far) ||
+          !camera.Project(T * S0, &side[0]) || !camera.Project(T * S1, &side[1]))
+        continue;
+      p->film = true;
+      p->film_apex = apex - p->uv;
+      p->film_search = far - apex;
+      p->film_edge[0] = (side[0] - apex).normalized();
+      p->film_edge[1] = (side[1] - apex).normalized();
+      p->tag_centre = centre_uv - p->uv;
+    }
   }
 }
 
@@ -108,6 +168,7 @@ std::vector<PredictedTarget> CollectPredictions(const ObjectNamer& namer,
       preds.push_back(p);
     }
     SetLocalOffsets(blobs, first, &preds);
+    SetFilmCorners(objects[o], namer.camera(), T, first, &preds);
   }
   return preds;
 }
@@ -172,10 +233,29 @@ std::vector<BlendImage> SplitFitter::BlendImages(const std::vector<int>& group,
     y1 = std::max(y1, im.uv.y() + r);
   }
   const size_t n_group = images.size();
+  // The film beside a tile's dot is fitted as its corner, and the film's
+  // own blob (holding the tag's centre) is not fitted as an ellipse.
+  std::vector<Eigen::Vector2d> tag_centres;
+  for (int i : group) {
+    const PredictedTarget& p = preds_[i];
+    if (!p.film) continue;
+    BlendImage corner;
+    corner.kind = BlendImage::Kind::kCorner;
+    corner.context = true;
+    corner.uv = p.At() + p.film_apex;
+    corner.search = p.film_search;
+    corner.edge_dir[0] = p.film_edge[0];
+    corner.edge_dir[1] = p.film_edge[1];
+    images.push_back(corner);
+    tag_centres.push_back(p.At() + p.tag_centre);
+  }
   for (size_t b = 0; b < blobs_.size(); ++b) {
     if (static_cast<int>(b) == host || blobs_[b].reject == RejectReason::kHotPixel)
       continue;
     const Blob& o = blobs_[b];
+    bool film = false;
+    for (const Eigen::Vector2d& c : tag_centres) film = film || InsideBlob(o, c.x(), c.y(), 0);
+    if (film) continue;
     // Without a host, fragments of the target's own faint image (rejected
     // as too small or faint) are its light.
     bool own = false;

@@ -619,9 +619,9 @@ TEST(AprilTagTile, ReadsTagsAtCellDistancesAndTilts) {
 // radius): every dot's image merges with the film's and no four dots are
 // blobs, so the tag is read by libapriltag in a crop about the film's blob
 // and seeds the pose from its own corners: the plate is named, its uncoded
-// targets rightly and nothing wrongly; stage 4's fits measure most merged
-// dots (82 of 96 within 1 px here; the film's edge is not in those fits
-// yet, so the rest stay unnamed).
+// targets rightly and nothing wrongly; stage 4's fits measure every merged
+// dot beside the film's corner (whose apex they seek, as the film's cut is
+// not known), as precisely as the detector measures isolated dots.
 TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
   // Three more uncoded targets: with the tile's dots all merged, a pose
   // needs four matched targets.
@@ -635,7 +635,21 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
   camera.fx = camera.fy = 3200;
   TargetIdentifier identifier({object}, IdentifyOptions());
   DetectWorkspace workspace;
-  int views = 0, tile_dots_named = 0;
+  int views = 0;
+  // Errors of centres against the truth, and against their sigmas (the
+  // larger axis of each centre's covariance).
+  struct Errors {
+    int n = 0;
+    double sum2 = 0, normalised2 = 0, max = 0;
+    void Add(double e, double sigma) {
+      ++n;
+      sum2 += e * e;
+      normalised2 += (e / sigma) * (e / sigma);
+      max = std::max(max, e);
+    }
+    double Rms() const { return std::sqrt(sum2 / std::max(1, n)); }
+    double NormalisedRms() const { return std::sqrt(normalised2 / std::max(1, n)); }
+  } tile_error, uncoded_error;
   for (const int tag_px : {40, 60}) {
     const double z = camera.fx * 2 * kHalfBorderMm / tag_px;
     for (const int tilt : {0, 45, 60}) {
@@ -658,11 +672,17 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
           ASSERT_TRUE(camera.Project(T * target.xyz, &uv));
           for (size_t b = 0; b < blobs.size(); ++b) {
             if (names[b] != object.name + "/" + target.name) continue;
-            EXPECT_LT((Eigen::Vector2d(blobs[b].u, blobs[b].v) - uv).norm(), 1.0)
-                << target.name << " named away from its image";
+            const double error = (Eigen::Vector2d(blobs[b].u, blobs[b].v) - uv).norm();
+            EXPECT_LT(error, 1.0) << target.name << " named away from its image";
             ++named;
-            if (target.name[0] == 'U') ++uncoded;
-            if (target.name[0] == 'D') ++tile_dots_named;
+            if (target.name[0] == 'U') {
+              ++uncoded;
+              uncoded_error.Add(error, blobs[b].sigma_px);
+            } else {
+              EXPECT_TRUE(blobs[b].deblended) << target.name;
+              EXPECT_LT(error, 0.2) << target.name << " pulled by the film";
+              tile_error.Add(error, blobs[b].sigma_px);
+            }
           }
         }
         EXPECT_EQ(uncoded, 6) << "the plate's uncoded targets";
@@ -670,8 +690,21 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
       }
     }
   }
-  std::printf("merged film: %d views, tags read in all; %d of %d tile dots measured\n",
-              views, tile_dots_named, 4 * views);
+  // Every merged dot measured, about as well as the isolated uncoded dots
+  // the detector measures in the same images (0.044 and 0.044 px RMS here;
+  // without the film's corner in the fits, 0.2-0.5 px towards the film and
+  // 82 of 96 measured).
+  EXPECT_EQ(tile_error.n, 4 * views);
+  EXPECT_LT(tile_error.Rms(), 0.06);
+  EXPECT_LT(tile_error.Rms(), 1.25 * uncoded_error.Rms());
+  // Their sigmas within a factor of two of the errors (2D errors against
+  // the larger axis's sigma: sqrt(2) if exact).
+  EXPECT_LT(tile_error.NormalisedRms(), 2 * std::sqrt(2.0));
+  std::printf(
+      "merged film: %d views, tags read in all; %d of %d tile dots measured, %.3f px "
+      "RMS (max %.3f, %.2f sigma RMS); isolated uncoded dots %.3f px RMS\n",
+      views, tile_error.n, 4 * views, tile_error.Rms(), tile_error.max,
+      tile_error.NormalisedRms(), uncoded_error.Rms());
 }
 
 // The seed itself: the four dot blobs in the tile's order, found among the
