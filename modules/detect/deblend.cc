@@ -212,7 +212,8 @@ bool CornerReaches(const BlendImage& im, const PixelBox& box, double sigma) {
   Shape shape;
   if (!CornerNormals(im, &shape.n0, &shape.n1)) return false;
   for (int i = 0; i <= CornerSearchSteps(im); ++i) {
-    if (CornerCoverage(shape, CornerSearchPoint(im, i), box, sigma) >= kMinCornerCoverage)
+    if (CornerCoverage(shape, CornerSearchPoint(im, i), box, sigma) >=
+        kMinCornerCoverage)
       return true;
   }
   return false;
@@ -310,8 +311,8 @@ bool BlendModel<Pixel>::SolveLinear(Eigen::VectorXd* theta_out) const {
     for (int k = 0; k < K; ++k) {
       double c = 0, d = 0;
       if (shapes_[k].corner) {
-        c = Corner(shapes_[k], edges, 1.0 / theta(iS_), theta(3 * k), theta(3 * k + 1), x,
-                   y)
+        c = Corner(shapes_[k], edges, 1.0 / theta(iS_), theta(3 * k), theta(3 * k + 1),
+                   x, y)
                 .c;
       } else if (x >= shapes_[k].x0 && x <= shapes_[k].x1 && y >= shapes_[k].y0 &&
                  y <= shapes_[k].y1) {
@@ -366,7 +367,8 @@ double BlendModel<Pixel>::Evaluate(const Eigen::VectorXd& th, bool jacobian,
     for (int k = 0; k < K; ++k) {
       const Shape& s = shapes_[k];
       if (s.corner) {
-        const CornerTerm t = Corner(s, edges, inv_sigma, th(3 * k), th(3 * k + 1), x, y);
+        const CornerTerm t =
+            Corner(s, edges, inv_sigma, th(3 * k), th(3 * k + 1), x, y);
         if (t.c == 0 && t.p0 * t.c1 == 0 && t.c0 * t.p1 == 0) continue;
         const double A = th(3 * k + 2);
         model += A * t.c;
@@ -448,10 +450,10 @@ std::vector<double> BlendModel<Pixel>::Peaks(const Eigen::VectorXd& theta) const
     for (int k = 0; k < K_; ++k) {
       const Shape& s = shapes_[k];
       if (s.corner) {
-        peak[k] = std::max(peak[k], theta(3 * k + 2) * Corner(s, edges, 1.0 / theta(iS_),
-                                                               theta(3 * k),
-                                                               theta(3 * k + 1), x, y)
-                                                            .c);
+        peak[k] = std::max(
+            peak[k], theta(3 * k + 2) * Corner(s, edges, 1.0 / theta(iS_), theta(3 * k),
+                                               theta(3 * k + 1), x, y)
+                                            .c);
         continue;
       }
       if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
@@ -632,7 +634,8 @@ DeblendResult DeblendImages(const Image& image, const std::vector<BlendImage>& i
   // measure them.
   // Corners are kept where they cover some of the window.
   const Window w = FitWindow(images, options);
-  const PixelBox box = w.x1 >= w.x0 ? ClipWindow(w, image.width, image.height) : PixelBox();
+  const PixelBox box =
+      w.x1 >= w.x0 ? ClipWindow(w, image.width, image.height) : PixelBox();
   std::vector<int> kept;
   for (size_t k = 0; k < images.size(); ++k) {
     const BlendImage& im = images[k];

@@ -41,7 +41,8 @@ struct PredictedTarget {
   // sought from there to where the film would touch the dot), its edges'
   // directions, and the tag's centre.
   bool film = false;
-  Eigen::Vector2d film_apex = Eigen::Vector2d::Zero(), film_search = Eigen::Vector2d::Zero();
+  Eigen::Vector2d film_apex = Eigen::Vector2d::Zero(),
+                  film_search = Eigen::Vector2d::Zero();
   Eigen::Vector2d film_edge[2] = {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   Eigen::Vector2d tag_centre = Eigen::Vector2d::Zero();
 
@@ -76,8 +77,8 @@ void SetFilmCorners(const ObjectModel& object, const Camera& camera, const Rigid
                     size_t first, std::vector<PredictedTarget>* preds) {
   for (const Tile& tile : object.tiles) {
     CodeFamily family;
-    if (!ParseCodeFamily(tile.Family(), &family) || !AprilTileFilmCornersWhite(family) ||
-        tile.targets.size() != 4)
+    if (!ParseCodeFamily(tile.Family(), &family) ||
+        !AprilTileFilmCornersWhite(family) || tile.targets.size() != 4)
       continue;
     int t[4];
     Eigen::Vector3d dot[4];
@@ -254,7 +255,8 @@ std::vector<BlendImage> SplitFitter::BlendImages(const std::vector<int>& group,
       continue;
     const Blob& o = blobs_[b];
     bool film = false;
-    for (const Eigen::Vector2d& c : tag_centres) film = film || InsideBlob(o, c.x(), c.y(), 0);
+    for (const Eigen::Vector2d& c : tag_centres)
+      film = film || InsideBlob(o, c.x(), c.y(), 0);
     if (film) continue;
     // Without a host, fragments of the target's own faint image (rejected
     // as too small or faint) are its light.

@@ -1,7 +1,9 @@
 #include "modules/detect/deblend.h"
 
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -129,6 +131,163 @@ TEST(Deblend, ContextImagesDoNotWidenTheWindow) {
   EXPECT_EQ(fit.uv[2], far.uv);
   // Context images alone give no window and no fit.
   EXPECT_FALSE(DeblendImages(s.image, {streak}, 6, kNoiseDn).ok);
+}
+
+// A synthetic image: scene(x, y) (the light of a point, DN over the
+// background) averaged over 8 x 8 samples per pixel, blurred by a Gaussian
+// of `blur` px, over a background of 10 DN with Gaussian noise of 2 DN
+// from `seed`; 16 bits, so nothing saturates.
+Image Synthetic(const std::function<double(double, double)>& scene, double blur,
+                uint64_t seed, int width = 80, int height = 80) {
+  std::vector<double> sharp(static_cast<size_t>(width) * height, 0.0);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      double sum = 0;
+      for (int j = 0; j < 8; ++j) {
+        for (int i = 0; i < 8; ++i)
+          sum += scene(x - 0.5 + (i + 0.5) / 8, y - 0.5 + (j + 0.5) / 8);
+      }
+      sharp[static_cast<size_t>(y) * width + x] = sum / 64;
+    }
+  }
+  const int r = static_cast<int>(std::ceil(4 * blur));
+  std::vector<double> kernel(2 * r + 1);
+  double total = 0;
+  for (int k = -r; k <= r; ++k)
+    total += kernel[k + r] = std::exp(-0.5 * k * k / (blur * blur));
+  for (double& k : kernel) k /= total;
+  std::vector<double> rows(sharp.size(), 0.0), out(sharp.size(), 0.0);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      for (int k = -r; k <= r; ++k)
+        rows[y * width + x] +=
+            kernel[k + r] * sharp[y * width + std::clamp(x + k, 0, width - 1)];
+    }
+  }
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      for (int k = -r; k <= r; ++k)
+        out[y * width + x] +=
+            kernel[k + r] * rows[std::clamp(y + k, 0, height - 1) * width + x];
+    }
+  }
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 2.0);
+  Image image;
+  image.width = width;
+  image.height = height;
+  image.bits = 16;
+  image.data16.resize(out.size());
+  for (size_t i = 0; i < out.size(); ++i)
+    image.data16[i] =
+        static_cast<uint16_t>(std::clamp(10 + out[i] + noise(rng) + 0.5, 0.0, 65535.0));
+  return image;
+}
+
+// Inside the ellipse of semi-axes a (along angle) and b about c?
+bool InEllipse(const Eigen::Vector2d& c, double a, double b, double angle, double x,
+               double y) {
+  const double dx = x - c.x(), dy = y - c.y();
+  const double p = std::cos(angle) * dx + std::sin(angle) * dy;
+  const double q = -std::sin(angle) * dx + std::cos(angle) * dy;
+  return p * p / (a * a) + q * q / (b * b) <= 1;
+}
+
+// Small and thin images (the tiles' dots far away or at grazing angles)
+// fitted with their true size: the blur's shift of a curved rim is in the
+// model, so the common scale comes out within 4% of 1 (it was 0.75 for a
+// 2.5 px minor axis without it, and small discs looked 5-8% smaller).
+TEST(Deblend, SmallAndThinImagesKeepTheirSize) {
+  struct Case {
+    double a, b, angle;
+  };
+  uint64_t seed = 11;
+  for (const Case& c :
+       {Case{2.5, 2.5, 0}, Case{2.5, 1.25, 0.4}, Case{4, 1.5, 2.0}, Case{6, 3, 1.0}}) {
+    for (const Eigen::Vector2d& centre :
+         {Eigen::Vector2d(40.3, 39.8), Eigen::Vector2d(39.55, 40.25)}) {
+      const Image image = Synthetic(
+          [&](double x, double y) {
+            return InEllipse(centre, c.a, c.b, c.angle, x, y) ? 120.0 : 0.0;
+          },
+          0.8, seed++);
+      BlendImage im;
+      im.uv = centre + Eigen::Vector2d(0.3, -0.2);
+      im.major_px = 2 * c.a;
+      im.minor_px = 2 * c.b;
+      im.minor_dir = Eigen::Vector2d(-std::sin(c.angle), std::cos(c.angle));
+      const DeblendResult fit = DeblendImages(image, {im}, 10, 2.0);
+      SCOPED_TRACE(std::to_string(c.a) + " x " + std::to_string(c.b));
+      ASSERT_TRUE(fit.ok);
+      EXPECT_NEAR(fit.scale, 1.0, 0.04);
+      EXPECT_NEAR(fit.blur_px, 0.8, 0.1);
+      // Images under about two blurs across are dimmer at their middle than
+      // one edge's profile says: their amplitudes come out 8-13% low.
+      EXPECT_NEAR(fit.amplitude[0], 120, c.b < 2 * 0.8 ? 18 : 6);
+      const double error = (fit.uv[0] - centre).norm();
+      EXPECT_LT(error, 0.05);
+      EXPECT_LT(error, 3 * fit.sigma_px[0]);
+    }
+  }
+}
+
+// A disc whose image touches a corner of bright film (an AprilTag tile's
+// dot and its tag's film cut wide), the film's apex not known (sought
+// from 4 px away): with the corner in the fit, the disc's centre within a
+// few hundredths of a pixel and the apex within 0.1 px; without it, the
+// fit cannot explain the film's light (residuals 12-15 times the noise) and
+// the centre moves by 0.04-0.11 px. Right and oblique corners (the product
+// of the two edges' profiles is exact for the right one).
+TEST(Deblend, ADiscBesideAFilmCornerIsMeasured) {
+  uint64_t seed = 21;
+  for (const double opening_deg : {90.0, 65.0, 115.0}) {
+    const double half = 0.5 * opening_deg * M_PI / 180;
+    // The film opens towards -x -y about the diagonal through the disc.
+    const Eigen::Vector2d axis = -Eigen::Vector2d(1, 1).normalized();
+    const auto turn = [](const Eigen::Vector2d& v, double t) {
+      return Eigen::Vector2d(std::cos(t) * v.x() - std::sin(t) * v.y(),
+                             std::sin(t) * v.x() + std::cos(t) * v.y());
+    };
+    const Eigen::Vector2d e0 = turn(axis, half), e1 = turn(axis, -half);
+    const Eigen::Vector2d disc(45.3, 44.6);
+    const double radius = 3.0;
+    const Eigen::Vector2d apex = disc + 3.6 * axis;  // 0.6 px from the rim
+    const auto in_film = [&](double x, double y) {
+      const Eigen::Vector2d d = Eigen::Vector2d(x, y) - apex;
+      // Between the edges: on e1's side of e0 and on e0's side of e1.
+      const double c0 = e0.x() * d.y() - e0.y() * d.x();
+      const double c1 = e1.x() * d.y() - e1.y() * d.x();
+      return c0 * (e0.x() * e1.y() - e0.y() * e1.x()) >= 0 &&
+             c1 * (e1.x() * e0.y() - e1.y() * e0.x()) >= 0;
+    };
+    const Image image = Synthetic(
+        [&](double x, double y) {
+          if ((Eigen::Vector2d(x, y) - disc).norm() <= radius) return 120.0;
+          return in_film(x, y) ? 95.0 : 0.0;
+        },
+        0.85, seed++);
+    BlendImage dot;
+    dot.uv = disc + Eigen::Vector2d(-0.2, 0.3);
+    dot.major_px = dot.minor_px = 2 * radius;
+    BlendImage corner;
+    corner.kind = BlendImage::Kind::kCorner;
+    corner.context = true;
+    corner.uv = apex + 4.0 * axis;  // where the documented film would end
+    corner.search = -6.0 * axis;    // to past the true apex
+    corner.edge_dir[0] = e0;
+    corner.edge_dir[1] = e1;
+    SCOPED_TRACE("opening " + std::to_string(opening_deg));
+    const DeblendResult fit = DeblendImages(image, {dot, corner}, 10, 2.0);
+    ASSERT_TRUE(fit.ok);
+    EXPECT_LT((fit.uv[0] - disc).norm(), 0.04);
+    EXPECT_LT((fit.uv[1] - apex).norm(), 0.25);
+    EXPECT_NEAR(fit.amplitude[1], 95, 8);
+    EXPECT_NEAR(fit.scale, 1.0, 0.04);
+    EXPECT_LT(fit.rms, 1.3 * 2.0);
+    const DeblendResult without = DeblendImages(image, {dot}, 10, 2.0);
+    ASSERT_TRUE(without.ok);
+    EXPECT_GT(without.rms, 5 * 2.0);
+  }
 }
 
 }  // namespace
