@@ -9,13 +9,17 @@
 // the pixels around them with the sum of those ellipses, each a uniform disc
 // blurred by a Gaussian edge (PSF and pixel together), over a constant
 // background:
-//   mu(x) = B + sum_k A_k Phi(s_k(x) / sigma_e),
+//   mu(x) = B + sum_k A_k Phi((s_k(x) - sigma_e^2 kappa_k(x) / 2) / sigma_e),
 //   s_k = (1 - rho_k) / |grad rho_k|,  rho_k^2 the quadratic form of
 //   ellipse k (semi-axes scaled by a common factor c) about its centre,
 // so s_k is the signed distance to the rim of image k: exactly for a
-// circle and along an ellipse's axes, to first order elsewhere. (The first
-// order form (1 - rho^2) / |grad rho^2| spreads the edge outwards by
-// (r - R)^2 / 2r, which small images fitted as 5-25% smaller.) The
+// circle and along an ellipse's axes, to first order elsewhere. kappa_k is
+// the rim's curvature where the pixel's direction meets it: blurring moves
+// a curved edge's half-light contour inwards by sigma^2 kappa / 2. Without
+// that term (and with the first order distance (1 - rho^2) / |grad rho^2|)
+// small and thin images were fitted 5-25% too small. Images under about
+// two blurs across come out 8-13% too dim (their middle gets the blur of
+// both rims). The
 // unknowns are every centre and amplitude, B, sigma_e and c, by
 // Levenberg-Marquardt with the analytic Jacobian; saturated pixels are left
 // out; amplitudes are kept non-negative. The centres' standard deviations

@@ -287,6 +287,19 @@ TEST(Deblend, ADiscBesideAFilmCornerIsMeasured) {
     const DeblendResult without = DeblendImages(image, {dot}, 10, 2.0);
     ASSERT_TRUE(without.ok);
     EXPECT_GT(without.rms, 5 * 2.0);
+    // The same disc with no film (cut where documented, out of the window):
+    // the corner sought finds no light and leaves the centre as it is.
+    const Image alone = Synthetic(
+        [&](double x, double y) {
+          return (Eigen::Vector2d(x, y) - disc).norm() <= radius ? 120.0 : 0.0;
+        },
+        0.85, seed++);
+    const DeblendResult bare = DeblendImages(alone, {dot}, 10, 2.0);
+    const DeblendResult sought = DeblendImages(alone, {dot, corner}, 10, 2.0);
+    ASSERT_TRUE(bare.ok);
+    ASSERT_TRUE(sought.ok);
+    EXPECT_LT(sought.amplitude[1], 3 * 2.0);
+    EXPECT_LT((sought.uv[0] - bare.uv[0]).norm(), 0.01);
   }
 }
 
