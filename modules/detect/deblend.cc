@@ -23,9 +23,12 @@ struct EdgeTerm {
 
 // The blur moves a curved rim's half-light contour inwards by
 // sigma^2 kappa / 2 (a convex edge's blurred profile at the rim is
-// 1/2 - phi(0) kappa sigma / 2): the distance the edge profile sees.
+// 1/2 - phi(0) kappa sigma / 2).
+inline double BlurShift(const EdgeTerm& e, double sigma) {
+  return 0.5 * sigma * sigma * e.kappa;
+}
 inline double BlurredDistance(const EdgeTerm& e, double sigma) {
-  return e.s - 0.5 * sigma * sigma * e.kappa;
+  return e.s - BlurShift(e, sigma);
 }
 
 struct Shape {
@@ -80,26 +83,21 @@ inline EdgeTerm Edge(const Shape& shape, double ia2, double ib2, double inv_scal
   const double q = shape.minor_dir.x() * dx + shape.minor_dir.y() * dy;
   const double rho2 = p * p * ia2 + q * q * ib2;
   const double gp = 2 * p * ia2, gq = 2 * q * ib2;
-  const double gn = std::sqrt(gp * gp + gq * gq);
+  const double inv_gn = 1.0 / (std::sqrt(gp * gp + gq * gq) + 1e-12);
   EdgeTerm e;
-  if (gn < 1e-12) {  // the centre: as deep inside as the minor semi-axis
-    e.s = 1.0 / std::sqrt(std::max(ia2, ib2));
-    e.ds_dscale = e.s * inv_scale;
-    e.kappa = std::sqrt(std::sqrt(ia2 * ib2));
-    return e;
-  }
-  const double inv_gn = 1.0 / gn;
-  // s = (1 - rho) / |grad rho|, grad rho = grad rho^2 / (2 rho): exact for
-  // a circle, along the axes of an ellipse, and to first order at its rim.
-  const double rho = std::sqrt(rho2);
-  e.s = 2 * rho * (1 - rho) * inv_gn;
+  e.s = (1 - rho2) * inv_gn;
   e.nx = (gp * shape.major_dir.x() + gq * shape.minor_dir.x()) * inv_gn;
   e.ny = (gp * shape.major_dir.y() + gq * shape.minor_dir.y()) * inv_gn;
-  e.ds_dscale = 2 * rho * inv_scale * inv_gn;
+  e.ds_dscale = 2 * rho2 * inv_scale * inv_gn;
   // The rim's curvature where the pixel's direction from the centre meets
-  // it: A B / (A^2 sin^2 t + B^2 cos^2 t)^(3/2), A and B the semi-axes.
-  const double D = (q * q * ib2 / ia2 + p * p * ia2 / ib2) / rho2;
-  e.kappa = 1.0 / (std::sqrt(ia2 * ib2) * D * std::sqrt(D));
+  // it: A B / (A^2 sin^2 t + B^2 cos^2 t)^(3/2), A and B the semi-axes (at
+  // the centre, that of the circle of the same area).
+  if (rho2 > 1e-12) {
+    const double D = (q * q * ib2 / ia2 + p * p * ia2 / ib2) / rho2;
+    e.kappa = 1.0 / (std::sqrt(ia2 * ib2) * D * std::sqrt(D));
+  } else {
+    e.kappa = std::sqrt(std::sqrt(ia2 * ib2));
+  }
   return e;
 }
 
@@ -388,7 +386,8 @@ double BlendModel<Pixel>::Evaluate(const Eigen::VectorXd& th, bool jacobian,
       if (x < s.x0 || x > s.x1 || y < s.y0 || y > s.y1) continue;
       const EdgeTerm e =
           Edge(s, ia2_[k], ib2_[k], inv_scale, th(3 * k), th(3 * k + 1), x, y);
-      const double s_blur = BlurredDistance(e, sigma);
+      const double shift = BlurShift(e, sigma);
+      const double s_blur = e.s - shift;
       double c = 0, d = 0;
       edges.Eval(s_blur * inv_sigma, &c, &d);
       if (c == 0 && d == 0) continue;
@@ -402,8 +401,9 @@ double BlendModel<Pixel>::Evaluate(const Eigen::VectorXd& th, bool jacobian,
         nz_value_[nz++] = slope * e.ny;
         nz_index_[nz] = 3 * k + 2;
         nz_value_[nz++] = c;
-        d_sigma += -slope * (s_blur * inv_sigma + sigma * e.kappa);
-        d_scale += slope * (e.ds_dscale + 0.5 * sigma * sigma * e.kappa * inv_scale);
+        // d shift / d sigma = 2 shift / sigma; kappa goes as 1 / c.
+        d_sigma += -slope * (s_blur * inv_sigma + 2 * shift * inv_sigma);
+        d_scale += slope * (e.ds_dscale + shift * inv_scale);
       }
     }
     const double r = obs - model;

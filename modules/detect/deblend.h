@@ -10,23 +10,29 @@
 // blurred by a Gaussian edge (PSF and pixel together), over a constant
 // background:
 //   mu(x) = B + sum_k A_k Phi((s_k(x) - sigma_e^2 kappa_k(x) / 2) / sigma_e),
-//   s_k = (1 - rho_k) / |grad rho_k|,  rho_k^2 the quadratic form of
+//   s_k = (1 - rho_k^2) / |grad rho_k^2|,  rho_k^2 the quadratic form of
 //   ellipse k (semi-axes scaled by a common factor c) about its centre,
-// so s_k is the signed distance to the rim of image k: exactly for a
-// circle and along an ellipse's axes, to first order elsewhere. kappa_k is
-// the rim's curvature where the pixel's direction meets it: blurring moves
-// a curved edge's half-light contour inwards by sigma^2 kappa / 2. Without
-// that term (and with the first order distance (1 - rho^2) / |grad rho^2|)
-// small and thin images were fitted 5-25% too small. Images under about
-// two blurs across come out 8-13% too dim (their middle gets the blur of
-// both rims). The
-// unknowns are every centre and amplitude, B, sigma_e and c, by
+// so s_k is the signed distance to the rim of image k to first order.
+// kappa_k is the rim's curvature where the pixel's direction meets it:
+// blurring moves a curved edge's half-light contour inwards by
+// sigma^2 kappa / 2. Without that term images were fitted 3-5% small (discs
+// of 5 to 12 px) and up to 25% small (5 x 2.5 px images of the tile tests),
+// which failed the fits that must keep the predicted size; with it, within
+// 2% (6% for images under two blurs across). Amplitudes come out 3-10% low
+// (14-23% for the thin ones: the first-order distance puts the middle of a
+// small image deeper inside than it is, and the middle of one under two
+// blurs across gets the blur of both rims). The exact distance
+// (1 - rho) / |grad rho| with the same term measured sizes and amplitudes
+// better on synthetic discs but merged pairs of the simulator's grazing
+// views worse (0.159 against 0.140 px RMS, bench codes), and capping the
+// term at the thin images' tips named three targets wrongly there.
+//
+// The unknowns are every centre and amplitude, B, sigma_e and c, by
 // Levenberg-Marquardt with the analytic Jacobian; saturated pixels are left
 // out; amplitudes are kept non-negative. The centres' standard deviations
 // come from the covariance scaled by the residual variance (at least the
-// noise's). This is the crowded-field
-// photometry of astronomy (PSF fitting of blended stars, DAOPHOT) with the shapes fixed
-// by geometry.
+// noise's). This is the crowded-field photometry of astronomy (PSF fitting
+// of blended stars, DAOPHOT) with the shapes fixed by geometry.
 #pragma once
 
 #include <vector>

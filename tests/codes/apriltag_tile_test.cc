@@ -691,9 +691,9 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
     }
   }
   // Every merged dot measured, about as well as the isolated uncoded dots
-  // the detector measures in the same images (0.044 and 0.044 px RMS here;
-  // without the film's corner in the fits, 0.2-0.5 px towards the film and
-  // 82 of 96 measured).
+  // the detector measures in the same images (0.040 and 0.044 px RMS here;
+  // without the film's corner in the fits, 89 of 96 at 0.34 px RMS,
+  // pulled towards the film).
   EXPECT_EQ(tile_error.n, 4 * views);
   EXPECT_LT(tile_error.Rms(), 0.06);
   EXPECT_LT(tile_error.Rms(), 1.25 * uncoded_error.Rms());
