@@ -14,6 +14,7 @@
 #include "modules/core/object.h"
 #include "modules/detect/detect.h"
 #include "modules/image/image.h"
+#include "modules/naming/identify.h"
 
 namespace retrotrack {
 
@@ -65,6 +66,9 @@ int RunAprilTagBench(const AprilTagBenchOptions& options) {
   d1.quad_decimate = 1.0f;
   AprilTagDecoder whole2(book.has_apriltag36h11, book.has_apriltag41h12, d2);
   AprilTagDecoder whole1(book.has_apriltag36h11, book.has_apriltag41h12, d1);
+  // The identifier's whole AprilTag stage (the reader, then libapriltag in
+  // crops about film blobs no reading covers), as detect --object runs it.
+  TargetIdentifier identifier(objects, IdentifyOptions(), options.objects);
   DetectOptions detect;
   detect.keep_rejected = true;
   DetectWorkspace workspace;
@@ -73,8 +77,9 @@ int RunAprilTagBench(const AprilTagBenchOptions& options) {
   std::vector<char> usable;
   int images = 0;
   long long pixels = 0;
-  double detect_ms = 0, read_ms = 0, whole2_ms = 0, whole1_ms = 0;
+  double detect_ms = 0, read_ms = 0, whole2_ms = 0, whole1_ms = 0, stage_ms = 0;
   long long read_tags = 0, whole2_tags = 0, whole1_tags = 0, candidates = 0;
+  long long stage_tags = 0, crops = 0;
   const auto known = [&](const std::vector<AprilTagReading>& rs) {
     long long n = 0;
     for (const AprilTagReading& r : rs) n += book.Find(r.family, r.id) >= 0;
@@ -103,6 +108,18 @@ int RunAprilTagBench(const AprilTagBenchOptions& options) {
       });
       read_tags += known(readings);
       candidates += reader.candidates();
+      std::vector<double> stage;
+      for (int r = 0; r < options.repeats; ++r) {
+        IdentifyStats stats;
+        identifier.Identify(image, blobs, nullptr, &stats);
+        stage.push_back(stats.apriltag_ms);
+        if (r == 0) {
+          stage_tags += stats.apriltag_readings;
+          crops += stats.apriltag_crops;
+        }
+      }
+      std::nth_element(stage.begin(), stage.begin() + stage.size() / 2, stage.end());
+      stage_ms += stage[stage.size() / 2];
       if (options.whole_image) {
         std::vector<AprilTagReading> w;
         whole2_ms += MedianMs(1, [&] { w = whole2.Decode(image); });
@@ -125,6 +142,9 @@ int RunAprilTagBench(const AprilTagBenchOptions& options) {
               detect_ms / n, 1.0, "");
   std::printf("  %-40s %10.3f %12.3f %12.2f\n", "AprilTileReader at the blobs",
               read_ms / n, Ratio(read_ms, detect_ms), read_tags / n);
+  std::printf("  %-40s %10.3f %12.3f %12.2f\n",
+              "naming's AprilTag stage (reader, crops)", stage_ms / n,
+              Ratio(stage_ms, detect_ms), stage_tags / n);
   if (options.whole_image) {
     std::printf("  %-40s %10.3f %12.3f %12.2f\n",
                 "libapriltag, whole image, decimate 2", whole2_ms / n,
@@ -133,14 +153,21 @@ int RunAprilTagBench(const AprilTagBenchOptions& options) {
                 "libapriltag, whole image, decimate 1", whole1_ms / n,
                 Ratio(whole1_ms, detect_ms), whole1_tags / n);
   }
-  std::printf("  four-dot candidates sampled: %.1f per image\n", candidates / n);
+  std::printf(
+      "  four-dot candidates sampled: %.1f per image; film crops searched by "
+      "libapriltag: %.2f per image\n",
+      candidates / n, crops / n);
   if (options.json) {
     nlohmann::json j = {{"images", images},
                         {"detect_ms", detect_ms / n},
                         {"reader_ms", read_ms / n},
                         {"reader_over_detect", Ratio(read_ms, detect_ms)},
                         {"reader_tags_per_image", read_tags / n},
-                        {"candidates_per_image", candidates / n}};
+                        {"candidates_per_image", candidates / n},
+                        {"stage_ms", stage_ms / n},
+                        {"stage_over_detect", Ratio(stage_ms, detect_ms)},
+                        {"stage_tags_per_image", stage_tags / n},
+                        {"crops_per_image", crops / n}};
     if (options.whole_image) {
       j["libapriltag_d2_ms"] = whole2_ms / n;
       j["libapriltag_d2_tags_per_image"] = whole2_tags / n;

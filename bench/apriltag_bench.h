@@ -1,8 +1,10 @@
 // `retrotrack bench apriltag DATASET --object ... [--network NET]`: the cost
 // of reading AprilTag tiles on a dataset's images (issue 17), side by side
 // with libapriltag on the whole image: per image, the detection (blobs, the
-// rejected ones kept as naming has them), AprilTileReader at the blobs, and
-// libapriltag at decimation 2 and 1; the tags each reads, and the ratios.
+// rejected ones kept as naming has them), AprilTileReader at the blobs,
+// naming's whole AprilTag stage (the reader, then libapriltag in crops
+// about film blobs no reading covers), and libapriltag at decimation 2 and
+// 1; the tags each reads, and the ratios.
 #pragma once
 
 #include <string>

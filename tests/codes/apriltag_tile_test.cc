@@ -635,7 +635,8 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
   camera.fx = camera.fy = 3200;
   TargetIdentifier identifier({object}, IdentifyOptions());
   DetectWorkspace workspace;
-  int views = 0;
+  int views = 0, crops = 0;
+  double apriltag_ms = 0;
   // Errors of centres against the truth, and against their sigmas (the
   // larger axis of each centre's covariance).
   struct Errors {
@@ -665,6 +666,8 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
         const std::vector<std::string> names =
             identifier.Identify(image, &blobs, &camera, &stats);
         ++views;
+        crops += stats.apriltag_crops;
+        apriltag_ms += stats.apriltag_ms;
         EXPECT_EQ(stats.apriltag_readings, 1);
         int uncoded = 0, named = 0;
         for (const Target& target : object.targets) {
@@ -702,9 +705,11 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
   EXPECT_LT(tile_error.NormalisedRms(), 2 * std::sqrt(2.0));
   std::printf(
       "merged film: %d views, tags read in all; %d of %d tile dots measured, %.3f px "
-      "RMS (max %.3f, %.2f sigma RMS); isolated uncoded dots %.3f px RMS\n",
+      "RMS (max %.3f, %.2f sigma RMS); isolated uncoded dots %.3f px RMS; %.2f film "
+      "crops and %.2f ms of AprilTag reading per view\n",
       views, tile_error.n, 4 * views, tile_error.Rms(), tile_error.max,
-      tile_error.NormalisedRms(), uncoded_error.Rms());
+      tile_error.NormalisedRms(), uncoded_error.Rms(), double(crops) / views,
+      apriltag_ms / views);
 }
 
 // The seed itself: the four dot blobs in the tile's order, found among the
