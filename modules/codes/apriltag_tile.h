@@ -139,9 +139,10 @@ struct AprilTileReadOptions {
   // contrast (a dot too faint for naming; of 2 px or more, 5 noise sigmas
   // above its background) be a tile's corners, two of four at most: the tag
   // read there seeds the pose, which then measures them. Off: on the
-  // independent plate renders with underexposed film it names 79.4% of the
-  // plate's targets against 76.1%, for 40% more of the reader's time (11%
-  // of detection against 8%), and gains nothing on well-exposed ones.
+  // independent plate renders with underexposed film it names 82.6% of the
+  // plate's targets against 84.3% (at 9b484b6; 79.4 against 76.1% before
+  // the film crops), for 35% more of the reader's time (11.5% of detection
+  // against 8.5%), and gains nothing on well-exposed ones.
   bool weak_dots = false;
 
   void Check() const;
