@@ -8,10 +8,14 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <set>
+
+#include <Eigen/Eigenvalues>
 
 #include "modules/codes/dot4.h"
 #include "modules/core/check.h"
 #include "modules/core/errors.h"
+#include "modules/detect/deblend.h"
 #include "modules/naming/focal_search.h"
 #include "modules/naming/pose_stage.h"
 #include "modules/naming/split_images.h"
@@ -160,13 +164,54 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
                                                     const Camera* camera,
                                                     IdentifyStats* stats) {
   SplitResult split;
-  std::vector<std::string> names = Run(image, *blobs, camera, stats, &split);
+  IdentifyStats first;
+  std::vector<std::string> names = Run(image, *blobs, camera, &first, &split);
+  // Tags read whose objects went unnamed, their dots too faint to be blobs:
+  // the dots measured where the tags put them, and naming run again. Kept
+  // when it names more and every name of the first pass stands.
+  const size_t n = blobs->size();
+  std::vector<Blob> faint;
+  if (options_.measure_faint_tile_dots && options_.split.enabled)
+    faint = FaintTileDots(image, *blobs, names);
+  if (!faint.empty()) {
+    std::vector<Blob> more = *blobs;
+    more.insert(more.end(), faint.begin(), faint.end());
+    SplitResult split2;
+    IdentifyStats second;
+    faint_from_ = n;
+    const std::vector<std::string> names2 = Run(image, more, camera, &second, &split2);
+    faint_from_ = std::numeric_limits<size_t>::max();
+    std::vector<char> parent(more.size(), 0);
+    for (int p : split2.parents) parent[p] = 1;
+    bool kept = second.named > first.named;
+    for (size_t i = 0; i < n && kept; ++i)
+      kept = names[i].empty() || (names2[i] == names[i] && !parent[i]);
+    if (kept) {
+      names.assign(names2.begin(), names2.begin() + n);
+      // The faint dots named (and not split again) join the blobs, before
+      // stage 4's.
+      for (size_t j = 0; j < faint.size(); ++j) {
+        const size_t i = n + j;
+        if (names2[i].empty() || parent[i]) continue;
+        blobs->push_back(faint[j]);
+        names.push_back(names2[i]);
+        ++second.faint_tile_dots;
+      }
+      split = std::move(split2);
+      split.parents.erase(
+          std::remove_if(split.parents.begin(), split.parents.end(),
+                         [&](int p) { return static_cast<size_t>(p) >= n; }),
+          split.parents.end());
+      first = std::move(second);
+    }
+  }
   for (int p : split.parents) {
     (*blobs)[p].reject = RejectReason::kMerged;
     names[p].clear();
   }
   blobs->insert(blobs->end(), split.blobs.begin(), split.blobs.end());
   names.insert(names.end(), split.names.begin(), split.names.end());
+  if (stats != nullptr) *stats = std::move(first);
   return names;
 }
 
@@ -185,7 +230,12 @@ constexpr double kHalfResolutionFilmMajorPx = 150;
 // The blobs naming may use: accepted by the detector, of min_blob_quality,
 // their peak min_contrast over their background, with finite centres.
 void PrepareBlobs(const std::vector<Blob>& blobs, const IdentifyOptions& options,
-                  double min_contrast, ImageBlobs* out, IdentifyStats* stats) {
+                  double min_contrast, size_t faint_from, ImageBlobs* out,
+                  IdentifyStats* stats) {
+  // Dots measured where a tag read predicts them: held to the contrast of
+  // stage 4's fits, which also measure at a predicted place.
+  const double faint_contrast =
+      min_contrast * options.split.min_contrast_dn / options.min_contrast_dn;
   const size_t n = blobs.size();
   out->blobs = &blobs;
   out->usable.assign(n, 0);
@@ -194,7 +244,9 @@ void PrepareBlobs(const std::vector<Blob>& blobs, const IdentifyOptions& options
     const Blob& b = blobs[i];
     out->uv[i] = Eigen::Vector2d(b.u, b.v);
     // A detector that gives no peak (0) is not held to the contrast.
-    const bool bright = !(b.peak > 0) || b.peak - b.background >= min_contrast;
+    const bool bright =
+        !(b.peak > 0) ||
+        b.peak - b.background >= (i >= faint_from ? faint_contrast : min_contrast);
     out->usable[i] = b.reject == RejectReason::kNone &&
                      b.quality >= options.min_blob_quality && bright &&
                      std::isfinite(b.u) && std::isfinite(b.v);
@@ -381,7 +433,7 @@ std::vector<std::string> TargetIdentifier::Run(const Image& image,
   for (size_t i = 0; i < n && image.empty(); ++i)
     sixteen_bit = sixteen_bit || blobs[i].peak > 255;
   const double min_contrast = options_.min_contrast_dn * (sixteen_bit ? 256.0 : 1.0);
-  PrepareBlobs(blobs, options_, min_contrast, &w.blobs, &stats);
+  PrepareBlobs(blobs, options_, min_contrast, faint_from_, &w.blobs, &stats);
   const bool intrinsics = camera != nullptr;
   Camera cam = intrinsics ? *camera : PinholeGuess(image, options_.focal);
 
@@ -567,6 +619,92 @@ void TargetIdentifier::ReadTiles(const Image& image, const Camera& camera,
   }
   stats->apriltag_ms = Ms(t_april, Clock::now());
   stats->seeds = static_cast<int>(w.seeds.size());
+}
+
+std::vector<Blob> TargetIdentifier::FaintTileDots(
+    const Image& image, const std::vector<Blob>& blobs,
+    const std::vector<std::string>& names) const {
+  std::vector<Blob> found;
+  if (image.empty()) return found;
+  const SplitImagesOptions& split = options_.split;
+  const double scale_dn = image.bits == 16 ? 256.0 : 1.0;
+  std::vector<char> named(objects_.size(), 0);
+  for (size_t o = 0; o < objects_.size(); ++o) {
+    const std::string prefix = objects_[o].name + "/";
+    for (const std::string& name : names)
+      named[o] = named[o] || name.rfind(prefix, 0) == 0;
+  }
+  std::set<std::pair<int, int>> done;  // (tile, dot)
+  for (const Seed& seed : work_->seeds) {
+    if (!seed.coded) continue;
+    const CodedTile& tile = codebook_.tiles[seed.tile];
+    if (tile.family == CodeFamily::kDot4 || named[tile.object]) continue;
+    const ObjectModel& object = objects_[tile.object];
+    // The tile's side in the object (mm): its dots' square.
+    const double side_mm =
+        (object.targets[tile.targets[1]].xyz - object.targets[tile.targets[0]].xyz)
+            .norm();
+    if (!(side_mm > 0)) continue;
+    const std::array<Eigen::Vector2d, 4>& uv = seed.predicted_uv;
+    const double side_px = 0.25 * ((uv[1] - uv[0]).norm() + (uv[2] - uv[1]).norm() +
+                                   (uv[3] - uv[2]).norm() + (uv[0] - uv[3]).norm());
+    const double gate = std::max(3.0, 0.06 * side_px);  // as MatchAprilTileDots'
+    for (int k = 0; k < 4; ++k) {
+      if (seed.blobs[k] >= 0 || !done.insert({seed.tile, k}).second) continue;
+      const Target& target = object.targets[tile.targets[k]];
+      // The dot's ellipse: the tile's sides at dot k map mm to pixels.
+      Eigen::Matrix2d A;
+      A.col(0) = (uv[(k + 1) % 4] - uv[k]) / side_mm;
+      A.col(1) = (uv[(k + 3) % 4] - uv[k]) / side_mm;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(A * A.transpose());
+      const double r = 0.5 * target.diameter_mm;
+      BlendImage im;
+      im.uv = uv[k];
+      im.major_px = 2 * r * std::sqrt(std::max(0.0, eig.eigenvalues()(1)));
+      im.minor_px = 2 * r * std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
+      im.minor_dir = eig.eigenvectors().col(0);
+      if (!(im.minor_px >= 1.0) || !uv[k].allFinite()) continue;
+      // Background and noise of the nearest blob (the detector's grid).
+      const Blob* near = nullptr;
+      double d2 = 1e18;
+      for (const Blob& b : blobs) {
+        const double e = (Eigen::Vector2d(b.u, b.v) - uv[k]).squaredNorm();
+        if (e < d2 && std::isfinite(b.background) && b.noise > 0) {
+          d2 = e;
+          near = &b;
+        }
+      }
+      if (near == nullptr) continue;
+      const double noise = std::max(near->noise, 0.5);
+      const DeblendResult fit = DeblendImages(image, {im}, near->background, noise);
+      if (!fit.ok) continue;
+      const double A0 = fit.amplitude[0];
+      const bool good =
+          std::abs(std::log(fit.scale)) <= std::log(1.3) &&
+          A0 >= split.min_amplitude_noise * fit.noise &&
+          fit.peak[0] >= split.min_contrast_dn * scale_dn &&
+          fit.sigma_px[0] <= split.max_sigma_px &&
+          fit.rms <= split.max_rms_noise * fit.noise + split.max_rms_fraction * A0 &&
+          (fit.uv[0] - uv[k]).norm() <= gate;
+      if (!good) continue;
+      Blob b;
+      b.u = fit.uv[0].x();
+      b.v = fit.uv[0].y();
+      b.sigma_px = fit.sigma_px[0];
+      b.major_px = fit.scale * im.major_px;
+      b.minor_px = fit.scale * im.minor_px;
+      b.diameter_px = std::sqrt(b.major_px * b.minor_px);
+      b.angle_deg = std::atan2(im.minor_dir.x(), -im.minor_dir.y()) * 180.0 / M_PI;
+      b.background = fit.background;
+      b.peak = fit.background + fit.peak[0];
+      b.flux = A0 * M_PI * 0.25 * b.major_px * b.minor_px;
+      b.noise = noise;
+      b.quality = 0.5;
+      b.deblended = true;
+      found.push_back(b);
+    }
+  }
+  return found;
 }
 
 std::vector<std::string> IdentifyTargets(const Image& image,

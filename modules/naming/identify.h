@@ -49,6 +49,7 @@
 //   for each image: names = identifier.Identify(image, blobs, &camera, &stats);
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -207,6 +208,12 @@ struct IdentifyOptions {
   // at most this many per image; a tag read there seeds the pose from its
   // own corners, its dots predicted.
   int max_apriltag_film_crops = 6;
+  // A tag read whose dots are no usable blob (film too faint for the
+  // detector: its dots fragments of a few pixels) while its object goes
+  // unnamed: its dots are measured where the tag predicts them (fits as in
+  // stage 4, at the split options' contrast), and naming runs again with
+  // them; kept only if that names more and renames nothing.
+  bool measure_faint_tile_dots = true;
   double min_blob_quality = 0.0;
   // Blobs whose peak rises less than this above their background (8-bit DN;
   // times 256 for 16-bit images) are not named: film near its entrance-angle
@@ -250,6 +257,9 @@ struct IdentifyStats {
   int deblended =
       0;  // targets measured by stage 4's fits (merged blobs, images in none)
   int confirmed_by_fits = 0;  // objects named on the fits of stage 4 (confirm_by_fits)
+  // Dots of tags read but too faint to be blobs, measured at their predicted
+  // images and named in a second pass (measure_faint_tile_dots).
+  int faint_tile_dots = 0;
   double focal_px = 0;  // the camera's, or the estimate without intrinsics (0: none)
   std::vector<ObjectSighting> sightings;
   double tiles_ms = 0;  // dot4 grouping and decoding
@@ -289,6 +299,10 @@ class TargetIdentifier {
 
  private:
   struct Work;  // buffers reused from image to image (identify.cc)
+  // The dots of the last Run's tag readings with predicted corners whose
+  // object went unnamed, measured at their predicted images (Blob::deblended).
+  std::vector<Blob> FaintTileDots(const Image& image, const std::vector<Blob>& blobs,
+                                  const std::vector<std::string>& names) const;
   // The stages; split (stage 4's output) may be nullptr: no stage 4.
   std::vector<std::string> Run(const Image& image, const std::vector<Blob>& blobs,
                                const Camera* camera, IdentifyStats* stats,
@@ -306,6 +320,9 @@ class TargetIdentifier {
   std::pair<double, double> april_side_over_dot_{0, 0};  // min, max over the tiles
   std::unique_ptr<Work> work_;
   std::unique_ptr<naming::FocalHistory> focal_history_;  // without intrinsics
+  // Blobs from this index on are FaintTileDots' (held to the split options'
+  // contrast); none when it is the blobs' count or more.
+  size_t faint_from_ = std::numeric_limits<size_t>::max();
 };
 
 // One-shot form of TargetIdentifier::Identify (validates the objects on every
