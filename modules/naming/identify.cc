@@ -217,6 +217,9 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
 
 namespace {
 
+// Fits of two poses measuring a target this close measured the same light.
+constexpr double kAlikeFitsPx = 0.5;
+
 // A blob this large may be a tag's film (the white border of a 26 px tag
 // is about 380 px).
 constexpr int kMinFilmAreaPx = 150;
@@ -277,9 +280,12 @@ Camera PinholeGuess(const Image& image, const FocalSearchOptions& options) {
 // faint for the detector) may be confirmed by fits of its predicted images
 // (stage 4, with every named object's predictions): with the targets those
 // measure it must meet the same confirmation (outside its seed tile) and
-// coverage as any pose, only one of its poses may, and no pose that names
-// the blobs otherwise may fit as many. Stage 4 checks it again. Returns
-// which objects were promoted.
+// coverage as any pose; only one of its poses may, unless those that do
+// measure the same targets at the same places (a tile's two planar poses,
+// with few targets off it to tell them apart, name alike: the one fitting
+// its matches best is taken); and no pose that names the blobs otherwise
+// may fit as many. Stage 4 checks it again. Returns which objects were
+// promoted.
 std::vector<char> ConfirmByFits(const Image& image, const NamingModel& model,
                                 const ObjectNamer& namer,
                                 const std::vector<Blob>& blobs,
@@ -290,7 +296,10 @@ std::vector<char> ConfirmByFits(const Image& image, const NamingModel& model,
   for (size_t o = 0; o < results->size(); ++o) {
     if ((*results)[o].count > 0) continue;
     const std::vector<int> owner = BlobOwners(*results, blobs.size());
-    int passed = -1, n_passed = 0;
+    // The candidates the fits confirm, with what they measure of the object.
+    std::vector<std::pair<int, std::vector<std::pair<std::string, Eigen::Vector2d>>>>
+        passing;
+    const std::string prefix = model.objects[o].name + "/";
     for (size_t c = 0; c < unconfirmed[o].size(); ++c) {
       std::vector<PoseResult> trial = *results;
       trial[o] = unconfirmed[o][c];
@@ -306,11 +315,35 @@ std::vector<char> ConfirmByFits(const Image& image, const NamingModel& model,
           image, namer, model.objects, trial, blobs, with, model.options, min_contrast);
       if (ConfirmedByFitsOf(model.objects[o], model.book.tiles[trial[o].seed_tile],
                             trial[o], fits.names, model.options.accept)) {
-        passed = static_cast<int>(c);
-        ++n_passed;
+        std::vector<std::pair<std::string, Eigen::Vector2d>> measured;
+        for (size_t i = 0; i < fits.names.size(); ++i) {
+          if (fits.names[i].rfind(prefix, 0) == 0)
+            measured.emplace_back(fits.names[i],
+                                  Eigen::Vector2d(fits.blobs[i].u, fits.blobs[i].v));
+        }
+        std::sort(measured.begin(), measured.end(),
+                  [](const auto& a, const auto& b) { return a.first < b.first; });
+        passing.emplace_back(static_cast<int>(c), std::move(measured));
       }
     }
-    if (n_passed != 1) continue;
+    if (passing.empty()) continue;
+    // Several poses confirmed: only when they measure the same targets at
+    // the same places (a tile's two planar poses, with few targets off it
+    // to tell them apart, name alike), the one fitting its matches best.
+    bool alike = true;
+    int passed = passing[0].first;
+    for (size_t k = 1; k < passing.size() && alike; ++k) {
+      const auto& a = passing[0].second;
+      const auto& b = passing[k].second;
+      alike = a.size() == b.size();
+      for (size_t i = 0; i < a.size() && alike; ++i) {
+        alike = a[i].first == b[i].first &&
+                (a[i].second - b[i].second).norm() <= kAlikeFitsPx;
+      }
+      if (unconfirmed[o][passing[k].first].rms_px < unconfirmed[o][passed].rms_px)
+        passed = passing[k].first;
+    }
+    if (!alike) continue;
     const PoseResult& best = unconfirmed[o][passed];
     bool rival = false;
     for (size_t c = 0; c < unconfirmed[o].size() && !rival; ++c) {

@@ -495,7 +495,7 @@ TEST(AprilTagTile, NamesTheTileDotsAndUncodedTargets) {
 // a Gaussian PSF of sigma 0.8 px, the film dimmed to half (far from the
 // flash: film 104 DN, dots 129, ink 16, plate 9), read noise of 2 DN and
 // shot noise of 4 e-/DN, from a fixed seed.
-Image CellImage(const Image& sharp, uint64_t seed) {
+Image CellImage(const Image& sharp, uint64_t seed, double exposure = 0.5) {
   const double sigma = 0.8;
   const int radius = 3;
   std::vector<double> kernel(2 * radius + 1);
@@ -506,7 +506,7 @@ Image CellImage(const Image& sharp, uint64_t seed) {
   const int w = sharp.width, h = sharp.height;
   std::vector<double> a(static_cast<size_t>(w) * h), b(a.size());
   for (size_t i = 0; i < a.size(); ++i)
-    a[i] = kBackground + 0.5 * (sharp.data8[i] - kBackground);
+    a[i] = kBackground + exposure * (sharp.data8[i] - kBackground);
   for (int r = 0; r < h; ++r) {
     for (int c = 0; c < w; ++c) {
       double v = 0;
@@ -710,6 +710,73 @@ TEST(AprilTagTile, ReadsTagsWhoseDotsMergeWithTheFilm) {
       views, tile_error.n, 4 * views, tile_error.Rms(), tile_error.max,
       tile_error.NormalisedRms(), uncoded_error.Rms(), double(crops) / views,
       apriltag_ms / views);
+}
+
+// Film far too dim (a fifth of the other cell images' exposure: dots 24 DN
+// over the background before the blur, the tag's white cells 19): the
+// detector breaks
+// most dots into specks, so no tile has three usable dots and no pose has
+// four matches, but the tag is read in a crop about its film. Its dots are
+// measured where the tag predicts them and naming runs again: every target
+// is named, each within 1 px of its image (without that, 119 of 168). The
+// two planar poses of the lone tile measure the uncoded dots alike and
+// the better fitting one names them.
+TEST(AprilTagTile, NamesAPlateWhoseDotsAreTooFaintForTheDetector) {
+  const ObjectModel object = TileObject();
+  const Scene scene = SceneOf(object, Eigen::Vector2d(60, 60));
+  Camera camera = TestCamera();
+  camera.fx = camera.fy = 3200;
+  for (const bool measure_faint : {true, false}) {
+    IdentifyOptions options;
+    options.measure_faint_tile_dots = measure_faint;
+    TargetIdentifier identifier({object}, options);
+    DetectWorkspace workspace;
+    int views = 0, named = 0, faint_dots = 0;
+    double sum2 = 0;
+    for (const int tag_px : {40, 60}) {
+      const double z = camera.fx * 2 * kHalfBorderMm / tag_px;
+      for (const int tilt : {0, 30, 45}) {
+        for (const int turn : {0, 70, 160, 250}) {
+          const View view = CellView(tag_px, z, tilt, Eigen::Vector3d(1, 0.3, 0), turn);
+          SCOPED_TRACE(view.label);
+          const Rigid3d& T = view.T_camera_object;
+          const Image image =
+              CellImage(RenderScene(scene, camera, T),
+                        static_cast<uint64_t>(9000 + 10 * tag_px + tilt + turn), 0.10);
+          std::vector<Blob> blobs = NamingBlobs(image, &workspace);
+          IdentifyStats stats;
+          const std::vector<std::string> names =
+              identifier.Identify(image, &blobs, &camera, &stats);
+          ++views;
+          EXPECT_GE(stats.apriltag_readings, 1);
+          faint_dots += stats.faint_tile_dots;
+          for (size_t b = 0; b < blobs.size(); ++b) {
+            if (names[b].empty()) continue;
+            const int t = object.FindTarget(names[b].substr(object.name.size() + 1));
+            ASSERT_GE(t, 0) << names[b];
+            Eigen::Vector2d uv;
+            ASSERT_TRUE(camera.Project(T * object.targets[t].xyz, &uv));
+            const double error = (Eigen::Vector2d(blobs[b].u, blobs[b].v) - uv).norm();
+            EXPECT_LT(error, 1.0) << names[b] << " named away from its image";
+            sum2 += error * error;
+            ++named;
+          }
+        }
+      }
+    }
+    const int all = views * static_cast<int>(object.targets.size());
+    if (measure_faint) {
+      EXPECT_EQ(named, all);
+      EXPECT_GT(faint_dots, 0);
+    } else {
+      EXPECT_LT(named, 0.8 * all) << "the faint dots are no longer faint";
+    }
+    std::printf(
+        "dim film, faint dots %s: %d of %d targets named (%d dots measured at the "
+        "tags' predictions), %.3f px RMS\n",
+        measure_faint ? "measured" : "not measured", named, all, faint_dots,
+        std::sqrt(sum2 / std::max(1, named)));
+  }
 }
 
 // The seed itself: the four dot blobs in the tile's order, found among the
