@@ -138,8 +138,10 @@ struct SplitImagesOptions {
   // An object whose pose fits its matches but lacks confirmation
   // (accept.min_confirming_targets, outside its seed tile) or coverage
   // (accept.min_coverage) is named when the targets stage 4 measures at its
-  // predicted images make up for it, for only one of its poses, with no pose
-  // naming the blobs otherwise as good, and still after stage 4 has fitted
+  // predicted images make up for it, for only one of its poses (or several
+  // measuring the same targets at the same places: the best fitting one),
+  // with no pose naming the blobs otherwise as good, and still after stage
+  // 4 has fitted
   // every object's images: a lone tile in view whose neighbours are film at
   // grazing angles, too faint for the detector. With intrinsics, or once the
   // focal length is established.
