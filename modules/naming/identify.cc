@@ -178,9 +178,13 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
     more.insert(more.end(), faint.begin(), faint.end());
     SplitResult split2;
     IdentifyStats second;
+    // Reset however Run leaves (it may throw).
+    struct FaintFrom {
+      size_t* at;
+      ~FaintFrom() { *at = std::numeric_limits<size_t>::max(); }
+    } reset{&faint_from_};
     faint_from_ = n;
     const std::vector<std::string> names2 = Run(image, more, camera, &second, &split2);
-    faint_from_ = std::numeric_limits<size_t>::max();
     std::vector<char> parent(more.size(), 0);
     for (int p : split2.parents) parent[p] = 1;
     bool kept = second.named > first.named;
