@@ -30,6 +30,10 @@
 //   4. Images without a blob of their own (split_images.cc: merged, or
 //      too faint for the detector) of named objects are measured by
 //      fitting their predicted images (split.enabled, split.hostless).
+//   5. A tag read whose object went unnamed, its dots no usable blobs (film
+//      too dim: specks), has its dots measured where the tag predicts them,
+//      and stages 1-4 run again with them (measure_faint_tile_dots): kept
+//      if that names more and renames nothing.
 // Without intrinsics (camera == nullptr, the calibration stage;
 // focal_search.cc) the camera is taken as a pinhole with square pixels, the
 // principal point at the image centre and no distortion; its focal length
