@@ -198,8 +198,15 @@ double CornerCoverage(const Shape& shape, const Eigen::Vector2d& apex,
 constexpr double kMinCornerCoverage = 1.0;
 constexpr double kCornerSearchStepPx = 0.5;
 
+// At most this many (a search is a few pixels; a projection near the
+// camera's plane must not make it endless).
+constexpr int kMaxCornerSearchSteps = 200;
+
 int CornerSearchSteps(const BlendImage& im) {
-  return static_cast<int>(std::ceil(im.search.norm() / kCornerSearchStepPx));
+  const double steps = std::ceil(im.search.norm() / kCornerSearchStepPx);
+  return std::isfinite(steps)
+             ? static_cast<int>(std::min<double>(steps, kMaxCornerSearchSteps))
+             : 0;
 }
 Eigen::Vector2d CornerSearchPoint(const BlendImage& im, int i) {
   const int steps = CornerSearchSteps(im);

@@ -168,12 +168,16 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
   std::vector<std::string> names = Run(image, *blobs, camera, &first, &split);
   // Tags read whose objects went unnamed, their dots too faint to be blobs:
   // the dots measured where the tags put them, and naming run again. Kept
-  // when it names more and every name of the first pass stands.
+  // when it names more and every name of the first pass stands (stage 4's
+  // at the same place). With intrinsics only: without, a second pass would
+  // count the image twice in the focal length's history.
+  const Clock::time_point t_faint = Clock::now();
   const size_t n = blobs->size();
   std::vector<Blob> faint;
-  if (options_.measure_faint_tile_dots && options_.split.enabled)
+  if (options_.measure_faint_tile_dots && options_.split.enabled && camera != nullptr)
     faint = FaintTileDots(image, *blobs, names);
   if (!faint.empty()) {
+    const double first_ms = first.total_ms;
     std::vector<Blob> more = *blobs;
     more.insert(more.end(), faint.begin(), faint.end());
     SplitResult split2;
@@ -190,6 +194,16 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
     bool kept = second.named > first.named;
     for (size_t i = 0; i < n && kept; ++i)
       kept = names[i].empty() || (names2[i] == names[i] && !parent[i]);
+    constexpr double kSameFitPx = 0.5;
+    for (size_t i = 0; i < split.names.size() && kept; ++i) {
+      bool found = false;
+      for (size_t j = 0; j < split2.names.size() && !found; ++j) {
+        found = split2.names[j] == split.names[i] &&
+                std::hypot(split2.blobs[j].u - split.blobs[i].u,
+                           split2.blobs[j].v - split.blobs[i].v) <= kSameFitPx;
+      }
+      kept = found;
+    }
     if (kept) {
       names.assign(names2.begin(), names2.begin() + n);
       // The faint dots named (and not split again) join the blobs, before
@@ -208,6 +222,8 @@ std::vector<std::string> TargetIdentifier::Identify(const Image& image,
           split.parents.end());
       first = std::move(second);
     }
+    // Both passes' time.
+    first.total_ms = first_ms + Ms(t_faint, Clock::now());
   }
   for (int p : split.parents) {
     (*blobs)[p].reject = RejectReason::kMerged;

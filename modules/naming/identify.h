@@ -32,8 +32,8 @@
 //      fitting their predicted images (split.enabled, split.hostless).
 //   5. A tag read whose object went unnamed, its dots no usable blobs (film
 //      too dim: specks), has its dots measured where the tag predicts them,
-//      and stages 1-4 run again with them (measure_faint_tile_dots): kept
-//      if that names more and renames nothing.
+//      and stages 1-4 run again with them (measure_faint_tile_dots, with
+//      intrinsics): kept if that names more and renames nothing.
 // Without intrinsics (camera == nullptr, the calibration stage;
 // focal_search.cc) the camera is taken as a pinhole with square pixels, the
 // principal point at the image centre and no distortion; its focal length
@@ -218,7 +218,8 @@ struct IdentifyOptions {
   // detector: its dots fragments of a few pixels) while its object goes
   // unnamed: its dots are measured where the tag predicts them (fits as in
   // stage 4, at the split options' contrast), and naming runs again with
-  // them; kept only if that names more and renames nothing.
+  // them; kept only if that names more and renames nothing (stage 4's names
+  // at the same places too). With intrinsics (a camera given) only.
   bool measure_faint_tile_dots = true;
   double min_blob_quality = 0.0;
   // Blobs whose peak rises less than this above their background (8-bit DN;
