@@ -24,6 +24,9 @@ namespace retrotrack {
 
 using naming::BlobOwners;
 using naming::CameraSetup;
+using naming::FitExplains;
+using naming::FitMeasured;
+using naming::FittedBlob;
 using naming::ImageBlobs;
 using naming::NamingModel;
 using naming::ObjectNamer;
@@ -730,31 +733,12 @@ std::vector<Blob> TargetIdentifier::FaintTileDots(
       if (near == nullptr) continue;
       const double noise = std::max(near->noise, 0.5);
       const DeblendResult fit = DeblendImages(image, {im}, near->background, noise);
-      if (!fit.ok) continue;
-      const double A0 = fit.amplitude[0];
-      const bool good =
-          std::abs(std::log(fit.scale)) <= std::log(1.3) &&
-          A0 >= split.min_amplitude_noise * fit.noise &&
-          fit.peak[0] >= split.min_contrast_dn * scale_dn &&
-          fit.sigma_px[0] <= split.max_sigma_px &&
-          fit.rms <= split.max_rms_noise * fit.noise + split.max_rms_fraction * A0 &&
-          (fit.uv[0] - uv[k]).norm() <= gate;
-      if (!good) continue;
-      Blob b;
-      b.u = fit.uv[0].x();
-      b.v = fit.uv[0].y();
-      b.sigma_px = fit.sigma_px[0];
-      b.major_px = fit.scale * im.major_px;
-      b.minor_px = fit.scale * im.minor_px;
-      b.diameter_px = std::sqrt(b.major_px * b.minor_px);
-      b.angle_deg = std::atan2(im.minor_dir.x(), -im.minor_dir.y()) * 180.0 / M_PI;
-      b.background = fit.background;
-      b.peak = fit.background + fit.peak[0];
-      b.flux = A0 * M_PI * 0.25 * b.major_px * b.minor_px;
-      b.noise = noise;
-      b.quality = 0.5;
-      b.deblended = true;
-      found.push_back(b);
+      if (!fit.ok || !FitExplains(fit, fit.amplitude[0], false, split) ||
+          !FitMeasured(fit, 0, fit.amplitude[0], split.min_contrast_dn * scale_dn,
+                       split) ||
+          (fit.uv[0] - uv[k]).norm() > gate)
+        continue;
+      found.push_back(FittedBlob(fit, im, 0, noise));
     }
   }
   return found;

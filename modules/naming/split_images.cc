@@ -201,8 +201,6 @@ class SplitFitter {
   // The group's images, then the other blobs reaching into their window
   // (with their own moments, so their light is not taken for the targets').
   std::vector<BlendImage> BlendImages(const std::vector<int>& group, int host) const;
-  Blob MeasuredBlob(const DeblendResult& fit, const BlendImage& image,
-                    const PredictedTarget& p, size_t k, int host, double noise) const;
 
   const Image& image_;
   const std::vector<ObjectModel>& objects_;
@@ -278,41 +276,14 @@ std::vector<BlendImage> SplitFitter::BlendImages(const std::vector<int>& group,
   return images;
 }
 
-Blob SplitFitter::MeasuredBlob(const DeblendResult& fit, const BlendImage& image,
-                               const PredictedTarget& p, size_t k, int host,
-                               double noise) const {
-  Blob b;
-  b.u = fit.uv[k].x();
-  b.v = fit.uv[k].y();
-  b.sigma_px = fit.sigma_px[k];
-  b.major_px = fit.scale * p.size_px.x();
-  b.minor_px = fit.scale * p.size_px.y();
-  b.diameter_px = std::sqrt(b.major_px * b.minor_px);
-  const Eigen::Vector2d major_dir(-image.minor_dir.y(), image.minor_dir.x());
-  b.angle_deg = std::atan2(major_dir.y(), major_dir.x()) * 180.0 / M_PI;
-  b.background = fit.background;
-  b.peak = fit.background + fit.peak[k];
-  b.flux = fit.amplitude[k] * M_PI * 0.25 * b.major_px * b.minor_px;
-  b.noise = noise;
-  b.saturated = host >= 0 && blobs_[host].saturated;
-  b.quality = 0.5;
-  b.deblended = true;
-  return b;
-}
-
 bool SplitFitter::FitAndName(const std::vector<int>& group, int host, double background,
                              double noise, bool free_scale) {
   const std::vector<BlendImage> images = BlendImages(group, host);
   const DeblendResult fit = DeblendImages(image_, images, background, noise);
   if (!fit.ok) return false;
-  // Without a blob, nothing but the fit says the light has the predicted
-  // shape: its common scale must stay near 1.
-  const bool scale_bad =
-      !free_scale && std::abs(std::log(fit.scale)) > std::log(kHostlessMaxScale);
   double top = 0;
   for (size_t k = 0; k < group.size(); ++k) top = std::max(top, fit.amplitude[k]);
-  bool good = !scale_bad && fit.rms <= options_.max_rms_noise * fit.noise +
-                                           options_.max_rms_fraction * top;
+  bool good = FitExplains(fit, top, free_scale, options_);
   // Each sought image is measured when its light is clear enough; one
   // measured away from its prediction means the model is wrong, and nothing
   // is named.
@@ -321,10 +292,7 @@ bool SplitFitter::FitAndName(const std::vector<int>& group, int host, double bac
   for (size_t k = 0; k < group.size() && good; ++k) {
     const PredictedTarget& p = preds_[group[k]];
     if (p.state != TargetImage::kSought) continue;
-    measured[k] = fit.amplitude[k] >= options_.min_amplitude * top &&
-                  fit.amplitude[k] >= options_.min_amplitude_noise * fit.noise &&
-                  fit.peak[k] >= split_min_contrast_ &&
-                  fit.sigma_px[k] <= options_.max_sigma_px;
+    measured[k] = FitMeasured(fit, k, top, split_min_contrast_, options_);
     n_measured += measured[k];
     if (measured[k]) good = (fit.uv[k] - images[k].uv).norm() <= p.gate;
   }
@@ -333,7 +301,9 @@ bool SplitFitter::FitAndName(const std::vector<int>& group, int host, double bac
     const PredictedTarget& p = preds_[group[k]];
     used_[group[k]] = 1;
     if (!measured[k]) continue;
-    result_->blobs.push_back(MeasuredBlob(fit, images[k], p, k, host, noise));
+    Blob b = FittedBlob(fit, images[k], k, noise);
+    b.saturated = host >= 0 && blobs_[host].saturated;
+    result_->blobs.push_back(b);
     result_->names.push_back(objects_[p.object].name + "/" +
                              objects_[p.object].targets[p.target].name);
   }
@@ -435,6 +405,42 @@ void SplitHostless(const Image& image, const std::vector<Blob>& blobs,
 }
 
 }  // namespace
+
+bool FitExplains(const DeblendResult& fit, double top, bool free_scale,
+                 const SplitImagesOptions& split) {
+  // Without a blob, nothing but the fit says the light has the predicted
+  // shape: its common scale must stay near 1.
+  if (!free_scale && std::abs(std::log(fit.scale)) > std::log(kHostlessMaxScale))
+    return false;
+  return fit.rms <= split.max_rms_noise * fit.noise + split.max_rms_fraction * top;
+}
+
+bool FitMeasured(const DeblendResult& fit, size_t k, double top, double min_peak,
+                 const SplitImagesOptions& split) {
+  return fit.amplitude[k] >= split.min_amplitude * top &&
+         fit.amplitude[k] >= split.min_amplitude_noise * fit.noise &&
+         fit.peak[k] >= min_peak && fit.sigma_px[k] <= split.max_sigma_px;
+}
+
+Blob FittedBlob(const DeblendResult& fit, const BlendImage& image, size_t k,
+                double noise) {
+  Blob b;
+  b.u = fit.uv[k].x();
+  b.v = fit.uv[k].y();
+  b.sigma_px = fit.sigma_px[k];
+  b.major_px = fit.scale * image.major_px;
+  b.minor_px = fit.scale * image.minor_px;
+  b.diameter_px = std::sqrt(b.major_px * b.minor_px);
+  const Eigen::Vector2d major_dir(-image.minor_dir.y(), image.minor_dir.x());
+  b.angle_deg = std::atan2(major_dir.y(), major_dir.x()) * 180.0 / M_PI;
+  b.background = fit.background;
+  b.peak = fit.background + fit.peak[k];
+  b.flux = fit.amplitude[k] * M_PI * 0.25 * b.major_px * b.minor_px;
+  b.noise = noise;
+  b.quality = 0.5;
+  b.deblended = true;
+  return b;
+}
 
 SplitResult SplitMergedImages(const Image& image, const ObjectNamer& namer,
                               const std::vector<ObjectModel>& objects,

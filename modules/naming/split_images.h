@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "modules/detect/blob.h"
+#include "modules/detect/deblend.h"
 #include "modules/image/image.h"
 #include "modules/naming/pose_stage.h"
 
@@ -38,6 +39,23 @@ SplitResult SplitMergedImages(const Image& image, const ObjectNamer& namer,
                               const std::vector<Blob>& blobs,
                               const std::vector<int>& owner,
                               const IdentifyOptions& options, double min_contrast);
+
+// The tests of a fit of predicted images (deblend.h), shared by stage 4 and
+// the faint tile dots: it explains its pixels (residual RMS within
+// split.max_rms_noise noise sigmas plus split.max_rms_fraction of top, the
+// brightest sought image's amplitude) and, unless free_scale (a blob holds
+// the light), kept its common scale within 1.3 of the prediction;
+bool FitExplains(const DeblendResult& fit, double top, bool free_scale,
+                 const SplitImagesOptions& split);
+// it measured image k (an amplitude of split.min_amplitude of top and
+// split.min_amplitude_noise noise sigmas, a model peak of min_peak over the
+// background, a centre sigma of split.max_sigma_px at most);
+bool FitMeasured(const DeblendResult& fit, size_t k, double top, double min_peak,
+                 const SplitImagesOptions& split);
+// and the blob of image k (its predicted axes times the fit's scale,
+// Blob::deblended).
+Blob FittedBlob(const DeblendResult& fit, const BlendImage& image, size_t k,
+                double noise);
 
 // True when the targets of `object` that stage 4 measured (split_names,
 // "object/target"), added to those pose r matches, make up its confirmation
