@@ -4,6 +4,10 @@
 # fresh_dataset_dir OUT
 #   Clears OUT for a new render when it is a dataset or empty; exits 2 if not.
 #
+# parse_render_args DEFAULT_SCENES ARG...
+#   The common command line (RETROTRACK RENDERER SCORER OUT_DIR [--scenes N]
+#   [--seed S]) into retrotrack, renderer, scorer, out, scenes and seed.
+#
 # require_inputs RETROTRACK PYTHON FILE...
 #   Exits the script with 2 (naming what is wrong; $me names the script)
 #   unless RETROTRACK and PYTHON are executable and every FILE exists.
@@ -36,14 +40,7 @@ render_cached() {
     echo "== dataset $ds is up to date (render.stamp), not rendering again"
     return 0
   fi
-  if [ -e "$ds" ]; then
-    if [ -f "$ds/dataset.json" ] || [ -z "$(ls -A "$ds" 2>/dev/null)" ]; then
-      rm -rf -- "$ds"
-    else
-      echo "$me: $ds exists and is not a dataset; not overwriting it" >&2
-      exit 2
-    fi
-  fi
+  fresh_dataset_dir "$ds"
   rm -f -- "$stamp_file"
   echo "== $(basename "$2") $ds ${*:4}"
   local start
@@ -83,6 +80,33 @@ fresh_dataset_dir() {
     echo "$me: $out exists and is not a dataset; not overwriting it" >&2
     exit 2
   fi
+}
+
+# parse_render_args DEFAULT_SCENES ARG...
+#   The acceptance scripts' common command line, RETROTRACK RENDERER SCORER
+#   OUT_DIR [--scenes N] [--seed S]: sets retrotrack, renderer, scorer, out,
+#   scenes (DEFAULT_SCENES unless given) and seed (1); calls the script's
+#   usage (exit 2) on anything else and exits 2 when N is not a positive
+#   integer or S not a non-negative one ($me names the script).
+parse_render_args() {
+  scenes=$1
+  shift
+  [ $# -ge 4 ] || usage
+  retrotrack=$1
+  renderer=$2
+  scorer=$3
+  out=$4
+  shift 4
+  seed=1
+  while [ $# -gt 0 ]; do
+    case "$1" in
+      --scenes) [ $# -ge 2 ] || usage; scenes=$2; shift 2 ;;
+      --seed) [ $# -ge 2 ] || usage; seed=$2; shift 2 ;;
+      *) usage ;;
+    esac
+  done
+  case "$scenes" in ''|*[!0-9]*|0|00*) echo "$me: --scenes $scenes is not a positive integer" >&2; exit 2 ;; esac
+  case "$seed" in ''|*[!0-9]*) echo "$me: --seed $seed is not a non-negative integer" >&2; exit 2 ;; esac
 }
 
 require_inputs() {

@@ -16,34 +16,20 @@
 # which needs numpy and cv2 (Debian: python3-numpy python3-opencv).
 set -u
 
+me=run_naming_acceptance.sh
+# shellcheck source=render_cache.sh
+source "$(dirname "${BASH_SOURCE[0]}")/render_cache.sh"
 usage() {
   echo "usage: $0 RETROTRACK RENDERER SCORER OUT_DIR [--scenes N] [--seed S]" >&2
   exit 2
 }
-[ $# -ge 4 ] || usage
-retrotrack=$1
-renderer=$2
-scorer=$3
-out=$4
-shift 4
-scenes=20
-seed=1
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --scenes) [ $# -ge 2 ] || usage; scenes=$2; shift 2 ;;
-    --seed) [ $# -ge 2 ] || usage; seed=$2; shift 2 ;;
-    *) usage ;;
-  esac
-done
+parse_render_args 20 "$@"
 python=${RETROTRACK_PYTHON:-/usr/bin/python3}
 min_fraction=${NAMING_MIN_FRACTION:-0.0}
 min_fraction_nonet=${NAMING_MIN_FRACTION_NO_NETWORK:-0.0}
 min_peak=10
 calib="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../calib" && pwd)"
 
-me=run_naming_acceptance.sh
-# shellcheck source=render_cache.sh
-source "$(dirname "${BASH_SOURCE[0]}")/render_cache.sh"
 require_inputs "$retrotrack" "$python" "$renderer" "$scorer" "$calib/cube.json" \
   "$calib/artefact.json"
 

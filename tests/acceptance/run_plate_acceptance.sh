@@ -16,33 +16,19 @@
 # and cv2 (Debian: python3-numpy python3-opencv).
 set -u
 
+me=run_plate_acceptance.sh
+# shellcheck source=render_cache.sh
+source "$(dirname "${BASH_SOURCE[0]}")/render_cache.sh"
 usage() {
   echo "usage: $0 RETROTRACK RENDERER SCORER OUT_DIR [--scenes N] [--seed S]" >&2
   exit 2
 }
-[ $# -ge 4 ] || usage
-retrotrack=$1
-renderer=$2
-scorer=$3
-out=$4
-shift 4
-scenes=12
-seed=1
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --scenes) [ $# -ge 2 ] || usage; scenes=$2; shift 2 ;;
-    --seed) [ $# -ge 2 ] || usage; seed=$2; shift 2 ;;
-    *) usage ;;
-  esac
-done
+parse_render_args 12 "$@"
 python=${RETROTRACK_PYTHON:-/usr/bin/python3}
 plate_min=${PLATE_MIN_FRACTION:-0.0}
 cube_min=${CUBE_MIN_FRACTION:-0.0}
 calib="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../calib" && pwd)"
 
-me=run_plate_acceptance.sh
-# shellcheck source=render_cache.sh
-source "$(dirname "${BASH_SOURCE[0]}")/render_cache.sh"
 require_inputs "$retrotrack" "$python" "$renderer" "$scorer" "$calib/cube.json" \
   "$(dirname "$renderer")/plate_scene.py"
 

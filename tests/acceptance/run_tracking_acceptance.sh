@@ -38,23 +38,7 @@ usage() {
   echo "usage: $0 RETROTRACK RENDERER SCORER OUT_DIR [--scenes N] [--seed S]" >&2
   exit 2
 }
-[ $# -ge 4 ] || usage
-retrotrack=$1
-renderer=$2
-scorer=$3
-out=$4
-shift 4
-scenes=20
-seed=1
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --scenes) [ $# -ge 2 ] || usage; scenes=$2; shift 2 ;;
-    --seed) [ $# -ge 2 ] || usage; seed=$2; shift 2 ;;
-    *) usage ;;
-  esac
-done
-case "$scenes" in ''|*[!0-9]*|0|00*) echo "$me: --scenes $scenes is not a positive integer" >&2; exit 2 ;; esac
-case "$seed" in ''|*[!0-9]*) echo "$me: --seed $seed is not a non-negative integer" >&2; exit 2 ;; esac
+parse_render_args 20 "$@"
 python=${RETROTRACK_PYTHON:-/usr/bin/python3}
 max_not_ok=${TRACK_MAX_NOT_OK:-0.01}
 max_t_rms=${TRACK_MAX_T_RMS_MM:-0.008}
